@@ -1,0 +1,34 @@
+"""pspb_codegen: a symbolic-codegen compiler for PSPB trajectories.
+
+Pipeline, one module per stage, data flowing one way:
+
+1. :mod:`pspb_codegen.spec` / :mod:`pspb_codegen.tables` -- constraint tables
+   (frozen, validated; presets and TOML);
+2. :mod:`pspb_codegen.derive` -- SymPy derives each segment's closed form (IR);
+3. :mod:`pspb_codegen.emit` -- CSE, code printing and Jinja2 templates emit a
+   numba kernel module per table;
+4. :mod:`pspb_codegen.runtime` -- :func:`load` imports a generated module.
+
+Importing this package is cheap: SymPy and numba are imported only by the
+stages that need them.
+"""
+
+__version__ = "0.1.0"
+
+from .runtime import KernelNotBuilt, load
+from .spec import Constraint, ConstraintTable, Segment, TableError
+from .tables import parse_tables, read_table_file, table, tables
+
+__all__ = [
+    "Constraint",
+    "ConstraintTable",
+    "KernelNotBuilt",
+    "Segment",
+    "TableError",
+    "__version__",
+    "load",
+    "parse_tables",
+    "read_table_file",
+    "table",
+    "tables",
+]

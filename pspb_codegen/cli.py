@@ -1,0 +1,209 @@
+"""Command line: ``python -m pspb_codegen build | list | show``.
+
+Errors in tables are printed as ``FILE: table NAME: segment N: problem``
+with exit status 2 and no traceback; nothing is written when any table
+fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import __version__
+from .spec import ConstraintTable, TableError, knot_continuity, order_name
+from .tables import check_unique, presets, read_table_file
+
+EXIT_OK, EXIT_STALE, EXIT_USAGE = 0, 1, 2
+
+_DESCRIPTION = """\
+Compile PSPB constraint tables (polynomial segments with polynomial blends)
+into numba kernels: each table is validated, SymPy derives the closed-form
+coefficients of every segment, and Jinja2 templates emit one Python module
+per table with njit(cache=True) evaluators.
+"""
+
+_EPILOG = """\
+examples:
+  python -m pspb_codegen build                 compile the built-in tables into generated/
+  python -m pspb_codegen build --check         exit 1 if generated/ is stale (CI)
+  python -m pspb_codegen build my.toml --out kernels/
+  python -m pspb_codegen list                  the tables and their constraint layouts
+  python -m pspb_codegen show 656-1            closed forms and via-point continuity
+
+then, in Python:
+  import pspb_codegen
+  k = pspb_codegen.load("656-1")               # or load("767-s", "kernels/")
+  coeffs = k.coefficients(knots, states, interior)
+  pvaj = k.evaluate(coeffs, knots, t)          # columns P, V, A, J
+
+The table format is documented in docs/tables.md, the kernel API in docs/kernels.md.
+"""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m pspb_codegen",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"pspb_codegen {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    build = commands.add_parser(
+        "build",
+        help="compile tables into kernel modules",
+        description="Validate tables, derive their closed forms and emit one numba kernel "
+        "module per table. Without FILEs, compiles the built-in tables (the paper's "
+        "Tables I-VI). All tables are checked and rendered in memory first: if any "
+        "fails, nothing is written. A file whose contents would not change is left "
+        "untouched, so numba's compiled cache of it stays valid.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="exit status: 0 ok; 1 with --check when files are stale or missing; "
+        "2 for an invalid table or bad usage",
+    )
+    build.add_argument("files", nargs="*", metavar="TABLE.toml",
+                       help="TOML files of constraint tables (see docs/tables.md)")
+    build.add_argument("--out", metavar="DIR", type=Path,
+                       help="output folder (default: the package's generated/ folder)")
+    build.add_argument("--check", action="store_true",
+                       help="build in memory only; exit 1 and name each file of DIR that "
+                       "is stale or missing")
+    build.add_argument("-q", "--quiet", action="store_true", help="print errors only")
+
+    listing = commands.add_parser(
+        "list", help="list tables and their constraint layouts",
+        description="List the built-in tables (or those of FILEs) with the constraints "
+        "of every segment.",
+    )
+    listing.add_argument("files", nargs="*", metavar="TABLE.toml")
+
+    show = commands.add_parser(
+        "show", help="print a table's closed form and via-point continuity",
+        description="Print each segment's closed-form coefficients, as derived by SymPy, "
+        "and for every knot which derivative orders both neighbouring segments pin "
+        "(continuous when the knot states are consistent) and which one side leaves "
+        "free (the mismatch at the via point).",
+    )
+    show.add_argument("name", metavar="NAME", help="table name, e.g. 656-1")
+    show.add_argument("--file", metavar="TABLE.toml", type=Path,
+                      help="look the table up in this file instead of the built-in ones")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "build":
+            return _build(args)
+        if args.command == "list":
+            return _list(_tables_from(args.files))
+        return _show(args)
+    except TableError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _tables_from(files: Sequence[str]) -> list[ConstraintTable]:
+    if not files:
+        return list(presets())
+    found = [t for path in files for t in read_table_file(path)]
+    check_unique(found)
+    return found
+
+
+def _build(args: argparse.Namespace) -> int:
+    # Imported here: SymPy and Jinja2 are only needed to build.
+    from .emit import plan_build, stale_files, write_files
+    from .runtime import default_directory
+
+    tables = _tables_from(args.files)
+    default = default_directory()
+    out = args.out if args.out is not None else default
+    if args.files and out.resolve() == default.resolve():
+        builtin = {t.module_name: t for t in presets()}
+        for t in tables:
+            if t.module_name in builtin:
+                raise TableError(
+                    f"would overwrite the kernel of the built-in table {builtin[t.module_name].name} "
+                    f"in {out}; rename the table or choose another folder with --out",
+                    source=t.source, table=t.name)
+
+    def progress(index: int, total: int, table: ConstraintTable, seconds: float) -> None:
+        if not args.quiet:
+            print(f"[{index}/{total}] {table.name}: derived and rendered in {seconds:.2f} s",
+                  file=sys.stderr)
+
+    files = plan_build(tables, progress)
+    if args.check:
+        problems = stale_files(files, out)
+        for name, status in problems:
+            print(f"{out / name}: {status}", file=sys.stderr)
+        if problems:
+            print(f"{len(problems)} file(s) out of date: run `python -m pspb_codegen build`"
+                  + (f" {' '.join(args.files)} --out {out}" if args.files else ""),
+                  file=sys.stderr)
+            return EXIT_STALE
+        if not args.quiet:
+            print(f"{out}: {len(files)} file(s) up to date", file=sys.stderr)
+        return EXIT_OK
+    for name, status in write_files(files, out):
+        if not args.quiet:
+            print(f"{out / name}: {status}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _names(orders: Sequence[int]) -> str:
+    return ",".join(order_name(r) for r in orders) or "-"
+
+
+def _list(tables: Sequence[ConstraintTable]) -> int:
+    for t in tables:
+        print(f"{t.name}  ({t.source})")
+        if t.description:
+            print(f"    {t.description}")
+        for number, segment in enumerate(t.segments, 1):
+            print(f"    segment {number}: {segment.layout()}")
+        print(f"    states: {t.state_columns} column(s) per knot; "
+              f"interior values per phase: {t.interior_per_phase}")
+    return EXIT_OK
+
+
+def _show(args: argparse.Namespace) -> int:
+    from .derive import derive_coefficients
+
+    candidates = _tables_from([args.file] if args.file else [])
+    matches = [t for t in candidates if t.name == args.name]
+    if not matches:
+        known = ", ".join(t.name for t in candidates)
+        print(f"error: no table {args.name!r}; known: {known}", file=sys.stderr)
+        return EXIT_USAGE
+    table = matches[0]
+    derived = derive_coefficients(table)
+    print(f"table {table.name}  ({table.source})")
+    if table.description:
+        print(f"  {table.description}")
+    print("\nOn segment i, p(t) = sum_j a_j (t - t_i)**j with T = t_(i+1) - t_i and h = 1/T.")
+    print("X_s, X_e: value of X (P, V, A, J, ...) at the segment's start and end knot;")
+    print("X_iK: the K-th interior constraint of the segment.\n")
+    for number, solution in enumerate(derived.segments, 1):
+        print(f"segment {number}: {solution.segment.layout()}")
+        for j, expr in enumerate(solution.coefficients):
+            print(f"  a{j} = {expr}")
+        print()
+    print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
+    for k in knot_continuity(table):
+        where = "phase boundary" if k.knot == len(table.segments) else "via point"
+        cls = f"C{k.continuity_class}" if k.continuity_class >= 0 else "not even C0"
+        print(f"  knot {k.knot} ({where}, segment {k.left} -> {k.right}): {cls}")
+        print(f"    pinned by both sides (continuous): {_names(k.both)}")
+        if k.left_only or k.right_only:
+            print(f"    mismatch: pinned only on the left: {_names(k.left_only)}; "
+                  f"only on the right: {_names(k.right_only)} (these generally jump)")
+        if k.free:
+            print(f"    pinned by neither side: {_names(k.free)}")
+    return EXIT_OK

@@ -1,0 +1,131 @@
+"""Stage 2 of the pipeline: SymPy derives the closed-form solution (the IR).
+
+For a segment of duration ``T`` starting at ``t0`` we work in normalised time
+``s = (t - t0) / T``.  A constraint "derivative ``r`` at ``s = f`` equals
+``y``" reads ``sum_j M[k, j] c_j = T**r * y`` with the constant rational
+matrix ``M[k, j] = j!/(j-r)! f**(j-r)``, so the normalised coefficients are
+``c = M^-1 diag(T**r) y``.  The kernels use physical local time
+``tau = t - t0`` (the basis of :class:`scipy.interpolate.PPoly`), whose
+coefficients are ``a_j = c_j / T**j``.  With ``h = 1/T`` every coefficient is
+therefore the exact expression
+
+    a_j = h**j * sum_k Minv[j, k] * T**r_k * y_k
+
+SymPy inverts ``M`` exactly; :mod:`pspb_codegen.emit` turns the expressions
+into code with ``sympy.cse`` and SymPy's Python code printer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import sympy as sp
+
+from .spec import Constraint, ConstraintTable, Segment, order_name
+
+#: Symbol of the segment duration and of its reciprocal in the closed forms.
+DURATION = sp.Symbol("T", positive=True)
+RECIPROCAL = sp.Symbol("h", positive=True)
+#: Local time ``tau = t - t0`` and the coefficient symbols of the evaluator.
+LOCAL_TIME = sp.Symbol("tau")
+#: Derivative orders the evaluators return: P, V, A, J.
+EVALUATED_ORDERS = 4
+
+
+def value_symbol_name(constraint: Constraint, interior_index: int | None = None) -> str:
+    """Name of the input variable that carries a constraint's value.
+
+    ``P_s`` is the position at the segment's start, ``A_e`` the acceleration
+    at its end and ``P_i0`` the first interior constraint.
+    """
+    name = order_name(constraint.order)
+    if constraint.kind == "start":
+        return f"{name}_s"
+    if constraint.kind == "end":
+        return f"{name}_e"
+    return f"{name}_i{interior_index}"
+
+
+@dataclass(frozen=True)
+class SegmentSolution:
+    """Closed-form coefficients of one segment.
+
+    Attributes
+    ----------
+    segment : Segment
+    inverse : sympy.Matrix
+        Exact ``M^-1`` (rational entries).
+    values : tuple of sympy.Symbol
+        One symbol per constraint, in the segment's constraint order.
+    coefficients : tuple of sympy.Expr
+        ``a_0 .. a_degree`` in physical local time, in ``T``, ``h`` and ``values``.
+    """
+
+    segment: Segment
+    inverse: sp.Matrix
+    values: tuple[sp.Symbol, ...]
+    coefficients: tuple[sp.Expr, ...]
+
+
+@dataclass(frozen=True)
+class DerivedTable:
+    """The IR handed to emission: a table and the solution of each segment."""
+
+    table: ConstraintTable
+    segments: tuple[SegmentSolution, ...]
+
+
+def derive_segment(segment: Segment) -> SegmentSolution:
+    """Solve one segment's constraint system exactly."""
+    matrix = sp.Matrix([[sp.Rational(x.numerator, x.denominator) for x in row]
+                        for row in segment.matrix()])
+    inverse = matrix.inv()
+    interior = iter(range(len(segment.interior)))
+    values = tuple(
+        sp.Symbol(value_symbol_name(c, next(interior) if c.kind == "interior" else None), real=True)
+        for c in segment.constraints
+    )
+    coefficients = tuple(
+        _coefficient(j, inverse.row(j), segment.constraints, values)
+        for j in range(segment.degree + 1)
+    )
+    return SegmentSolution(segment, inverse, values, coefficients)
+
+
+def _coefficient(
+    j: int, inverse_row: sp.Matrix, constraints: tuple[Constraint, ...], values: tuple[sp.Symbol, ...]
+) -> sp.Expr:
+    """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``.
+
+    Writing ``T**(r - j)`` as ``T**p`` or ``h**-p`` (never ``T * h``) keeps
+    exact cancellations exact in floating point: ``a_1`` of a segment with a
+    start velocity is that velocity, bit for bit.
+    """
+    groups: dict[int, list[sp.Expr]] = {}
+    for weight, c, v in zip(inverse_row, constraints, values, strict=True):
+        if weight:
+            groups.setdefault(c.order - j, []).append(weight * v)
+    return sp.Add(*(_power(p) * sp.Add(*terms) for p, terms in sorted(groups.items())))
+
+
+def _power(p: int) -> sp.Expr:
+    return DURATION**p if p >= 0 else RECIPROCAL ** (-p)
+
+
+def derive_coefficients(table: ConstraintTable) -> DerivedTable:
+    """Derive the closed-form coefficient solution of every segment of a table."""
+    return DerivedTable(table, tuple(derive_segment(s) for s in table.segments))
+
+
+def coefficient_symbols(max_degree: int) -> tuple[sp.Symbol, ...]:
+    """Symbols ``c0 .. c<max_degree>`` of the evaluator."""
+    return tuple(sp.Symbol(f"c{j}", real=True) for j in range(max_degree + 1))
+
+
+def derive_evaluator(max_degree: int) -> tuple[sp.Expr, ...]:
+    """Horner forms of P, V, A, J of ``sum_j c_j tau**j`` (degree ``max_degree``)."""
+    poly = sp.Add(*(c * LOCAL_TIME**j for j, c in enumerate(coefficient_symbols(max_degree))))
+    return tuple(
+        sp.horner(sp.diff(poly, LOCAL_TIME, r), wrt=LOCAL_TIME) if r <= max_degree else sp.S.Zero
+        for r in range(EVALUATED_ORDERS)
+    )
+

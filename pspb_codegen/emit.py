@@ -1,0 +1,209 @@
+"""Stage 3 of the pipeline: emission of kernel modules from the IR.
+
+Python decides *what* to emit (common subexpressions, printed expressions,
+input bindings); the Jinja2 templates in ``templates/`` decide *how it is
+laid out*.  Output is a pure function of the table and the generator version:
+no timestamps, no dependence on hash seeds, so it is byte-identical between
+runs and machines.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from . import __version__
+from .derive import (
+    LOCAL_TIME,
+    DerivedTable,
+    SegmentSolution,
+    coefficient_symbols,
+    derive_coefficients,
+    derive_evaluator,
+)
+from .spec import ConstraintTable
+
+TEMPLATE_PACKAGE = "pspb_codegen.templates"
+PACKAGE_INIT = "__init__.py"
+
+
+@cache
+def template_environment() -> jinja2.Environment:
+    """The Jinja2 environment of the templates shipped with the package.
+
+    The templates live in the repository's ``templates/`` folder, which the
+    build maps onto the package ``pspb_codegen.templates``; an installed
+    package therefore finds them through :mod:`importlib.resources`.
+    """
+    folder = resources.files(TEMPLATE_PACKAGE)
+    env = jinja2.Environment(
+        loader=jinja2.FunctionLoader(lambda name: folder.joinpath(name).read_text("utf-8")),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    # repr() of a str, int or tuple is a valid and inert Python literal: user
+    # text (descriptions, sources) reaches generated code only through it.
+    env.filters["pyrepr"] = repr
+    return env
+
+
+def _printer() -> PythonCodePrinter:
+    return PythonCodePrinter({"fully_qualified_modules": False, "standard": "python3"})
+
+
+@dataclass(frozen=True)
+class SegmentCode:
+    """Printed code of one segment, ready for the template."""
+
+    number: int
+    offset: int
+    layout: str
+    labels: tuple[str, ...]
+    inputs: tuple[tuple[str, str, int], ...]
+    subexpressions: tuple[tuple[str, str], ...]
+    coefficients: tuple[str, ...]
+    padding: tuple[int, ...]
+
+
+def segment_code(solution: SegmentSolution, offset: int, interior_offset: int,
+                 max_degree: int) -> SegmentCode:
+    """Run CSE on a segment's closed form and print it."""
+    printer = _printer()
+    replacements, reduced = sp.cse(
+        list(solution.coefficients), symbols=sp.numbered_symbols("x"), order="canonical"
+    )
+    inputs = []
+    interior_index = interior_offset
+    for constraint, symbol in zip(solution.segment.constraints, solution.values, strict=True):
+        if constraint.kind == "interior":
+            inputs.append((symbol.name, "interior", interior_index))
+            interior_index += 1
+        else:
+            inputs.append((symbol.name, constraint.kind, constraint.order))
+    segment = solution.segment
+    return SegmentCode(
+        number=offset + 1,
+        offset=offset,
+        layout=segment.layout(),
+        labels=tuple(c.label() for c in segment.constraints),
+        inputs=tuple(inputs),
+        subexpressions=tuple((str(lhs), printer.doprint(rhs)) for lhs, rhs in replacements),
+        coefficients=tuple(printer.doprint(e) for e in reduced),
+        padding=tuple(range(segment.degree + 1, max_degree + 1)),
+    )
+
+
+def module_body(derived: DerivedTable) -> str:
+    """Render a table's kernel module, without its header."""
+    table = derived.table
+    printer = _printer()
+    segments = []
+    interior_offset = 0
+    for offset, solution in enumerate(derived.segments):
+        segments.append(segment_code(solution, offset, interior_offset, table.max_degree))
+        interior_offset += len(solution.segment.interior)
+    evaluator = derive_evaluator(table.max_degree)
+    return template_environment().get_template("numba_module.py.j2").render(
+        table=table,
+        source=table.source,
+        version=__version__,
+        segments=segments,
+        degrees=tuple(s.degree for s in table.segments),
+        max_degree=table.max_degree,
+        state_columns=table.state_columns,
+        n_interior=table.interior_per_phase,
+        coefficient_names=[c.name for c in coefficient_symbols(table.max_degree)],
+        local_time=LOCAL_TIME.name,
+        evaluator=[printer.doprint(e) if e != 0 else "0.0" for e in evaluator],
+    )
+
+
+def emit_module(table: ConstraintTable, derived: DerivedTable | None = None) -> str:
+    """Full text of a table's kernel module: header, then body.
+
+    The header names the generator version, the table's source and the
+    SHA-256 of the body, so an edited file can be told from a generated one.
+    """
+    derived = derived or derive_coefficients(table)
+    body = module_body(derived)
+    header = template_environment().get_template("header.py.j2").render(
+        version=__version__,
+        table_name=table.name,
+        source=table.source,
+        content_hash=hashlib.sha256(body.encode("utf-8")).hexdigest(),
+    )
+    return header + body
+
+
+def package_init() -> str:
+    """Text of the ``__init__.py`` that makes an output folder a package."""
+    return template_environment().get_template("package_init.py.j2").render(version=__version__)
+
+
+def plan_build(tables: Iterable[ConstraintTable], progress=None) -> dict[str, str]:
+    """Render every file of a build in memory: ``{file name: text}``.
+
+    ``progress(index, total, table, seconds)`` is called after each table.
+    Nothing is written; a failure here leaves the output folder untouched.
+    """
+    import time
+
+    tables = list(tables)
+    files = {PACKAGE_INIT: package_init()}
+    for index, table in enumerate(tables, 1):
+        started = time.perf_counter()
+        files[f"{table.module_name}.py"] = emit_module(table)
+        if progress is not None:
+            progress(index, len(tables), table, time.perf_counter() - started)
+    return files
+
+
+def stale_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, str]]:
+    """``(name, "missing" | "stale")`` for each planned file that differs on disk."""
+    problems = []
+    for name, text in sorted(files.items()):
+        path = directory / name
+        if not path.is_file():
+            problems.append((name, "missing"))
+        elif path.read_bytes() != text.encode("utf-8"):
+            problems.append((name, "stale"))
+    return problems
+
+
+def write_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, str]]:
+    """Write each file atomically, and only if its bytes change.
+
+    An unchanged file keeps its mtime, which keeps numba's on-disk cache of
+    its kernels valid.  Returns ``(name, "written" | "unchanged")``.
+    """
+    directory.mkdir(parents=True, exist_ok=True)
+    results = []
+    for name, text in sorted(files.items()):
+        data = text.encode("utf-8")
+        path = directory / name
+        if path.is_file() and path.read_bytes() == data:
+            results.append((name, "unchanged"))
+            continue
+        handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=".tmp")
+        try:
+            with os.fdopen(handle, "wb") as stream:
+                stream.write(data)
+            os.replace(temporary, path)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+        results.append((name, "written"))
+    return results

@@ -1,0 +1,107 @@
+"""Stage 4 of the pipeline: importing generated kernel modules.
+
+numba's ``cache=True`` keys its on-disk cache to the file that defines a
+function and to the module's name, so every generated module must always be
+imported from the same file under the same name.  :func:`load` guarantees
+that: the default folder is the package ``pspb_codegen.generated``; any other
+folder gets a module name derived from its resolved path.
+
+Each generated module is self-contained (its kernels call only functions
+defined in the same file), so when ``build`` rewrites the file, numba sees the
+new modification time and recompiles everything that depends on it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import re
+import sys
+from pathlib import Path
+from types import ModuleType
+
+GENERATED_PACKAGE = "pspb_codegen.generated"
+
+
+class KernelNotBuilt(LookupError):
+    """The kernel module of a table has not been generated (yet)."""
+
+
+def default_directory() -> Path:
+    """Folder of the package ``pspb_codegen.generated`` (``generated/`` in the repo)."""
+    spec = importlib.util.find_spec(GENERATED_PACKAGE)
+    if spec is None or not spec.submodule_search_locations:
+        raise KernelNotBuilt(f"the package {GENERATED_PACKAGE} is missing: is pspb_codegen installed?")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+def module_name_for(name: str) -> str:
+    """Generated module name of a table name (``656-1`` -> ``pspb_656_1``)."""
+    if not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+        raise ValueError(f"table name {name!r} is not allowed: use letters, digits, '-' and '_'")
+    return "pspb_" + re.sub(r"[^0-9A-Za-z]", "_", name)
+
+
+def load(name: str, directory: str | Path | None = None) -> ModuleType:
+    """Return the kernel module of a table.
+
+    Parameters
+    ----------
+    name : str
+        Table name, e.g. ``"656-1"``.
+    directory : str or Path, optional
+        Folder the table was built into (``build --out DIR``).  By default,
+        the package ``pspb_codegen.generated``, which holds the presets.
+
+    Returns
+    -------
+    module
+        With ``coefficients``, ``coefficients_into``, ``evaluate``,
+        ``evaluate_into``, ``trajectory`` and ``evaluate_batch`` (see
+        ``docs/kernels.md``) and the table's metadata constants.
+
+    Raises
+    ------
+    KernelNotBuilt
+        If the folder holds no module for that table.
+    """
+    module_name = module_name_for(name)
+    folder = default_directory() if directory is None else Path(directory).resolve()
+    path = folder / f"{module_name}.py"
+    if not path.is_file():
+        hint = "" if directory is None else f" TABLES.toml --out {folder}"
+        raise KernelNotBuilt(
+            f"no kernel module for table {name!r} in {folder} (expected {path.name}); "
+            f"run `python -m pspb_codegen build{hint}`"
+        )
+    if directory is None:
+        module = importlib.import_module(f"{GENERATED_PACKAGE}.{module_name}")
+    else:
+        module = _import_file(path, _stable_name(folder, module_name))
+    if getattr(module, "TABLE_NAME", None) != name:
+        raise KernelNotBuilt(
+            f"{path} holds table {getattr(module, 'TABLE_NAME', None)!r}, not {name!r}"
+        )
+    return module
+
+
+def _stable_name(folder: Path, module_name: str) -> str:
+    digest = hashlib.sha256(str(folder).encode("utf-8")).hexdigest()[:12]
+    return f"_pspb_kernels_{digest}_{module_name}"
+
+
+def _import_file(path: Path, qualified: str) -> ModuleType:
+    existing = sys.modules.get(qualified)
+    if existing is not None:
+        return existing
+    spec = importlib.util.spec_from_file_location(qualified, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[qualified] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[qualified]
+        raise
+    return module

@@ -1,0 +1,401 @@
+"""Stage 1 of the pipeline: the constraint-table specification.
+
+A :class:`ConstraintTable` is an ordered list of :class:`Segment` objects
+(one gait *phase*); each segment is a polynomial of a given degree pinned by
+``degree + 1`` :class:`Constraint` objects.  Everything here is frozen and
+validated on construction, so a table that exists is a table that can be
+compiled: the constraint matrix of every segment is square and nonsingular,
+decided exactly on rational numbers.
+
+Nothing in this module imports SymPy; building and validating a table is
+cheap enough to do at import time of a user's script.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from fractions import Fraction
+from math import factorial
+
+#: Names accepted for derivative orders (P = position ... S = snap).
+ORDER_NAMES: dict[str, int] = {"P": 0, "V": 1, "A": 2, "J": 3, "S": 4}
+#: Highest derivative order a constraint may pin.
+MAX_ORDER = 8
+#: Allowed polynomial degrees, inclusive.  Above 12 the monomial basis on
+#: [0, 1] is too ill-conditioned for double-precision kernels to be trusted.
+MIN_DEGREE, MAX_DEGREE = 0, 12
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+_START, _END = Fraction(0), Fraction(1)
+
+
+class TableError(ValueError):
+    """A constraint table is malformed, inconsistent or singular.
+
+    The string form is ``SOURCE: table NAME: segment N: what is wrong``,
+    leaving out the parts that are unknown, so the CLI can print it as is.
+
+    Attributes
+    ----------
+    problem : str
+        What is wrong, in one sentence.
+    source, table : str or None
+        Where the table came from and its name.
+    segment : int or None
+        1-based segment number within the table.
+    """
+
+    def __init__(
+        self,
+        problem: str,
+        *,
+        source: str | None = None,
+        table: str | None = None,
+        segment: int | None = None,
+    ) -> None:
+        self.problem = problem
+        self.source = source
+        self.table = table
+        self.segment = segment
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        parts = []
+        if self.source:
+            parts.append(self.source)
+        if self.table is not None:
+            parts.append(f"table {self.table}")
+        if self.segment is not None:
+            parts.append(f"segment {self.segment}")
+        parts.append(self.problem)
+        return ": ".join(parts)
+
+    def located(self, *, source: str | None = None, table: str | None = None) -> TableError:
+        """Return a copy with missing location fields filled in."""
+        return TableError(
+            self.problem,
+            source=self.source or source,
+            table=self.table if self.table is not None else table,
+            segment=self.segment,
+        )
+
+
+def order_name(order: int) -> str:
+    """Return the short name of a derivative order (``P``, ``V``, ... or ``D5``)."""
+    for name, value in ORDER_NAMES.items():
+        if value == order:
+            return name
+    return f"D{order}"
+
+
+def parse_order(value: object) -> int:
+    """Parse an order given as a name (``"A"``) or an integer (``2``).
+
+    Raises
+    ------
+    TableError
+        If the name is unknown or the integer is outside ``0..MAX_ORDER``.
+    """
+    if isinstance(value, bool):
+        raise TableError(f"order {value!r} is not a name or an integer")
+    if isinstance(value, int):
+        order = value
+    elif isinstance(value, str) and value.strip().upper() in ORDER_NAMES:
+        order = ORDER_NAMES[value.strip().upper()]
+    elif isinstance(value, str) and value.strip().isdigit():
+        order = int(value.strip())
+    else:
+        known = ", ".join(ORDER_NAMES)
+        raise TableError(
+            f"unknown derivative order {value!r} (use {known} or an integer 0..{MAX_ORDER})"
+        )
+    if not 0 <= order <= MAX_ORDER:
+        raise TableError(f"derivative order {order} is outside 0..{MAX_ORDER}")
+    return order
+
+
+def parse_fraction(value: object) -> Fraction:
+    """Parse an interior position, keeping it exact.
+
+    ``"1/2"`` and ``"0.25"`` are read as written; a float such as ``0.1`` is read
+    through its shortest decimal representation, so it means 1/10 exactly.
+    """
+    if isinstance(value, bool):
+        raise TableError(f"interior position {value!r} is not a number")
+    try:
+        if isinstance(value, float):
+            return Fraction(repr(value))
+        if isinstance(value, int | str | Fraction):
+            return Fraction(value)
+    except (ValueError, ZeroDivisionError):
+        pass
+    raise TableError(f"interior position {value!r} is not a number or a fraction like \"1/2\"")
+
+
+@dataclass(frozen=True, order=True)
+class Constraint:
+    """One pinned derivative of a segment.
+
+    Attributes
+    ----------
+    at : Fraction
+        Normalised position within the segment: 0 (start), 1 (end) or an
+        interior fraction strictly between them.
+    order : int
+        Derivative order (0 = position P, 1 = velocity V, 2 = A, 3 = J, 4 = S).
+    """
+
+    at: Fraction
+    order: int
+
+    @property
+    def kind(self) -> str:
+        """``"start"``, ``"end"`` or ``"interior"``."""
+        if self.at == _START:
+            return "start"
+        if self.at == _END:
+            return "end"
+        return "interior"
+
+    def label(self) -> str:
+        """Human-readable label, e.g. ``start A`` or ``P@1/2``."""
+        if self.kind == "interior":
+            return f"{order_name(self.order)}@{self.at}"
+        return f"{self.kind} {order_name(self.order)}"
+
+    def row(self, degree: int) -> tuple[Fraction, ...]:
+        """Row of the normalised constraint matrix.
+
+        Entry ``j`` is ``d^r/ds^r s^j`` at ``s = at``, i.e.
+        ``j!/(j-r)! * at**(j-r)`` (zero for ``j < r``).
+        """
+        return tuple(
+            Fraction(factorial(j), factorial(j - self.order)) * self.at ** (j - self.order)
+            if j >= self.order
+            else Fraction(0)
+            for j in range(degree + 1)
+        )
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A polynomial segment and the constraints that pin it.
+
+    Constraints keep the order in which they were declared: start ones, then
+    end ones, then interior ones (the order of the ``interior`` array).
+    """
+
+    degree: int
+    constraints: tuple[Constraint, ...]
+
+    def __post_init__(self) -> None:
+        _validate_segment(self)
+
+    @property
+    def start(self) -> tuple[Constraint, ...]:
+        return tuple(c for c in self.constraints if c.kind == "start")
+
+    @property
+    def end(self) -> tuple[Constraint, ...]:
+        return tuple(c for c in self.constraints if c.kind == "end")
+
+    @property
+    def interior(self) -> tuple[Constraint, ...]:
+        return tuple(c for c in self.constraints if c.kind == "interior")
+
+    def matrix(self) -> tuple[tuple[Fraction, ...], ...]:
+        """The exact normalised constraint matrix ``M`` (one row per constraint)."""
+        return tuple(c.row(self.degree) for c in self.constraints)
+
+    def layout(self) -> str:
+        """Compact layout, e.g. ``deg 4: start P,V,A | end P,V``."""
+
+        def names(cs: tuple[Constraint, ...]) -> str:
+            return ",".join(order_name(c.order) for c in cs) or "-"
+
+        text = f"deg {self.degree}: start {names(self.start)} | end {names(self.end)}"
+        if self.interior:
+            text += " | " + " ".join(c.label() for c in self.interior)
+        return text
+
+
+@dataclass(frozen=True)
+class ConstraintTable:
+    """A validated constraint table: the segments of one phase.
+
+    A table *tiles*: a trajectory over ``k`` phases has ``k * len(segments)``
+    segments and ``k * len(segments) + 1`` knots (a gait cycle is two phases,
+    stance then swing).
+
+    Attributes
+    ----------
+    name : str
+        Letters, digits, ``-`` and ``_`` only.
+    segments : tuple of Segment
+    description : str
+        Free text; it reaches generated code only as an inert string literal.
+    source : str
+        Where the table was defined (a TOML path, or ``preset``).
+    """
+
+    name: str
+    segments: tuple[Segment, ...]
+    description: str = ""
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
+            raise TableError(
+                f"table name {self.name!r} is not allowed: use letters, digits, '-' and '_' only",
+                source=self.source,
+            )
+        if not self.segments:
+            raise TableError("the table has no segments", source=self.source, table=self.name)
+
+    @property
+    def identifier(self) -> str:
+        """Name with every character outside ``[0-9A-Za-z]`` turned into ``_``."""
+        return re.sub(r"[^0-9A-Za-z]", "_", self.name)
+
+    @property
+    def module_name(self) -> str:
+        """Name of the generated Python module, e.g. ``pspb_656_1``."""
+        return f"pspb_{self.identifier}"
+
+    @property
+    def max_degree(self) -> int:
+        return max(s.degree for s in self.segments)
+
+    @property
+    def state_columns(self) -> int:
+        """Columns of ``states`` the kernels read: highest knot order + 1."""
+        orders = [c.order for s in self.segments for c in s.start + s.end]
+        return max(orders, default=0) + 1
+
+    @property
+    def interior_per_phase(self) -> int:
+        return sum(len(s.interior) for s in self.segments)
+
+
+def _validate_segment(segment: Segment) -> None:
+    degree = segment.degree
+    if isinstance(degree, bool) or not isinstance(degree, int):
+        raise TableError(f"degree {degree!r} is not an integer")
+    if not MIN_DEGREE <= degree <= MAX_DEGREE:
+        raise TableError(f"degree {degree} is outside the supported range {MIN_DEGREE}..{MAX_DEGREE}")
+    count = len(segment.constraints)
+    if count != degree + 1:
+        raise TableError(
+            f"a degree-{degree} polynomial needs {degree + 1} constraints, "
+            f"the table gives {count} ({', '.join(c.label() for c in segment.constraints) or 'none'})"
+        )
+    seen: set[Constraint] = set()
+    for c in segment.constraints:
+        if not 0 <= c.at <= 1:
+            raise TableError(f"interior position {c.at} of {c.label()} is outside (0, 1)")
+        if c in seen:
+            raise TableError(f"duplicate constraint {c.label()}")
+        seen.add(c)
+        if c.order > degree:
+            raise TableError(
+                f"constraint {c.label()} asks for derivative order {c.order} of a degree-{degree} "
+                "polynomial, which is identically zero"
+            )
+    dependent = _first_dependent_row(segment.matrix())
+    if dependent is not None:
+        c = segment.constraints[dependent]
+        raise TableError(
+            f"the constraints do not determine a unique polynomial (singular system): "
+            f"{c.label()} depends on the constraints listed before it"
+        )
+
+
+def _first_dependent_row(rows: tuple[tuple[Fraction, ...], ...]) -> int | None:
+    """Index of the first row linearly dependent on earlier rows, else None.
+
+    Exact incremental Gaussian elimination on rationals: each row is reduced
+    against the pivots found so far; a row that reduces to zero is dependent.
+    """
+    pivots: list[tuple[int, list[Fraction]]] = []
+    for index, row in enumerate(rows):
+        work = list(row)
+        for col, pivot_row in pivots:
+            if work[col]:
+                factor = work[col] / pivot_row[col]
+                work = [a - factor * b for a, b in zip(work, pivot_row, strict=True)]
+        col = next((j for j, a in enumerate(work) if a), None)
+        if col is None:
+            return index
+        pivots.append((col, work))
+    return None
+
+
+#: Orders the continuity report always covers (P, V, A, J), pinned or not.
+REPORTED_ORDERS = 4
+
+
+@dataclass(frozen=True)
+class KnotContinuity:
+    """Which derivative orders the two segments meeting at a knot pin.
+
+    Both sides read the same row of ``states``, so an order pinned by both
+    is continuous whenever that row is consistent; an order pinned by one
+    side only is left to the other side's polynomial and generally jumps
+    there (the paper's "mismatch at the via point").
+
+    Attributes
+    ----------
+    knot : int
+        Knot index within one phase (``len(segments)`` is the phase
+        boundary, i.e. knot 0 of the next phase when the table tiles).
+    left, right : int
+        1-based numbers of the segments ending and starting there.
+    both, left_only, right_only, free : tuple of int
+        Orders pinned by both sides, by one side only, or by neither
+        (``free`` lists only orders below ``REPORTED_ORDERS``).
+    """
+
+    knot: int
+    left: int
+    right: int
+    both: tuple[int, ...]
+    left_only: tuple[int, ...]
+    right_only: tuple[int, ...]
+    free: tuple[int, ...]
+
+    @property
+    def continuity_class(self) -> int:
+        """Largest ``n`` with orders ``0..n`` all pinned by both sides (-1 if none)."""
+        n = -1
+        while n + 1 in self.both:
+            n += 1
+        return n
+
+
+def knot_continuity(table: ConstraintTable) -> tuple[KnotContinuity, ...]:
+    """Continuity at every knot where two segments meet, for one phase.
+
+    The last entry is the phase boundary: the last segment meeting the
+    first segment of the next phase when the table tiles.
+    """
+    count = len(table.segments)
+    report = []
+    for knot in range(1, count + 1):
+        left = table.segments[knot - 1]
+        right = table.segments[knot % count]
+        pinned_left = {c.order for c in left.end}
+        pinned_right = {c.order for c in right.start}
+        everything = pinned_left | pinned_right | set(range(REPORTED_ORDERS))
+        report.append(
+            KnotContinuity(
+                knot=knot,
+                left=knot,
+                right=knot % count + 1,
+                both=tuple(sorted(pinned_left & pinned_right)),
+                left_only=tuple(sorted(pinned_left - pinned_right)),
+                right_only=tuple(sorted(pinned_right - pinned_left)),
+                free=tuple(sorted(everything - pinned_left - pinned_right)),
+            )
+        )
+    return tuple(report)
