@@ -2,7 +2,7 @@
 
 Pipeline, one module per stage, data flowing one way:
 
-1. :mod:`pspb_codegen.spec` / :mod:`pspb_codegen.tables` -- constraint tables
+1. :mod:`pspb_codegen.spec` / :mod:`pspb_codegen.toml_tables` -- constraint tables
    (frozen, validated; presets and TOML);
 2. :mod:`pspb_codegen.derive` -- SymPy derives each segment's closed form (IR);
 3. :mod:`pspb_codegen.emit` -- CSE, code printing and Jinja2 templates emit a
@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 
 from .runtime import KernelNotBuilt, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
-from .tables import parse_tables, read_table_file, table, tables
+from .toml_tables import parse_tables, read_table_file, table, tables
 
 __all__ = [
     "Constraint",

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from . import __version__
 from .spec import ConstraintTable, TableError, knot_continuity, order_name
-from .tables import check_unique, presets, read_table_file
+from .toml_tables import check_unique, presets, read_table_file
 
 EXIT_OK, EXIT_STALE, EXIT_USAGE = 0, 1, 2
 

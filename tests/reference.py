@@ -1,0 +1,92 @@
+"""Slow, independent references for the generated kernels.
+
+Nothing here uses the SymPy derivation: the constraint systems are set up
+again in *physical* local time ``tau = t - t_i`` from the table's constraint
+list and solved with exact rational Gaussian elimination (Fractions) or with
+``numpy.linalg.solve``.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from math import factorial
+
+import numpy as np
+
+from pspb_codegen import ConstraintTable, Segment
+
+
+def falling(j: int, r: int) -> int:
+    """``j! / (j - r)!``: the factor of ``d^r/dtau^r tau**j``."""
+    return factorial(j) // factorial(j - r) if j >= r else 0
+
+
+def segment_values(table: ConstraintTable, states, interior, n_phases: int):
+    """Constraint values of every segment, in constraint order, as floats.
+
+    Mirrors the documented layout: start/end values come from the rows of
+    the segment's two knots, interior values from ``interior`` in (phase,
+    segment, constraint) order.
+    """
+    values = []
+    position = 0
+    for phase in range(n_phases):
+        for offset, segment in enumerate(table.segments):
+            row = phase * len(table.segments) + offset
+            ys = []
+            for c in segment.constraints:
+                if c.kind == "start":
+                    ys.append(float(states[row, c.order]))
+                elif c.kind == "end":
+                    ys.append(float(states[row + 1, c.order]))
+                else:
+                    ys.append(float(interior[position]))
+                    position += 1
+            values.append(ys)
+    return values
+
+
+def physical_row(segment: Segment, k: int, duration):
+    c = segment.constraints[k]
+    tau = c.at * duration
+    return [falling(j, c.order) * tau ** (j - c.order) if j >= c.order else 0 * duration
+            for j in range(segment.degree + 1)]
+
+
+def solve_exact(segment: Segment, duration: Fraction, values: list[Fraction]) -> list[Fraction]:
+    """Coefficients of ``tau**j`` by exact Gauss-Jordan elimination."""
+    n = segment.degree + 1
+    rows = [physical_row(segment, k, duration) + [values[k]] for k in range(n)]
+    for col in range(n):
+        pivot = next(r for r in range(col, n) if rows[r][col] != 0)
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        for r in range(n):
+            if r != col and rows[r][col] != 0:
+                factor = rows[r][col] / rows[col][col]
+                rows[r] = [a - factor * b for a, b in zip(rows[r], rows[col], strict=True)]
+    return [rows[j][n] / rows[j][j] for j in range(n)]
+
+
+def solve_numpy(segment: Segment, duration: float, values: list[float]) -> np.ndarray:
+    """Coefficients of ``tau**j`` by ``numpy.linalg.solve`` in physical time."""
+    matrix = np.array([physical_row(segment, k, float(duration))
+                       for k in range(segment.degree + 1)], dtype=float)
+    return np.linalg.solve(matrix, np.asarray(values, dtype=float))
+
+
+def derivative_exact(coeffs, tau: Fraction, order: int) -> Fraction:
+    """Exact ``d^order/dtau^order`` of ``sum_j coeffs[j] tau**j`` at ``tau``."""
+    return sum((Fraction(float(a)) * falling(j, order) * tau ** (j - order)
+                for j, a in enumerate(coeffs) if j >= order), Fraction(0))
+
+
+def natural_scale(segment: Segment, duration: float, values) -> float:
+    """``max_k |y_k| T**r_k``: the size of the normalised right-hand side.
+
+    Errors are judged relative to this, in normalised time: a residual of
+    derivative ``r`` is multiplied by ``T**r`` before comparison.  Plain
+    relative errors would be meaningless for a position built from a jerk of
+    1 over a 1000 s segment (a term of 1e9).
+    """
+    return max(abs(y) * duration ** c.order
+               for c, y in zip(segment.constraints, values, strict=True)) or 1.0
