@@ -210,7 +210,8 @@ def test_all_entry_points_agree(name, kernels, all_tables):
     # helper is inlined: agreement is to rounding of each column's size, not
     # bit for bit.
     def same(a, b):
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * np.abs(b).max(axis=0))
+        excess = np.abs(a - b) - 1e-13 * np.abs(b).max(axis=0)
+        assert (excess <= 0).all(), np.argwhere(excess > 0)
 
     for b in range(n_traj):
         args = knots_b[b], states_b[b], interior_b[b]
