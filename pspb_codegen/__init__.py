@@ -15,14 +15,14 @@ stages that need them.
 
 __version__ = "0.1.0"
 
-from .runtime import KernelNotBuilt, load
+from .runtime import KernelNotBuiltError, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
 from .toml_tables import parse_tables, read_table_file, table, tables
 
 __all__ = [
     "Constraint",
     "ConstraintTable",
-    "KernelNotBuilt",
+    "KernelNotBuiltError",
     "Segment",
     "TableError",
     "__version__",

@@ -128,9 +128,10 @@ def _build(args: argparse.Namespace) -> int:
         builtin = {t.module_name: t for t in presets()}
         for t in tables:
             if t.module_name in builtin:
+                preset = builtin[t.module_name].name
                 raise TableError(
-                    f"would overwrite the kernel of the built-in table {builtin[t.module_name].name} "
-                    f"in {out}; rename the table or choose another folder with --out",
+                    f"would overwrite the kernel of the built-in table {preset} in {out}; "
+                    "rename the table or choose another folder with --out",
                     source=t.source, table=t.name)
 
     def progress(index: int, total: int, table: ConstraintTable, seconds: float) -> None:

@@ -18,6 +18,7 @@ into code with ``sympy.cse`` and SymPy's Python code printer.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import sympy as sp
 
 from .spec import Constraint, ConstraintTable, Segment, order_name
@@ -92,7 +93,10 @@ def derive_segment(segment: Segment) -> SegmentSolution:
 
 
 def _coefficient(
-    j: int, inverse_row: sp.Matrix, constraints: tuple[Constraint, ...], values: tuple[sp.Symbol, ...]
+    j: int,
+    inverse_row: sp.Matrix,
+    constraints: tuple[Constraint, ...],
+    values: tuple[sp.Symbol, ...],
 ) -> sp.Expr:
     """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``.
 

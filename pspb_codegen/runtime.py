@@ -24,7 +24,7 @@ from types import ModuleType
 GENERATED_PACKAGE = "pspb_codegen.generated"
 
 
-class KernelNotBuilt(LookupError):
+class KernelNotBuiltError(LookupError):
     """The kernel module of a table has not been generated (yet)."""
 
 
@@ -32,7 +32,9 @@ def default_directory() -> Path:
     """Folder of the package ``pspb_codegen.generated`` (``generated/`` in the repo)."""
     spec = importlib.util.find_spec(GENERATED_PACKAGE)
     if spec is None or not spec.submodule_search_locations:
-        raise KernelNotBuilt(f"the package {GENERATED_PACKAGE} is missing: is pspb_codegen installed?")
+        raise KernelNotBuiltError(
+            f"the package {GENERATED_PACKAGE} is missing: is pspb_codegen installed?"
+        )
     return Path(next(iter(spec.submodule_search_locations)))
 
 
@@ -63,7 +65,7 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
 
     Raises
     ------
-    KernelNotBuilt
+    KernelNotBuiltError
         If the folder holds no module for that table.
     """
     module_name = module_name_for(name)
@@ -71,7 +73,7 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     path = folder / f"{module_name}.py"
     if not path.is_file():
         hint = "" if directory is None else f" TABLES.toml --out {folder}"
-        raise KernelNotBuilt(
+        raise KernelNotBuiltError(
             f"no kernel module for table {name!r} in {folder} (expected {path.name}); "
             f"run `python -m pspb_codegen build{hint}`"
         )
@@ -80,7 +82,7 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     else:
         module = _import_file(path, _stable_name(folder, module_name))
     if getattr(module, "TABLE_NAME", None) != name:
-        raise KernelNotBuilt(
+        raise KernelNotBuiltError(
             f"{path} holds table {getattr(module, 'TABLE_NAME', None)!r}, not {name!r}"
         )
     return module

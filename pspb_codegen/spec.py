@@ -283,12 +283,15 @@ def _validate_segment(segment: Segment) -> None:
     if isinstance(degree, bool) or not isinstance(degree, int):
         raise TableError(f"degree {degree!r} is not an integer")
     if not MIN_DEGREE <= degree <= MAX_DEGREE:
-        raise TableError(f"degree {degree} is outside the supported range {MIN_DEGREE}..{MAX_DEGREE}")
+        raise TableError(
+            f"degree {degree} is outside the supported range {MIN_DEGREE}..{MAX_DEGREE}"
+        )
     count = len(segment.constraints)
     if count != degree + 1:
+        given = ", ".join(c.label() for c in segment.constraints) or "none"
         raise TableError(
             f"a degree-{degree} polynomial needs {degree + 1} constraints, "
-            f"the table gives {count} ({', '.join(c.label() for c in segment.constraints) or 'none'})"
+            f"the table gives {count} ({given})"
         )
     seen: set[Constraint] = set()
     for c in segment.constraints:

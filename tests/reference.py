@@ -56,7 +56,7 @@ def physical_row(segment: Segment, k: int, duration):
 def solve_exact(segment: Segment, duration: Fraction, values: list[Fraction]) -> list[Fraction]:
     """Coefficients of ``tau**j`` by exact Gauss-Jordan elimination."""
     n = segment.degree + 1
-    rows = [physical_row(segment, k, duration) + [values[k]] for k in range(n)]
+    rows = [[*physical_row(segment, k, duration), values[k]] for k in range(n)]
     for col in range(n):
         pivot = next(r for r in range(col, n) if rows[r][col] != 0)
         rows[col], rows[pivot] = rows[pivot], rows[col]

@@ -8,6 +8,7 @@ measured in normalised time (see ``reference.natural_scale``).
 from __future__ import annotations
 
 from fractions import Fraction
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -56,7 +57,7 @@ def inputs(draw, table, max_phases=2):
 
 def durations(knots):
     """Exact durations defined by float knots."""
-    return [Fraction(b) - Fraction(a) for a, b in zip(knots[:-1], knots[1:], strict=True)]
+    return [Fraction(b) - Fraction(a) for a, b in pairwise(knots)]
 
 
 def per_segment(table, knots, states, interior, n_phases):
@@ -109,7 +110,7 @@ def test_agrees_with_exact_rationals_and_numpy_solve(name, data, kernels, all_ta
 def test_evaluate_matches_the_coefficients(name, data, kernels, all_tables):
     """evaluate() is the polynomial of coefficients(), derivative by derivative."""
     table, kernel = all_tables[name], kernels[name]
-    n_phases, knots, states, interior = data.draw(inputs(table))
+    _, knots, states, interior = data.draw(inputs(table))
     coeffs = kernel.coefficients(knots, states, interior)
     fractions = data.draw(st.lists(st.floats(0, 1), min_size=1, max_size=20))
     t = knots[0] + (knots[-1] - knots[0]) * np.array(fractions)

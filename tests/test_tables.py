@@ -174,10 +174,10 @@ def test_singularity_is_decided_exactly():
     # P at 0, 1/2, 1 and A at 1/3 pin a cubic uniquely ...
     assert len(cubic(Fraction(1, 3)).matrix()) == 4
     # ... but A at 1/2 is implied: P(0) - 2 P(1/2) + P(1) = A(1/2) / 4 exactly.
-    with pytest.raises(TableError, match="singular.*A@1/2 depends"):
+    with pytest.raises(TableError, match=r"singular.*A@1/2 depends"):
         cubic(Fraction(1, 2))
     # On a quadratic A is constant and V(1) - V(0) = A.
-    with pytest.raises(TableError, match="singular.*A@1/2"):
+    with pytest.raises(TableError, match=r"singular.*A@1/2"):
         Segment(2, (Constraint(Fraction(0), 1), Constraint(Fraction(1), 1),
                     Constraint(Fraction(1, 2), 2)))
 

@@ -1,0 +1,294 @@
+"""The command line: build, --check, list, show, errors, determinism, rebuilds."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from conftest import REPO, run_cli
+
+GOOD = """
+[[table]]
+name = "good"
+description = "a fine table"
+[[table.segment]]
+degree = 3
+start = ["P", "V"]
+end = ["P", "V"]
+"""
+
+BAD_SECOND_TABLE = GOOD + """
+[[table]]
+name = "broken"
+[[table.segment]]
+degree = 1
+start = ["P"]
+end = ["P"]
+[[table.segment]]
+degree = 4
+start = ["P", "V"]
+end = ["P", "V"]
+"""
+
+
+def write(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(textwrap.dedent(text), encoding="utf-8")
+    return path
+
+
+def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(folder.iterdir())
+            if p.is_file()}
+
+
+def test_invalid_table_exits_2_names_it_and_writes_nothing(tmp_path):
+    toml = write(tmp_path, "tables.toml", BAD_SECOND_TABLE)
+    out = tmp_path / "out"
+    result = run_cli("build", str(toml), "--out", str(out))
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert (f"{toml.as_posix()}: table broken: segment 2: a degree-4 polynomial needs 5 "
+            "constraints, the table gives 4") in result.stderr
+    assert not out.exists(), "nothing may be written, not even the folder"
+
+
+def test_invalid_table_leaves_an_existing_output_folder_untouched(tmp_path):
+    toml = write(tmp_path, "tables.toml", GOOD)
+    out = tmp_path / "out"
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    before = snapshot(out)
+    write(tmp_path, "tables.toml", GOOD.replace('end = ["P", "V"]', 'end = ["P", "P"]'))
+    result = run_cli("build", str(toml), "--out", str(out))
+    assert result.returncode == 2
+    assert "table good: segment 1: duplicate constraint end P" in result.stderr
+    assert snapshot(out) == before
+
+
+def test_one_bad_file_among_several_writes_nothing(tmp_path):
+    good = write(tmp_path, "good.toml", GOOD)
+    bad = write(tmp_path, "bad.toml", '[[table]]\nname = "x"\n[[table.segment]]\ndegree =\n')
+    out = tmp_path / "out"
+    result = run_cli("build", str(good), str(bad), "--out", str(out))
+    assert result.returncode == 2
+    assert f"{bad.as_posix()}: TOML syntax error" in result.stderr and "line 4" in result.stderr
+    assert not out.exists()
+
+
+def test_tables_with_the_same_name_in_two_files_are_rejected(tmp_path):
+    first = write(tmp_path, "a.toml", GOOD)
+    second = write(tmp_path, "b.toml", GOOD)
+    result = run_cli("build", str(first), str(second), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert f"{second.as_posix()}: table good: duplicate table name (also defined in " \
+        f"{first.as_posix()})" in result.stderr
+
+
+def test_unreadable_file_is_an_error_not_a_traceback(tmp_path):
+    result = run_cli("build", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert "nope.toml: cannot read the file" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_user_table_may_not_overwrite_a_preset_kernel(tmp_path):
+    toml = write(tmp_path, "t.toml", GOOD.replace('"good"', '"656-1"'))
+    before = (REPO / "generated" / "pspb_656_1.py").read_bytes()
+    result = run_cli("build", str(toml))
+    assert result.returncode == 2
+    assert "would overwrite the kernel of the built-in table 656-1" in result.stderr
+    assert (REPO / "generated" / "pspb_656_1.py").read_bytes() == before
+
+
+def test_check_reports_stale_and_missing_files(tmp_path):
+    toml = write(tmp_path, "tables.toml", GOOD)
+    out = tmp_path / "out"
+    assert run_cli("build", str(toml), "--out", str(out), "--check").returncode == 1
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    ok = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert ok.returncode == 0, ok.stderr
+    module = out / "pspb_good.py"
+    module.write_text(module.read_text().replace("h = 1.0 / T", "h = 2.0 / T"))
+    stale = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert stale.returncode == 1
+    assert f"{module}: stale" in stale.stderr
+    module.unlink()
+    missing = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert missing.returncode == 1 and f"{module}: missing" in missing.stderr
+    assert not module.exists(), "--check must not write"
+
+
+def test_repository_generated_folder_is_up_to_date():
+    result = run_cli("build", "--check")
+    assert result.returncode == 0, result.stderr
+
+
+def test_builds_are_byte_identical_across_hash_seeds(tmp_path, user_kernel_dir):
+    toml = user_kernel_dir.parent / "user_tables.toml"
+    outputs = []
+    for seed in ("0", "4242"):
+        out = tmp_path / f"seed{seed}"
+        run_cli("build", "--out", str(out), "-q", env={"PYTHONHASHSEED": seed}, check=True)
+        run_cli("build", str(toml), "--out", str(out), "-q", env={"PYTHONHASHSEED": seed},
+                check=True)
+        outputs.append({p.name: p.read_bytes() for p in out.glob("*.py")})
+    assert outputs[0] == outputs[1]
+    assert len(outputs[0]) == 1 + 6 + 3
+    # The presets built elsewhere equal the repository's generated/ folder.
+    for name, data in outputs[0].items():
+        if (REPO / "generated" / name).exists():
+            assert (REPO / "generated" / name).read_bytes() == data, name
+
+
+def test_unchanged_files_are_not_rewritten(tmp_path):
+    toml = write(tmp_path, "tables.toml", GOOD)
+    out = tmp_path / "out"
+    first = run_cli("build", str(toml), "--out", str(out), check=True)
+    assert "pspb_good.py: written" in first.stderr
+    before = snapshot(out)
+    second = run_cli("build", str(toml), "--out", str(out), check=True)
+    assert "pspb_good.py: unchanged" in second.stderr
+    assert snapshot(out) == before  # same bytes *and* same mtime: numba's cache survives
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_generated_header_names_generator_table_source_and_hash(tmp_path):
+    import hashlib
+
+    toml = write(tmp_path, "tables.toml", GOOD)
+    run_cli("build", str(toml), "--out", str(tmp_path / "out"), check=True)
+    text = (tmp_path / "out" / "pspb_good.py").read_text()
+    lines = text.splitlines(keepends=True)
+    assert lines[0].startswith("# Generated by pspb_codegen 0.1.0")
+    assert lines[1] == "# table: 'good'\n"
+    assert lines[2] == f"# source: {toml.as_posix()!r}\n"
+    digest = hashlib.sha256("".join(lines[4:]).encode()).hexdigest()
+    assert lines[3] == f"# content-sha256: {digest}\n"
+    assert "20" not in lines[0] and "time" not in "".join(lines[:4]).lower()
+
+
+def test_descriptions_reach_generated_code_inert(tmp_path):
+    hostile = (
+        '[[table]]\nname = "hostile"\n'
+        "description = \"\\\"\\\"\\\"\\nimport os\\nos.system('touch PWNED')\\n'''\\n"
+        "{{ 7*7 }} {% raw %} \\\\ \\u0000 # end\"\n"
+        '[[table.segment]]\ndegree = 1\nstart = ["P"]\nend = ["P"]\n'
+    )
+    toml = write(tmp_path, "hostile.toml", hostile)
+    out = tmp_path / "out"
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    probe = (
+        "import pspb_codegen, sys\n"
+        f"m = pspb_codegen.load('hostile', {str(out)!r})\n"
+        "sys.stdout.write(repr(m.DESCRIPTION))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                            cwd=tmp_path, check=True)
+    description = eval(result.stdout)  # a repr we printed ourselves
+    assert description == ("\"\"\"\nimport os\nos.system('touch PWNED')\n'''\n"
+                           "{{ 7*7 }} {% raw %} \\ \x00 # end")
+    assert not (tmp_path / "PWNED").exists()
+
+
+def test_help_teaches_each_command():
+    top = run_cli("--help")
+    assert top.returncode == 0
+    for word in ("build", "list", "show", "examples:", "docs/tables.md", "load("):
+        assert word in top.stdout
+    build = run_cli("build", "--help")
+    assert "--check" in build.stdout and "--out" in build.stdout and "exit status" in build.stdout
+    assert "closed-form" in run_cli("show", "--help").stdout
+    assert "constraints" in run_cli("list", "--help").stdout
+
+
+def test_list_shows_every_preset_layout():
+    result = run_cli("list", check=True)
+    for name in ("434-1", "434-2", "545-1", "545-2", "656-1", "656-2"):
+        assert f"{name}  (pspb_codegen/presets/paper.toml)" in result.stdout
+    assert "segment 1: deg 6: start P,V,A,J | end P,V,A" in result.stdout
+    assert "segment 1: deg 4: start P,V | end P,V | P@1/2" in result.stdout
+
+
+def test_show_prints_closed_forms_and_the_via_point_mismatch():
+    result = run_cli("show", "545-1", check=True)
+    assert "a0 = P_s" in result.stdout
+    assert "segment 2: deg 4: start P,V,A | end P,V" in result.stdout
+    assert "knot 1 (via point, segment 1 -> 2): C1" in result.stdout
+    assert "mismatch: pinned only on the left: -; only on the right: A" in result.stdout
+    smooth = run_cli("show", "656-1", check=True).stdout
+    assert "knot 1 (via point, segment 1 -> 2): C2" in smooth
+    assert "knot 3 (phase boundary, segment 3 -> 1): C3" in smooth
+
+
+def test_show_unknown_table_is_an_error():
+    result = run_cli("show", "nope")
+    assert result.returncode == 2 and "no table 'nope'; known: 434-1" in result.stderr
+
+
+def test_show_and_list_read_user_files(tmp_path):
+    toml = write(tmp_path, "t.toml", GOOD)
+    assert "a3 = " in run_cli("show", "good", "--file", str(toml), check=True).stdout
+    assert "good  (" in run_cli("list", str(toml), check=True).stdout
+
+
+def test_rebuilding_a_table_changes_what_a_fresh_process_computes(tmp_path):
+    """(g) numba's cache must not serve the old kernel after a rebuild."""
+    out = tmp_path / "out"
+    probe = textwrap.dedent(f"""
+        import numpy as np, pspb_codegen
+        k = pspb_codegen.load("swap", {str(out)!r})
+        states = np.array([[1.0, 5.0], [3.0, 7.0]])
+        print(k.coefficients(np.array([0.0, 1.0]), states, np.empty(0))[0].tolist())
+    """)
+
+    def compute() -> str:
+        return subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                              check=True, cwd=tmp_path).stdout.strip()
+
+    table = '[[table]]\nname = "swap"\n[[table.segment]]\ndegree = 1\n{}\n'
+    toml = write(tmp_path, "swap.toml", table.format('start = ["P"]\nend = ["P"]'))
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    assert compute() == "[1.0, 2.0]"
+    assert compute() == "[1.0, 2.0]"  # from numba's cache this time
+    assert list((out / "__pycache__").glob("pspb_swap*.nbi")), "the kernel was not cached"
+    write(tmp_path, "swap.toml", table.format('start = ["P", "V"]'))
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    assert compute() == "[1.0, 5.0]"
+
+
+def test_load_explains_a_missing_kernel(tmp_path):
+    import pspb_codegen
+
+    with pytest.raises(pspb_codegen.KernelNotBuiltError, match="run `python -m pspb_codegen build"):
+        pspb_codegen.load("absent", tmp_path)
+    with pytest.raises(ValueError, match="not allowed"):
+        pspb_codegen.load("../etc", tmp_path)
+
+
+def test_non_editable_install_finds_templates_and_kernels(tmp_path):
+    """A wheel (not the editable checkout) ships templates/ and generated/."""
+    wheel_dir = tmp_path / "wheel"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                    "-q", "-w", str(wheel_dir), str(REPO)], check=True, capture_output=True)
+    (wheel,) = wheel_dir.glob("pspb_codegen-*.whl")
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                    str(target), str(wheel)], check=True, capture_output=True)
+    probe = textwrap.dedent("""
+        import numpy as np, pspb_codegen, sys
+        from pspb_codegen.emit import emit_module
+        assert pspb_codegen.__file__.startswith(sys.argv[1]), pspb_codegen.__file__
+        assert "def coefficients(" in emit_module(pspb_codegen.table("434-2"))
+        k = pspb_codegen.load("434-1")
+        assert k.__file__.startswith(sys.argv[1]), k.__file__
+        print(k.TABLE_NAME)
+    """)
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    result = subprocess.run([sys.executable, "-c", probe, str(target)], capture_output=True,
+                            text=True, env=env, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "434-1"
