@@ -91,6 +91,41 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("name", metavar="NAME", help="table name, e.g. 656-1")
     show.add_argument("--file", metavar="TABLE.toml", type=Path,
                       help="look the table up in this file instead of the built-in ones")
+
+    report = commands.add_parser(
+        "report", help="score the tables against a real hip trajectory",
+        description="Plan every table on a real hip stride (two phases, stance then swing, "
+        "via points at 20 %% and 80 %% of each), score it against the stride's smooth "
+        "reference model (RMSE, the paper's ADE, MAE, max; accuracy in ±0.01 s windows at "
+        "the via points; jumps at the knots; jerk) and write report.md, metrics.json and "
+        "PNG figures.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+        "  python -m pspb_codegen report                          Winter's stride, paper timing\n"
+        "  python -m pspb_codegen report --reference csu --timing data\n"
+        "  python -m pspb_codegen report --reference my.csv --column hip_deg --toe-off 0.62\n"
+        "  python -m pspb_codegen report --reference pct.csv --cycle-duration 1.1\n\n"
+        "A CSV needs a header, a time column in seconds (time_s or time) or a\n"
+        "percent-of-cycle column (percent_cycle or percent, with --cycle-duration), and\n"
+        "one angle column in degrees covering one stride, heel strike to heel strike.",
+    )
+    report.add_argument("--reference", default="winter", metavar="winter|csu|FILE",
+                        help="the stride to score against (default: winter)")
+    report.add_argument("--timing", choices=("paper", "data"), default="paper",
+                        help="paper: 1.0 s cycle, toe-off at 0.6 s, reference time-scaled "
+                        "(default); data: the stride's own duration and toe-off")
+    report.add_argument("--tables", nargs="+", metavar="NAME",
+                        help="tables to score (default: the six built-in ones)")
+    report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
+                        help="output folder (default: report/)")
+    report.add_argument("--toe-off", type=float, metavar="FRACTION",
+                        help="toe-off as a fraction of the cycle (default: the data's own "
+                        "when known, else 0.6)")
+    report.add_argument("--column", metavar="NAME", help="angle column of a CSV reference")
+    report.add_argument("--cycle-duration", type=float, metavar="SECONDS",
+                        help="stride duration, for a CSV with a percent-of-cycle column")
+    report.add_argument("--harmonics", type=int, default=8, metavar="H",
+                        help="harmonics of the reference's Fourier model (default: 8)")
     return parser
 
 
@@ -102,8 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _build(args)
         if args.command == "list":
             return _list(_tables_from(args.files))
+        if args.command == "report":
+            return _report(args)
         return _show(args)
-    except TableError as exc:
+    except (TableError, ValueError) as exc:
+        # TableError and GaitDataError are ValueErrors that name the file.
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
 
@@ -155,6 +193,28 @@ def _build(args: argparse.Namespace) -> int:
     for name, status in write_files(files, out):
         if not args.quiet:
             print(f"{out / name}: {status}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .report import ReportSettings, analyse, write_report
+    from .toml_tables import tables as builtin_names
+
+    known = builtin_names()
+    unknown = [name for name in args.tables or () if name not in known]
+    if unknown:
+        raise ValueError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(known)}")
+    if args.toe_off is not None and not 0 < args.toe_off < 1:
+        raise ValueError(f"--toe-off must be a fraction in (0, 1), got {args.toe_off}")
+    if args.harmonics < 1:
+        raise ValueError(f"--harmonics must be at least 1, got {args.harmonics}")
+    settings = ReportSettings(reference=args.reference, timing=args.timing,
+                              tables=tuple(args.tables or ()), toe_off=args.toe_off,
+                              harmonics=args.harmonics, column=args.column,
+                              cycle_duration=args.cycle_duration)
+    result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
+    for path in write_report(result, args.out):
+        print(f"{path}: written", file=sys.stderr)
     return EXIT_OK
 
 

@@ -10,8 +10,6 @@ runs and machines.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cache
@@ -31,6 +29,7 @@ from .derive import (
     derive_coefficients,
     derive_evaluator,
 )
+from .files import write_atomically
 from .spec import ConstraintTable
 
 TEMPLATE_PACKAGE = "pspb_codegen.templates"
@@ -197,13 +196,6 @@ def write_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, st
         if path.is_file() and path.read_bytes() == data:
             results.append((name, "unchanged"))
             continue
-        handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=".tmp")
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                stream.write(data)
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        write_atomically(path, data)
         results.append((name, "written"))
     return results

@@ -1,0 +1,102 @@
+"""PNG figures of the report (matplotlib, off-screen).
+
+* ``position.png`` ... ``jerk.png``: each table's trajectory against the
+  reference, via points marked (the paper's Tables XI-XIII);
+* ``via_point_rmse.png``: RMSE in the ±0.01 s windows around each via point
+  for P, V, A (the paper's Figs 7-9).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .metrics import QUANTITIES, UNITS, WINDOW
+
+SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8,
+                         "figure.dpi": 150, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def draw_figures(report: dict, out: Path) -> list[Path]:
+    """Draw every figure into ``out``; return the paths written."""
+    plt = _pyplot()
+    written = [_profile_figure(plt, report, r, out) for r in range(len(QUANTITIES))]
+    written.append(_via_point_figure(plt, report, out))
+    return written
+
+
+def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
+    quantity = QUANTITIES[r]
+    tables = report["tables"]
+    ref = report["reference"]
+    columns = 2
+    rows = math.ceil(len(tables) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(10, 2.4 * rows + 0.6), sharex=True,
+                             squeeze=False)
+    knots = np.array(ref["knots_s"])
+    for ax, (name, result) in zip(axes.flat, tables.items(), strict=False):
+        curves = result["_curves"]
+        ax.plot(curves["reference_t"], curves["reference"][:, r], color="black", lw=1.2,
+                ls="--", label="reference")
+        for i, (t, values) in enumerate(curves["segments"]):
+            ax.plot(t, values[:, r], color="tab:red", lw=1.4,
+                    label=f"{name} trajectory" if i == 0 else None)
+        for k in knots[1:-1]:
+            ax.axvline(k, color="tab:blue", lw=0.8, ls=":", alpha=0.8)
+        ax.plot(knots[1:-1], np.interp(knots[1:-1], curves["reference_t"],
+                                       curves["reference"][:, r]),
+                "o", color="tab:blue", ms=3.5, label="via points / toe-off")
+        ax.set_title(f"{name}: RMSE {result[quantity]['rmse']:.4g} {UNITS[quantity]}")
+        ax.set_ylabel(f"{SYMBOLS[quantity]} ({UNITS[quantity]})")
+        ax.legend(loc="best", frameon=False)
+    for ax in axes.flat[len(tables):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time in the gait cycle (s)")
+    fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref['name']} reference "
+                 f"({ref['timing']} timing)")
+    fig.tight_layout()
+    path = out / f"{quantity}.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _via_point_figure(plt, report: dict, out: Path) -> Path:
+    tables = report["tables"]
+    names = list(tables)
+    first = tables[names[0]]["via_points"]
+    labels = [f"{v['time_s']:.2f} s\n{v['kind']}" for v in first]
+    quantities = ("position", "velocity", "acceleration")
+    fig, axes = plt.subplots(len(quantities), 1, figsize=(10, 8.4), sharex=True)
+    x = np.arange(len(first))
+    width = 0.8 / len(names)
+    for ax, quantity in zip(axes, quantities, strict=True):
+        for n, name in enumerate(names):
+            values = [max(v[quantity], 1e-12) for v in tables[name]["via_points"]]
+            ax.bar(x + (n - (len(names) - 1) / 2) * width, values, width, label=name)
+        ax.set_yscale("log")
+        ax.set_ylabel(f"RMSE of {SYMBOLS[quantity]}\n({UNITS[quantity]})")
+        ax.set_title(f"{quantity}: RMSE within ±{WINDOW:g} s of each via point")
+    axes[0].legend(ncol=len(names), loc="upper center", bbox_to_anchor=(0.5, 1.45),
+                   frameon=False)
+    axes[-1].set_xticks(x, labels)
+    fig.suptitle("Accuracy at the via points (log scale; values below 1e-12 drawn at 1e-12)",
+                 y=0.995)
+    fig.tight_layout()
+    path = out / "via_point_rmse.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path

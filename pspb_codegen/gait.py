@@ -1,0 +1,297 @@
+"""Recorded gait strides, their smooth reference model, and the gait plan.
+
+A :class:`Stride` is one recorded hip angle from heel strike to heel strike.
+:class:`FourierReference` fits it with a least-squares Fourier series plus a
+linear drift term (no stride is exactly periodic) and gives P, V, A, J (and
+higher derivatives) at any time.  :func:`gait_plan` places the knots of the
+two phases, stance then swing, and :func:`plan_inputs` reads the knot states
+and interior values of a table off the reference.
+
+Units: degrees and seconds throughout.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .spec import ConstraintTable
+
+TIME_COLUMNS = ("time_s", "time")
+PERCENT_COLUMNS = ("percent_cycle", "percent")
+DEFAULT_ANGLE_COLUMN = "hip_flexion_deg"
+MIN_SAMPLES = 20
+#: Via points at 20 % and 80 % of each phase (the paper's 0.12 s and 0.48 s of a 0.6 s stance).
+VIA_FRACTIONS = (0.2, 0.8)
+DEFAULT_TOE_OFF = 0.6
+DEFAULT_HARMONICS = 8
+PAPER_CYCLE = 1.0
+PAPER_TOE_OFF = 0.6
+
+
+class GaitDataError(ValueError):
+    """A stride file cannot be used; the message names the file and the problem."""
+
+
+@dataclass(frozen=True, eq=False)
+class Stride:
+    """One recorded stride.
+
+    Attributes
+    ----------
+    name : str
+    time : ndarray
+        Seconds since heel strike, strictly increasing, from 0.
+    angle : ndarray
+        Hip flexion angle in degrees (flexion positive).
+    toe_off : float or None
+        Toe-off as a fraction of the cycle, when the data say.
+    source : str
+    """
+
+    name: str
+    time: np.ndarray
+    angle: np.ndarray
+    toe_off: float | None
+    source: str
+
+    @property
+    def duration(self) -> float:
+        return float(self.time[-1] - self.time[0])
+
+
+def builtin_strides() -> dict[str, str]:
+    """Names and descriptions of the shipped strides."""
+    meta = _builtin_metadata()
+    return {name: entry["description"] for name, entry in meta.items()}
+
+
+def _builtin_metadata() -> dict:
+    folder = resources.files("pspb_codegen.reference")
+    return tomllib.loads(folder.joinpath("strides.toml").read_text("utf-8"))
+
+
+def builtin_stride(name: str) -> Stride:
+    """A shipped stride: ``"winter"`` (default reference) or ``"csu"``."""
+    meta = _builtin_metadata()
+    if name not in meta:
+        raise GaitDataError(f"no built-in stride {name!r}; known: {', '.join(meta)}")
+    entry = meta[name]
+    folder = resources.files("pspb_codegen.reference")
+    text = folder.joinpath(entry["file"]).read_text("utf-8")
+    stride = parse_stride_csv(text, f"pspb_codegen/reference/{entry['file']}", name=name)
+    return Stride(stride.name, stride.time, stride.angle, entry["toe_off"], stride.source)
+
+
+def read_stride_csv(path: str | Path, *, column: str | None = None,
+                    cycle_duration: float | None = None) -> Stride:
+    """Read a user's stride from CSV.
+
+    The file needs a header row, a time column in seconds (``time_s`` or
+    ``time``) or a percent-of-cycle column (``percent_cycle`` or
+    ``percent``, then ``cycle_duration`` is required), and one angle column:
+    ``column``, else the only other column, else ``hip_flexion_deg``.  It
+    must cover exactly one stride, heel strike to heel strike.
+
+    Raises
+    ------
+    GaitDataError
+        For an unreadable file, a missing or ambiguous column, non-numeric
+        or non-finite values, non-increasing time, or fewer than 20 samples.
+    """
+    source = Path(path).as_posix()
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GaitDataError(f"{source}: cannot read the file ({exc})") from None
+    return parse_stride_csv(text, source, column=column, cycle_duration=cycle_duration,
+                            name=Path(path).stem)
+
+
+def parse_stride_csv(text: str, source: str, *, column: str | None = None,
+                     cycle_duration: float | None = None, name: str = "stride") -> Stride:
+    """Parse the text of a stride CSV (see :func:`read_stride_csv`)."""
+    rows = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
+    if not rows:
+        raise GaitDataError(f"{source}: the file is empty")
+    header = [h.strip() for h in rows[0]]
+    body = rows[1:]
+
+    def fail(problem: str) -> GaitDataError:
+        return GaitDataError(f"{source}: {problem}")
+
+    time_name = next((c for c in TIME_COLUMNS if c in header), None)
+    percent_name = next((c for c in PERCENT_COLUMNS if c in header), None)
+    if time_name is None and percent_name is None:
+        raise fail(f"no time column: expected one of {', '.join(TIME_COLUMNS + PERCENT_COLUMNS)} "
+                   f"(columns: {', '.join(header)})")
+    if time_name is None and cycle_duration is None:
+        raise fail(f"the file gives time as {percent_name!r} (percent of the cycle): "
+                   "give the stride's duration with --cycle-duration SECONDS")
+    if cycle_duration is not None and not (math.isfinite(cycle_duration) and cycle_duration > 0):
+        raise fail(f"cycle duration must be a positive number of seconds, got {cycle_duration}")
+    others = [h for h in header if h not in TIME_COLUMNS + PERCENT_COLUMNS]
+    if column is not None:
+        if column not in header:
+            raise fail(f"no column {column!r} (columns: {', '.join(header)})")
+        angle_name = column
+    elif len(others) == 1:
+        angle_name = others[0]
+    elif DEFAULT_ANGLE_COLUMN in others:
+        angle_name = DEFAULT_ANGLE_COLUMN
+    elif not others:
+        raise fail("no angle column besides the time column")
+    else:
+        raise fail(f"several angle columns ({', '.join(others)}): choose one with --column NAME")
+
+    def numbers(col: str) -> np.ndarray:
+        index = header.index(col)
+        values = []
+        for line, row in enumerate(body, 2):
+            try:
+                values.append(float(row[index]))
+            except (ValueError, IndexError):
+                cell = row[index] if index < len(row) else ""
+                raise fail(f"line {line}: column {col!r}: {cell!r} is not a number") from None
+        array = np.array(values, dtype=float)
+        bad = np.flatnonzero(~np.isfinite(array))
+        if bad.size:
+            raise fail(f"line {bad[0] + 2}: column {col!r} is not finite ({array[bad[0]]}); "
+                       f"{bad.size} such value(s)")
+        return array
+
+    if len(body) < MIN_SAMPLES:
+        raise fail(f"only {len(body)} samples; at least {MIN_SAMPLES} are needed for a stride")
+    if time_name is not None and cycle_duration is None:
+        time = numbers(time_name)
+    else:
+        percent = numbers(percent_name)
+        time = (percent - percent[0]) / (percent[-1] - percent[0]) * cycle_duration \
+            if percent[-1] != percent[0] else percent
+    angle = numbers(angle_name)
+    steps = np.diff(time)
+    if (steps <= 0).any():
+        line = int(np.flatnonzero(steps <= 0)[0]) + 3
+        raise fail(f"line {line}: time is not strictly increasing")
+    return Stride(name, time - time[0], angle, None, source)
+
+
+@dataclass(frozen=True, eq=False)
+class FourierReference:
+    """Least-squares Fourier series plus a linear drift, over one cycle.
+
+    ``angle(t) = a0 + d (t/T - 1/2) + sum_h [a_h cos(2 pi h t/T) + b_h sin(2 pi h t/T)]``
+
+    The drift ``d`` absorbs the difference between the end and the start of
+    the stride (no stride is exactly periodic), so V, A and J are periodic and
+    the fit is not forced to wiggle to close the loop.
+
+    Attributes
+    ----------
+    duration : float
+        Cycle duration ``T`` in seconds.
+    mean, drift : float
+    cosines, sines : ndarray
+        ``a_h``, ``b_h`` for ``h = 1 .. harmonics``.
+    residual_rms, residual_max : float
+        Fit residual against the samples, in degrees.
+    """
+
+    duration: float
+    mean: float
+    drift: float
+    cosines: np.ndarray
+    sines: np.ndarray
+    residual_rms: float
+    residual_max: float
+    stride: Stride
+
+    @property
+    def harmonics(self) -> int:
+        return len(self.cosines)
+
+    @classmethod
+    def fit(cls, stride: Stride, harmonics: int = DEFAULT_HARMONICS) -> FourierReference:
+        """Fit a stride by linear least squares."""
+        if harmonics < 1:
+            raise ValueError("harmonics must be at least 1")
+        if 2 * harmonics + 2 > len(stride.time):
+            raise GaitDataError(f"{stride.source}: {harmonics} harmonics need at least "
+                                f"{2 * harmonics + 2} samples, the stride has {len(stride.time)}")
+        x = stride.time / stride.duration
+        columns = [np.ones_like(x), x - 0.5]
+        for h in range(1, harmonics + 1):
+            columns += [np.cos(2 * np.pi * h * x), np.sin(2 * np.pi * h * x)]
+        design = np.stack(columns, axis=1)
+        coef, *_ = np.linalg.lstsq(design, stride.angle, rcond=None)
+        residual = stride.angle - design @ coef
+        return cls(stride.duration, float(coef[0]), float(coef[1]), coef[2::2].copy(),
+                   coef[3::2].copy(), float(np.sqrt(np.mean(residual**2))),
+                   float(np.abs(residual).max()), stride)
+
+    def scaled(self, duration: float) -> FourierReference:
+        """The same motion time-scaled to another cycle duration."""
+        return FourierReference(duration, self.mean, self.drift, self.cosines, self.sines,
+                                self.residual_rms, self.residual_max, self.stride)
+
+    def derivative(self, t, order: int = 0) -> np.ndarray:
+        """``d^order angle / dt^order`` at times ``t`` (degrees, seconds)."""
+        t = np.asarray(t, dtype=float)
+        x = t / self.duration
+        h = np.arange(1, self.harmonics + 1)
+        w = 2 * np.pi * h / self.duration  # rad/s
+        phase = np.multiply.outer(x, 2 * np.pi * h) + order * np.pi / 2
+        periodic = (np.cos(phase) * self.cosines * w**order).sum(-1) \
+            + (np.sin(phase) * self.sines * w**order).sum(-1)
+        if order == 0:
+            return self.mean + self.drift * (x - 0.5) + periodic
+        if order == 1:
+            return self.drift / self.duration + periodic
+        return periodic
+
+    def pvaj(self, t) -> np.ndarray:
+        """``(len(t), 4)``: P, V, A, J at times ``t``."""
+        return np.stack([self.derivative(t, r) for r in range(4)], axis=-1)
+
+
+def gait_plan(duration: float, toe_off: float) -> np.ndarray:
+    """Knots of a two-phase cycle: stance ``[0, toe_off·T]``, then swing.
+
+    Via points sit at 20 % and 80 % of each phase.
+    """
+    if not 0 < toe_off < 1:
+        raise ValueError(f"toe-off must be a fraction of the cycle in (0, 1), got {toe_off}")
+    split = toe_off * duration
+    a, b = VIA_FRACTIONS
+    swing = duration - split
+    return np.array([0.0, a * split, b * split, split, split + a * swing, split + b * swing,
+                     duration])
+
+
+def plan_inputs(table: ConstraintTable, reference: FourierReference,
+                knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Knot states and interior values of ``table`` read off the reference.
+
+    ``states[i, r]`` is derivative ``r`` of the reference at knot ``i``;
+    interior values are the reference's derivative at each interior point,
+    in (phase, segment, constraint) order.
+    """
+    n_segments = len(table.segments)
+    if (len(knots) - 1) % n_segments:
+        raise ValueError(f"{len(knots)} knots do not tile table {table.name} "
+                         f"({n_segments} segments per phase)")
+    columns = max(table.state_columns, 4)
+    states = np.stack([reference.derivative(knots, r) for r in range(columns)], axis=1)
+    interior = []
+    for i in range(len(knots) - 1):
+        segment = table.segments[i % n_segments]
+        for c in segment.interior:
+            at = knots[i] + float(c.at) * (knots[i + 1] - knots[i])
+            interior.append(float(reference.derivative(at, c.order)))
+    return states, np.array(interior, dtype=float)
