@@ -134,6 +134,9 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
     if time_name is None and cycle_duration is None:
         raise fail(f"the file gives time as {percent_name!r} (percent of the cycle): "
                    "give the stride's duration with --cycle-duration SECONDS")
+    if time_name is not None and cycle_duration is not None:
+        raise fail(f"the file has a time column ({time_name!r}); --cycle-duration is only "
+                   "for files that give time as percent of the cycle")
     if cycle_duration is not None and not (math.isfinite(cycle_duration) and cycle_duration > 0):
         raise fail(f"cycle duration must be a positive number of seconds, got {cycle_duration}")
     others = [h for h in header if h not in TIME_COLUMNS + PERCENT_COLUMNS]
@@ -168,7 +171,7 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
 
     if len(body) < MIN_SAMPLES:
         raise fail(f"only {len(body)} samples; at least {MIN_SAMPLES} are needed for a stride")
-    if time_name is not None and cycle_duration is None:
+    if time_name is not None:
         time = numbers(time_name)
     else:
         percent = numbers(percent_name)

@@ -1,0 +1,232 @@
+"""Gait references, the metrics module and the reproduction report."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import SHARED, run_cli
+
+from pspb_codegen import metrics
+from pspb_codegen.gait import (
+    FourierReference,
+    GaitDataError,
+    Stride,
+    builtin_stride,
+    gait_plan,
+    parse_stride_csv,
+    read_stride_csv,
+)
+from pspb_codegen.report import PAPER_RESULTS, ReportSettings, analyse, write_report
+
+OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
+
+
+# ---- metrics, against hand-computed values ---------------------------------
+
+def test_error_metrics_by_hand():
+    e = np.array([3.0, -4.0, 0.0, 1.0])
+    assert metrics.rmse(e) == pytest.approx(math.sqrt(26 / 4))
+    assert metrics.ade(e) == pytest.approx(math.sqrt(26) / 4)
+    assert metrics.mae(e) == pytest.approx(2.0)
+    assert metrics.max_error(e) == 4.0
+
+
+def test_ade_is_rmse_over_sqrt_n_as_in_the_papers_tables():
+    e = np.random.default_rng(0).normal(size=101)
+    assert metrics.rmse(e) / metrics.ade(e) == pytest.approx(math.sqrt(101))
+    for quantities in PAPER_RESULTS.values():
+        for rmse, ade in quantities.values():
+            assert rmse / ade == pytest.approx(math.sqrt(101), rel=0.01)
+
+
+def test_error_summary_per_column():
+    actual = np.zeros((2, 4))
+    reference = np.array([[1.0, 0, 0, 0], [1.0, 2.0, 0, 0]])
+    summary = metrics.error_summary(actual, reference)
+    assert summary["position"] == {"rmse": 1.0, "ade": pytest.approx(math.sqrt(2) / 2),
+                                   "mae": 1.0, "max": 1.0}
+    assert summary["velocity"]["max"] == 2.0 and summary["jerk"]["rmse"] == 0.0
+
+
+def test_knot_jumps_are_right_minus_left_limits():
+    knots = np.array([0.0, 2.0, 3.0])
+    # segment 0: p = t**2 (at t=2: P 4, V 4, A 2, J 0); segment 1: 5 + 4 tau + 3 tau**2 + tau**3
+    coeffs = np.array([[0.0, 0.0, 1.0, 0.0], [5.0, 4.0, 3.0, 1.0]])
+    np.testing.assert_allclose(metrics.knot_jumps(coeffs, knots), [[1.0, 0.0, 4.0, 6.0]])
+
+
+def test_integrated_squared_and_peak_jerk():
+    knots = np.array([0.0, 2.0, 3.0])
+    coeffs = np.array([[0.0, 0.0, 0.0, 1.0, 0.0],    # J = 6 on [0, 2]: integral 72
+                       [0.0, 0.0, 0.0, 0.0, 1.0]])   # J = 24 tau on [0, 1]: integral 192
+    assert metrics.integrated_squared_jerk(coeffs, knots) == pytest.approx(72 + 192)
+    assert metrics.peak_jerk(coeffs, knots) == pytest.approx(24.0)
+    # J = 6 - 12 tau + ... with an interior extreme: J(tau) = 60 tau**2 - 60 tau on [0, 1]
+    inner = np.array([[0.0, 0.0, 0.0, 0.0, -2.5, 1.0]])
+    assert metrics.peak_jerk(inner, np.array([0.0, 1.0])) == pytest.approx(15.0)
+
+
+def test_windows_span_the_via_point():
+    w = metrics.window_times(0.12)
+    assert w[0] == pytest.approx(0.11) and w[-1] == pytest.approx(0.13) and len(w) == 21
+
+
+# ---- the reference model ------------------------------------------------------
+
+def test_fourier_reference_recovers_a_known_signal():
+    duration = 1.2
+    t = np.linspace(0, duration, 101)
+    x = t / duration
+    angle = 5 + 0.7 * (x - 0.5) + 10 * np.cos(2 * np.pi * x) - 3 * np.sin(6 * np.pi * x)
+    ref = FourierReference.fit(Stride("synthetic", t, angle, None, "test"), harmonics=4)
+    assert ref.residual_max < 1e-10
+    assert ref.drift == pytest.approx(0.7)
+    w1, w3 = 2 * np.pi / duration, 6 * np.pi / duration
+    tt = np.array([0.1, 0.55])
+    np.testing.assert_allclose(ref.derivative(tt, 1),
+                               0.7 / duration - 10 * w1 * np.sin(w1 * tt)
+                               - 3 * w3 * np.cos(w3 * tt), rtol=1e-9)
+    np.testing.assert_allclose(ref.derivative(tt, 3),
+                               10 * w1**3 * np.sin(w1 * tt) + 3 * w3**3 * np.cos(w3 * tt),
+                               rtol=1e-9)
+    scaled = ref.scaled(1.0)
+    np.testing.assert_allclose(scaled.derivative(tt / duration, 2),
+                               ref.derivative(tt, 2) * duration**2, rtol=1e-9)
+
+
+def test_shipped_strides_and_their_fit():
+    winter = builtin_stride("winter")
+    assert winter.duration == pytest.approx(0.98712) and winter.toe_off == 0.609
+    csu = builtin_stride("csu")
+    assert csu.toe_off == 0.653 and len(csu.time) == 101
+    ref = FourierReference.fit(winter)
+    assert ref.residual_rms < 0.05  # degrees, 8 harmonics
+
+
+def test_gait_plan_puts_via_points_at_20_and_80_percent_of_each_phase():
+    np.testing.assert_allclose(gait_plan(1.0, 0.6), [0, 0.12, 0.48, 0.6, 0.68, 0.92, 1.0])
+
+
+# ---- the CSV loader -----------------------------------------------------------
+
+def csv_text(rows=30, header="time_s,hip_flexion_deg", make=lambda i: f"{i * 0.01},{i}"):
+    return header + "\n" + "\n".join(make(i) for i in range(rows)) + "\n"
+
+
+@pytest.mark.parametrize(("text", "kwargs", "message"), [
+    (csv_text(header="t,angle"), {}, "no time column"),
+    (csv_text(header="time_s,a,b", make=lambda i: f"{i},{i},{i}"), {},
+     r"several angle columns \(a, b\): choose one with --column"),
+    (csv_text(), {"column": "knee"}, "no column 'knee'"),
+    (csv_text(make=lambda i: f"{i * 0.01},{'nan' if i == 7 else i}"), {},
+     "line 9: column 'hip_flexion_deg' is not finite"),
+    (csv_text(make=lambda i: f"{0.5 if i == 5 else i * 0.01},{i}"), {},
+     "time is not strictly increasing"),
+    (csv_text(rows=10), {}, "only 10 samples; at least 20"),
+    (csv_text(make=lambda i: f"{i * 0.01},x{i}"), {}, "'x0' is not a number"),
+    (csv_text(header="percent_cycle,hip_flexion_deg"), {}, "--cycle-duration"),
+    (csv_text(header="time_s"), {}, "no angle column"),
+    (csv_text(), {"cycle_duration": 1.0}, "--cycle-duration is only for files"),
+])
+def test_bad_csv_gives_its_error(text, kwargs, message):
+    with pytest.raises(GaitDataError, match=message) as info:
+        parse_stride_csv(text, "subject.csv", **kwargs)
+    assert str(info.value).startswith("subject.csv: ")
+
+
+def test_percent_column_with_cycle_duration():
+    stride = parse_stride_csv(csv_text(header="percent_cycle,hip_flexion_deg",
+                                       make=lambda i: f"{i},{i}"), "p.csv", cycle_duration=1.45)
+    assert stride.duration == pytest.approx(1.45)
+
+
+def test_unreadable_file(tmp_path):
+    with pytest.raises(GaitDataError, match="cannot read the file"):
+        read_stride_csv(tmp_path / "missing.csv")
+
+
+def test_bad_csv_through_the_cli_exits_2(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(csv_text(rows=5))
+    result = run_cli("report", "--reference", str(bad), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and "only 5 samples" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
+    unknown = run_cli("report", "--tables", "nope", "--out", str(tmp_path / "out"))
+    assert unknown.returncode == 2 and "unknown table(s) nope" in unknown.stderr
+
+
+# ---- the report ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def winter_report(kernels):
+    return analyse(ReportSettings(reference="winter", timing="paper"))
+
+
+def test_report_metrics_json_structure(winter_report, tmp_path):
+    written = write_report(winter_report, tmp_path)
+    names = {p.name for p in written}
+    assert {"report.md", "metrics.json", "position.png", "velocity.png", "acceleration.png",
+            "jerk.png", "via_point_rmse.png"} <= names
+    for png in tmp_path.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["reference"]["name"] == "winter"
+    assert set(data["tables"]) == set(PAPER_RESULTS)
+    for result in data["tables"].values():
+        for q in metrics.QUANTITIES:
+            assert set(result[q]) == {"rmse", "ade", "mae", "max"}
+            assert len(result["knot_jumps"][q]) == 5
+        assert len(result["via_points"]) == 5
+    text = (tmp_path / "report.md").read_text()
+    assert "10.909" in text and "What differs from the paper" in text
+
+
+def test_continuity_findings(winter_report):
+    tables = winter_report["tables"]
+    via = [0, 1, 3, 4]  # interior knots that are via points (2 is toe-off)
+    acceleration_scale = max(abs(r["acceleration"]["max"]) for r in tables.values())
+    for name in ("656-1", "656-2"):
+        jumps = np.abs(np.array(tables[name]["knot_jumps"]["acceleration"])[via])
+        assert (jumps < 1e-9 * acceleration_scale).all(), (name, jumps)
+    for name in ("434-1", "434-2", "545-1", "545-2"):
+        jumps = np.abs(np.array(tables[name]["knot_jumps"]["acceleration"])[via])
+        assert jumps.max() > 100, (name, jumps)  # deg/s²
+    # Position and velocity are pinned on both sides everywhere: no jumps.
+    for result in tables.values():
+        assert np.abs(result["knot_jumps"]["position"]).max() < 1e-9
+        assert np.abs(result["knot_jumps"]["velocity"]).max() < 1e-9
+
+
+def test_via_point_accuracy_is_consistent_with_the_samples(winter_report):
+    # At a knot the trajectory interpolates the reference, so errors in a window
+    # around it are far below the errors over the whole cycle.
+    for result in winter_report["tables"].values():
+        assert max(v["position"] for v in result["via_points"]) < result["position"]["max"]
+
+
+@pytest.mark.parametrize("settings", [
+    ReportSettings(reference="csu", timing="data"),
+    ReportSettings(reference="winter", timing="data", tables=("656-1",)),
+])
+def test_report_runs_on_both_shipped_strides(settings, kernels):
+    report = analyse(settings)
+    ref = report["reference"]
+    assert ref["cycle_duration_s"] == pytest.approx(ref["stride_duration_s"])
+    assert ref["toe_off_fraction"] == ref["data_toe_off_fraction"]
+    for result in report["tables"].values():
+        assert 0 < result["position"]["rmse"] < 5
+
+
+@pytest.mark.skipif(not OPENSIM.exists(), reason="shared/gait is not beside the repository")
+def test_report_on_the_opensim_stride_through_the_cli(tmp_path):
+    out = tmp_path / "opensim"
+    result = run_cli("report", "--reference", str(OPENSIM), "--timing", "data", "--toe-off",
+                     "0.641", "--tables", "434-1", "656-1", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["reference"]["stride_duration_s"] == pytest.approx(1.234, abs=1e-3)
+    assert data["reference"]["toe_off_fraction"] == 0.641
+    assert set(data["tables"]) == {"434-1", "656-1"}
