@@ -52,7 +52,7 @@ def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
                 ls="--", label="reference")
         for i, (t, values) in enumerate(curves["segments"]):
             ax.plot(t, values[:, r], color="tab:red", lw=1.4,
-                    label=f"{name} trajectory" if i == 0 else None)
+                    label="PSPB trajectory (each segment to its own ends)" if i == 0 else None)
         for k in knots[1:-1]:
             ax.axvline(k, color="tab:blue", lw=0.8, ls=":", alpha=0.8)
         ax.plot(knots[1:-1], np.interp(knots[1:-1], curves["reference_t"],
@@ -60,14 +60,18 @@ def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
                 "o", color="tab:blue", ms=3.5, label="via points / toe-off")
         ax.set_title(f"{name}: RMSE {result[quantity]['rmse']:.4g} {UNITS[quantity]}")
         ax.set_ylabel(f"{SYMBOLS[quantity]} ({UNITS[quantity]})")
-        ax.legend(loc="best", frameon=False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False,
+               bbox_to_anchor=(0.5, 0.965))
     for ax in axes.flat[len(tables):]:
         ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("time in the gait cycle (s)")
+    for index, ax in enumerate(axes.flat[:len(tables)]):
+        if index + columns >= len(tables):  # lowest visible panel of its column
+            ax.tick_params(labelbottom=True)
+            ax.set_xlabel("time in the gait cycle (s)")
     fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref['name']} reference "
                  f"({ref['timing']} timing)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out / f"{quantity}.png"
     fig.savefig(path)
     plt.close(fig)
@@ -90,7 +94,7 @@ def _via_point_figure(plt, report: dict, out: Path) -> Path:
         ax.set_yscale("log")
         ax.set_ylabel(f"RMSE of {SYMBOLS[quantity]}\n({UNITS[quantity]})")
         ax.set_title(f"{quantity}: RMSE within ±{WINDOW:g} s of each via point")
-    axes[0].legend(ncol=len(names), loc="upper center", bbox_to_anchor=(0.5, 1.45),
+    axes[0].legend(ncol=len(names), loc="lower center", bbox_to_anchor=(0.5, 1.12),
                    frameon=False)
     axes[-1].set_xticks(x, labels)
     fig.suptitle("Accuracy at the via points (log scale; values below 1e-12 drawn at 1e-12)",
