@@ -126,6 +126,43 @@ def _parser() -> argparse.ArgumentParser:
                         help="stride duration, for a CSV with a percent-of-cycle column")
     report.add_argument("--harmonics", type=int, default=8, metavar="H",
                         help="harmonics of the reference's Fourier model (default: 8)")
+
+    simulate = commands.add_parser(
+        "simulate", help="drive the hip model along a table's trajectory",
+        description="Plan a table on a hip stride (as `report` does), then drive the hip "
+        "model of docs/dynamics.md (trunk fixed, thigh a physical pendulum, the paper's "
+        "Table VII) along it with a fixed-step RK4, and write simulation.json and "
+        "simulation.png: desired and actual angle, joint torque, tracking error.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="modes:\n"
+        "  computed-torque  feedforward through the believed model + PD feedback;\n"
+        "                   --kp [1/s²], --kd [1/s] (default 400, 40: critically damped)\n"
+        "  pd               pure PD; --kp [N·m/rad], --kd [N·m·s/rad] (default I·400, I·40)\n"
+        "  motion           prescribed motion, torque by inverse dynamics (the paper's\n"
+        "                   motion mode)\n\n"
+        "examples:\n"
+        "  python -m pspb_codegen simulate --table 656-1\n"
+        "  python -m pspb_codegen simulate --table 545-1 --mode pd --initial-error 2\n"
+        "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5",
+    )
+    simulate.add_argument("--table", required=True, metavar="NAME", help="built-in table")
+    simulate.add_argument("--reference", default="winter", metavar="winter|csu|FILE")
+    simulate.add_argument("--timing", choices=("paper", "data"), default="paper")
+    simulate.add_argument("--mode", choices=("computed-torque", "pd", "motion"),
+                          default="computed-torque")
+    simulate.add_argument("--dt", type=float, default=1e-4, metavar="SECONDS",
+                          help="largest RK4 step (default 1e-4; each segment gets equal steps)")
+    simulate.add_argument("--kp", type=float, help="proportional gain (units: see modes)")
+    simulate.add_argument("--kd", type=float, help="derivative gain (units: see modes)")
+    simulate.add_argument("--damping", type=float, default=0.0, metavar="N·m·s/rad",
+                          help="viscous joint damping of the model (default 0)")
+    simulate.add_argument("--mismatch", type=float, default=0.0, metavar="FRACTION",
+                          help="the controller believes a thigh mass (1 + FRACTION) times "
+                          "the true one (default 0)")
+    simulate.add_argument("--initial-error", type=float, default=0.0, metavar="DEG",
+                          help="initial angle error in degrees (default 0)")
+    simulate.add_argument("--out", type=Path, default=Path("simulation"), metavar="DIR",
+                          help="output folder (default: simulation/)")
     return parser
 
 
@@ -139,6 +176,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _list(_tables_from(args.files))
         if args.command == "report":
             return _report(args)
+        if args.command == "simulate":
+            return _simulate(args)
         return _show(args)
     except (TableError, ValueError) as exc:
         # TableError and GaitDataError are ValueErrors that name the file.
@@ -215,6 +254,46 @@ def _report(args: argparse.Namespace) -> int:
     result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
     for path in write_report(result, args.out):
         print(f"{path}: written", file=sys.stderr)
+    return EXIT_OK
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from .dynamics import Controller, HipModel, simulate
+    from .figures import draw_simulation
+    from .files import write_atomically
+    from .report import ReportSettings, plan_trajectory, simulation_record
+    from .toml_tables import tables as builtin_names
+
+    if args.table not in builtin_names():
+        raise ValueError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
+    for name in ("kp", "kd", "damping"):
+        value = getattr(args, name)
+        if value is not None and value < 0:
+            raise ValueError(f"--{name} must not be negative, got {value}")
+    if not args.mismatch > -1:
+        raise ValueError(f"--mismatch must be above -1, got {args.mismatch}")
+    settings = ReportSettings(reference=args.reference, timing=args.timing,
+                              tables=(args.table,))
+    plan = plan_trajectory(settings, args.table)
+    model = HipModel(damping=args.damping)
+    controller = Controller(mode=args.mode, kp=args.kp, kd=args.kd,
+                            believed=model.scaled(1.0 + args.mismatch))
+    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+                   controller=controller, dt=args.dt, initial_error_deg=(args.initial_error, 0))
+    result = simulation_record(sim, plan, args.table)
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_atomically(args.out / "simulation.json",
+                     (json.dumps(result, indent=2) + "\n").encode("utf-8"))
+    figure = draw_simulation(sim, args.table, args.out / "simulation.png")
+    for path in (args.out / "simulation.json", figure):
+        print(f"{path}: written", file=sys.stderr)
+    summary = result["summary"]
+    print(f"{args.table} ({args.mode}): tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
+          f"peak torque {summary['peak_torque_Nm']:.1f} N·m, RMS {summary['rms_torque_Nm']:.1f} "
+          f"N·m, peak rate {summary['peak_torque_rate_Nm_per_s']:.0f} N·m/s, positive work "
+          f"{summary['positive_work_J']:.2f} J")
     return EXIT_OK
 
 

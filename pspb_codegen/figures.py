@@ -104,3 +104,29 @@ def _via_point_figure(plt, report: dict, out: Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def draw_simulation(sim, table: str, path: Path) -> Path:
+    """Desired vs actual angle, joint torque and tracking error of one simulation."""
+    plt = _pyplot()
+    degrees = 180.0 / math.pi
+    mode = sim.parameters["controller"]["mode"]
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+    axes[0].plot(sim.t, sim.desired[:, 0] * degrees, color="black", ls="--", lw=1.2,
+                 label="desired (PSPB trajectory)")
+    axes[0].plot(sim.t, sim.angle * degrees, color="tab:red", lw=1.2, label="simulated")
+    axes[0].set_ylabel("hip angle (deg)")
+    axes[0].legend(frameon=False)
+    axes[1].plot(sim.t, sim.torque, color="tab:blue", lw=1.2)
+    axes[1].set_ylabel("joint torque (N·m)")
+    axes[2].plot(sim.t, sim.tracking_error * degrees, color="tab:purple", lw=1.2)
+    axes[2].set_ylabel("tracking error (deg)")
+    axes[2].set_xlabel("time in the gait cycle (s)")
+    summary = sim.summary()
+    fig.suptitle(f"{table}, {mode}: tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
+                 f"peak torque {summary['peak_torque_Nm']:.1f} N·m, "
+                 f"positive work {summary['positive_work_J']:.2f} J")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

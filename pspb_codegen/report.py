@@ -32,7 +32,7 @@ from .gait import (
     read_stride_csv,
 )
 from .runtime import load
-from .spec import ConstraintTable, knot_continuity, order_name
+from .spec import knot_continuity, order_name
 from .toml_tables import table as builtin_table
 
 #: The paper's Tables VIII-X: (RMSE, ADE) of position, velocity, acceleration, jerk.
@@ -81,9 +81,26 @@ def load_stride(settings: ReportSettings) -> Stride:
                            cycle_duration=settings.cycle_duration)
 
 
-def analyse(settings: ReportSettings,
-            progress: Callable[[str], None] | None = None) -> dict:
-    """Compute the whole report as a JSON-ready dict (units: degrees, seconds)."""
+def plan_trajectory(settings: ReportSettings, name: str,
+                    reference: tuple[FourierReference, dict] | None = None) -> dict:
+    """Plan one table on the settings' stride: knots, states, coefficients.
+
+    Returns a dict with ``table``, ``kernel``, ``knots``, ``states``,
+    ``interior``, ``coeffs``, ``reference`` (the model on the planned timing)
+    and ``reference_info`` (what ``metrics.json`` says about it).
+    """
+    model, info = reference or reference_model(settings)
+    table = builtin_table(name)
+    kernel = load(name)
+    knots = np.array(info["knots_s"])
+    states, interior = plan_inputs(table, model, knots)
+    return {"table": table, "kernel": kernel, "knots": knots, "states": states,
+            "interior": interior, "coeffs": kernel.coefficients(knots, states, interior),
+            "reference": model, "reference_info": info}
+
+
+def reference_model(settings: ReportSettings) -> tuple[FourierReference, dict]:
+    """The fitted reference on the planned timing, and its description."""
     if settings.timing not in ("paper", "data"):
         raise ValueError(f"timing must be 'paper' or 'data', got {settings.timing!r}")
     stride = load_stride(settings)
@@ -91,49 +108,50 @@ def analyse(settings: ReportSettings,
     if settings.timing == "paper":
         cycle = PAPER_CYCLE
         toe_off = settings.toe_off if settings.toe_off is not None else PAPER_TOE_OFF
-        reference = fitted.scaled(cycle)
+        model = fitted.scaled(cycle)
     else:
         cycle = stride.duration
         toe_off = settings.toe_off if settings.toe_off is not None else (
             stride.toe_off if stride.toe_off is not None else DEFAULT_TOE_OFF)
-        reference = fitted
-    knots = gait_plan(cycle, toe_off)
-    grid = np.linspace(0.0, cycle, GRID_SAMPLES)
-    names = settings.tables or tuple(PAPER_RESULTS)
+        model = fitted
+    info = {
+        "name": stride.name,
+        "source": stride.source,
+        "stride_duration_s": stride.duration,
+        "data_toe_off_fraction": stride.toe_off,
+        "timing": settings.timing,
+        "cycle_duration_s": cycle,
+        "toe_off_fraction": toe_off,
+        "knots_s": gait_plan(cycle, toe_off).tolist(),
+        "samples": GRID_SAMPLES,
+        "model": "least-squares Fourier series plus linear drift",
+        "harmonics": model.harmonics,
+        "drift_deg": model.drift,
+        "fit_residual_rms_deg": model.residual_rms,
+        "fit_residual_max_deg": model.residual_max,
+        "end_minus_start_deg": float(stride.angle[-1] - stride.angle[0]),
+    }
+    return model, info
+
+
+def analyse(settings: ReportSettings,
+            progress: Callable[[str], None] | None = None) -> dict:
+    """Compute the whole report as a JSON-ready dict (units: degrees, seconds)."""
+    reference = reference_model(settings)
+    info = reference[1]
+    grid = np.linspace(0.0, info["cycle_duration_s"], GRID_SAMPLES)
     tables = {}
-    for name in names:
+    for name in settings.tables or tuple(PAPER_RESULTS):
         if progress:
             progress(name)
-        tables[name] = analyse_table(builtin_table(name), reference, knots, grid)
-    return {
-        "generator": f"pspb_codegen {__version__}",
-        "reference": {
-            "name": stride.name,
-            "source": stride.source,
-            "stride_duration_s": stride.duration,
-            "data_toe_off_fraction": stride.toe_off,
-            "timing": settings.timing,
-            "cycle_duration_s": cycle,
-            "toe_off_fraction": toe_off,
-            "knots_s": knots.tolist(),
-            "samples": GRID_SAMPLES,
-            "model": "least-squares Fourier series plus linear drift",
-            "harmonics": reference.harmonics,
-            "drift_deg": reference.drift,
-            "fit_residual_rms_deg": reference.residual_rms,
-            "fit_residual_max_deg": reference.residual_max,
-            "end_minus_start_deg": float(stride.angle[-1] - stride.angle[0]),
-        },
-        "tables": tables,
-    }
+        tables[name] = analyse_table(plan_trajectory(settings, name, reference), grid)
+    return {"generator": f"pspb_codegen {__version__}", "reference": info, "tables": tables}
 
 
-def analyse_table(table: ConstraintTable, reference: FourierReference, knots: np.ndarray,
-                  grid: np.ndarray) -> dict:
-    """Metrics of one table planned on ``knots`` from ``reference``."""
-    kernel = load(table.name)
-    states, interior = plan_inputs(table, reference, knots)
-    coeffs = kernel.coefficients(knots, states, interior)
+def analyse_table(plan: dict, grid: np.ndarray) -> dict:
+    """Metrics of one planned table (see :func:`plan_trajectory`)."""
+    table, kernel, knots = plan["table"], plan["kernel"], plan["knots"]
+    coeffs, reference = plan["coeffs"], plan["reference"]
     samples = kernel.evaluate(coeffs, knots, grid)
     result: dict = metrics.error_summary(samples, reference.pvaj(grid))
     via = []
@@ -378,3 +396,24 @@ def write_report(report: dict, out: Path) -> list[Path]:
         write_atomically(out / name, text.encode("utf-8"))
         written.append(out / name)
     return written
+
+
+def simulation_record(sim, plan: dict, table: str) -> dict:
+    """The content of ``simulation.json``."""
+    degrees = 180.0 / math.pi
+    reference = plan["reference"]
+    simulated = np.stack([sim.grid_angle, sim.grid_velocity, sim.grid_acceleration], 1) * degrees
+    expected = reference.pvaj(sim.grid_t)[:, :3]
+    scores = metrics.error_summary(np.c_[simulated, np.zeros(len(simulated))],
+                                   np.c_[expected, np.zeros(len(expected))])
+    return {
+        "parameters": {**sim.parameters, "table": table, "reference": plan["reference_info"],
+                       "knots_s": plan["knots"].tolist()},
+        "grid": {"t": sim.grid_t.tolist(),
+                 "desired_angle": (sim.grid_desired[:, 0] * degrees).tolist(),
+                 "actual_angle": (sim.grid_angle * degrees).tolist(),
+                 "torque": sim.grid_torque.tolist()},
+        "summary": sim.summary(),
+        "against_reference": {q: scores[q] for q in metrics.QUANTITIES[:3]},
+        "units": {"angle": "deg", "t": "s", "torque": "N·m"},
+    }
