@@ -163,60 +163,74 @@ def step_times(knots: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return t, 0.5 * (t[1:] + t[:-1])
 
 
-@njit(cache=True)
-def _stage(mode, x, w, des, model, ctrl):
-    """Torque and acceleration at state (x, w) for desired (P, V, A) ``des``.
+@njit(cache=True, fastmath={"contract"}, inline="always")
+def _stage(mode, x, w, p, v, a, inertia, mgc, damping, pitch, kp, kd, b_inertia, b_mgc,
+           b_damping, b_pitch):
+    """Torque and acceleration at state (x, w) for the desired P, V, A (p, v, a).
 
-    One sine serves the true and the believed gravity term when both use the
-    same trunk pitch: the sines are most of the cost of a step.
+    Scalars, not arrays, and inlined: reading the parameters from arrays in
+    every stage doubled the cost of a step.  One sine serves the true and the
+    believed gravity terms when both use the same trunk pitch.
     """
-    gravity = math.sin(x + model[3])
+    gravity = math.sin(x + pitch)
     if mode == 0:  # computed torque through the believed model
-        believed = gravity if ctrl[5] == model[3] else math.sin(x + ctrl[5])
-        tau = (ctrl[2] * (des[2] + ctrl[1] * (des[1] - w) + ctrl[0] * (des[0] - x))
-               + ctrl[3] * believed + ctrl[4] * w)
+        believed = gravity if b_pitch == pitch else math.sin(x + b_pitch)
+        tau = b_inertia * (a + kd * (v - w) + kp * (p - x)) + b_mgc * believed + b_damping * w
     else:  # pure PD
-        tau = ctrl[0] * (des[0] - x) + ctrl[1] * (des[1] - w)
-    return tau, (tau - model[1] * gravity - model[2] * w) / model[0]
+        tau = kp * (p - x) + kd * (v - w)
+    return tau, (tau - mgc * gravity - damping * w) / inertia
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _rk4(t, nodes, mids, ends, x0, w0, mode, model, ctrl):
     """Classical RK4 over the step ends ``t``.
 
     Desired (P, V, A) samples: ``nodes[k]`` at ``t[k]`` (from the right),
     ``mids[k]`` at the midpoint of step k, ``ends[k]`` at ``t[k + 1]`` from the
     left, so a jump of the desired acceleration at a knot never leaks into the
-    step that ends there.
-
-    Returns angle, velocity, acceleration and torque at the step ends (the
-    last two are the first stage of each step, so they cost nothing extra).
+    step that ends there.  ``model`` is ``HipModel.vector()``, ``ctrl`` is
+    ``[kp, kd]`` followed by the believed model's vector.  Returns angle,
+    velocity, acceleration and torque at the step ends (the last two from each
+    step's first stage, at no extra cost).
     """
+    inertia, mgc, damping, pitch = model[0], model[1], model[2], model[3]
+    kp, kd, b_inertia, b_mgc, b_damping, b_pitch = ctrl[0], ctrl[1], ctrl[2], ctrl[3], \
+        ctrl[4], ctrl[5]
     n = t.shape[0]
     x = np.empty(n)
     w = np.empty(n)
     acc = np.empty(n)
     tau = np.empty(n)
-    x[0] = x0
-    w[0] = w0
+    xk = x0
+    wk = w0
     for k in range(n - 1):
         h = t[k + 1] - t[k]
-        xk = x[k]
-        wk = w[k]
-        tau[k], a1 = _stage(mode, xk, wk, nodes[k], model, ctrl)
+        x[k] = xk
+        w[k] = wk
+        tau_k, a1 = _stage(mode, xk, wk, nodes[k, 0], nodes[k, 1], nodes[k, 2], inertia, mgc,
+                           damping, pitch, kp, kd, b_inertia, b_mgc, b_damping, b_pitch)
+        tau[k] = tau_k
         acc[k] = a1
+        pm, vm, am = mids[k, 0], mids[k, 1], mids[k, 2]
         x2 = xk + 0.5 * h * wk
         w2 = wk + 0.5 * h * a1
-        a2 = _stage(mode, x2, w2, mids[k], model, ctrl)[1]
+        a2 = _stage(mode, x2, w2, pm, vm, am, inertia, mgc, damping, pitch, kp, kd, b_inertia,
+                    b_mgc, b_damping, b_pitch)[1]
         x3 = xk + 0.5 * h * w2
         w3 = wk + 0.5 * h * a2
-        a3 = _stage(mode, x3, w3, mids[k], model, ctrl)[1]
+        a3 = _stage(mode, x3, w3, pm, vm, am, inertia, mgc, damping, pitch, kp, kd, b_inertia,
+                    b_mgc, b_damping, b_pitch)[1]
         x4 = xk + h * w3
         w4 = wk + h * a3
-        a4 = _stage(mode, x4, w4, ends[k], model, ctrl)[1]
-        x[k + 1] = xk + h / 6.0 * (wk + 2.0 * w2 + 2.0 * w3 + w4)
-        w[k + 1] = wk + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    tau[n - 1], acc[n - 1] = _stage(mode, x[n - 1], w[n - 1], ends[n - 2], model, ctrl)
+        a4 = _stage(mode, x4, w4, ends[k, 0], ends[k, 1], ends[k, 2], inertia, mgc, damping,
+                    pitch, kp, kd, b_inertia, b_mgc, b_damping, b_pitch)[1]
+        xk = xk + h / 6.0 * (wk + 2.0 * w2 + 2.0 * w3 + w4)
+        wk = wk + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    x[n - 1] = xk
+    w[n - 1] = wk
+    tau[n - 1], acc[n - 1] = _stage(mode, xk, wk, ends[n - 2, 0], ends[n - 2, 1],
+                                    ends[n - 2, 2], inertia, mgc, damping, pitch, kp, kd,
+                                    b_inertia, b_mgc, b_damping, b_pitch)
     return x, w, acc, tau
 
 
@@ -227,7 +241,9 @@ def _torques(x, w, desired, mode, model, ctrl):
     tau = np.empty(n)
     acc = np.empty(n)
     for k in range(n):
-        tau[k], acc[k] = _stage(mode, x[k], w[k], desired[k], model, ctrl)
+        tau[k], acc[k] = _stage(mode, x[k], w[k], desired[k, 0], desired[k, 1],
+                                desired[k, 2], model[0], model[1], model[2], model[3],
+                                ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5])
     return tau, acc
 
 

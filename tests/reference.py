@@ -8,6 +8,7 @@ list and solved with exact rational Gaussian elimination (Fractions) or with
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from math import factorial
 
@@ -90,3 +91,48 @@ def natural_scale(segment: Segment, duration: float, values) -> float:
     """
     return max(abs(y) * duration ** c.order
                for c, y in zip(segment.constraints, values, strict=True)) or 1.0
+
+
+RAD = math.pi / 180
+
+
+def reference_solution(plan, model, controller, x0, w0, method="DOP853", rtol=1e-12,
+                       atol=1e-14):
+    """SciPy's solve_ivp on the hip equations, restarted at every knot.
+
+    The right-hand side is written out again here from docs/dynamics.md, and
+    the desired trajectory is evaluated from the coefficients with numpy.
+    Returns the state (angle, velocity) at the end of the cycle, in rad.
+    """
+    from scipy.integrate import solve_ivp
+
+    coeffs, knots = plan["coeffs"], plan["knots"]
+    kp, kd = controller.gains(model)
+    believed = controller.believed or model
+    inertia = model.thigh_mass * ((model.thigh_gyration_ratio * model.thigh_length) ** 2
+                                  + model.thigh_com**2)
+    mgc = model.thigh_mass * model.gravity * model.thigh_com
+    b_inertia = believed.thigh_mass * ((believed.thigh_gyration_ratio * believed.thigh_length)
+                                       ** 2 + believed.thigh_com**2)
+    b_mgc = believed.thigh_mass * believed.gravity * believed.thigh_com
+
+    def rhs(t, y, segment):
+        x, w = y
+        # Evaluate the segment's own polynomial, also at its right end.
+        tau_local = t - knots[segment]
+        poly = np.polynomial.Polynomial(coeffs[segment])
+        p, v, a = (poly(tau_local) * RAD, poly.deriv(1)(tau_local) * RAD,
+                   poly.deriv(2)(tau_local) * RAD)
+        if controller.mode == "computed-torque":
+            torque = (b_inertia * (a + kd * (v - w) + kp * (p - x)) + b_mgc * math.sin(x)
+                      + believed.damping * w)
+        else:
+            torque = kp * (p - x) + kd * (v - w)
+        return [w, (torque - mgc * math.sin(x) - model.damping * w) / inertia]
+
+    y = np.array([x0, w0])
+    for segment in range(len(knots) - 1):
+        sol = solve_ivp(rhs, (knots[segment], knots[segment + 1]), y, method=method,
+                        rtol=rtol, atol=atol, args=(segment,))
+        y = sol.y[:, -1]
+    return y

@@ -11,7 +11,7 @@ import textwrap
 import numpy as np
 import pytest
 from conftest import run_cli
-from scipy.integrate import solve_ivp
+from reference import reference_solution
 
 import pspb_codegen
 from pspb_codegen.dynamics import Controller, HipModel, inverse_dynamics, simulate, step_times
@@ -24,43 +24,6 @@ RAD = math.pi / 180
 def plans(kernels):
     settings = ReportSettings()
     return {name: plan_trajectory(settings, name) for name in ("545-1", "656-1")}
-
-
-def reference_solution(plan, model: HipModel, controller: Controller, x0, w0):
-    """DOP853 at rtol 1e-12 on the same equations, restarted at every knot.
-
-    The right-hand side is written out again here from docs/dynamics.md.
-    """
-    kernel, coeffs, knots = plan["kernel"], plan["coeffs"], plan["knots"]
-    kp, kd = controller.gains(model)
-    believed = controller.believed or model
-    inertia = model.thigh_mass * ((model.thigh_gyration_ratio * model.thigh_length) ** 2
-                                  + model.thigh_com**2)
-    mgc = model.thigh_mass * model.gravity * model.thigh_com
-    b_inertia = believed.thigh_mass * ((believed.thigh_gyration_ratio * believed.thigh_length)
-                                       ** 2 + believed.thigh_com**2)
-    b_mgc = believed.thigh_mass * believed.gravity * believed.thigh_com
-
-    def rhs(t, y, segment):
-        x, w = y
-        # Evaluate the segment's own polynomial, also at its right end.
-        tau_local = t - knots[segment]
-        poly = np.polynomial.Polynomial(coeffs[segment])
-        p, v, a = (poly(tau_local) * RAD, poly.deriv(1)(tau_local) * RAD,
-                   poly.deriv(2)(tau_local) * RAD)
-        if controller.mode == "computed-torque":
-            torque = (b_inertia * (a + kd * (v - w) + kp * (p - x)) + b_mgc * math.sin(x)
-                      + believed.damping * w)
-        else:
-            torque = kp * (p - x) + kd * (v - w)
-        return [w, (torque - mgc * math.sin(x) - model.damping * w) / inertia]
-
-    y = np.array([x0, w0])
-    for segment in range(len(knots) - 1):
-        sol = solve_ivp(rhs, (knots[segment], knots[segment + 1]), y, method="DOP853",
-                        rtol=1e-12, atol=1e-14, args=(segment,))
-        y = sol.y[:, -1]
-    return y
 
 
 @pytest.mark.parametrize(("name", "controller", "error"), [
@@ -117,7 +80,7 @@ def test_motion_mode_torque_is_the_analytic_inverse_dynamics(plans):
                 + 0.7 * desired[:, 1])
     np.testing.assert_allclose(sim.torque, expected, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(sim.angle, desired[:, 0])
-    tau, rate = inverse_dynamics(desired, model)
+    rate = inverse_dynamics(desired, model)[1]
     step = 1e-7
     ahead = plan["kernel"].evaluate(plan["coeffs"], plan["knots"], t[1:-1] + step) * RAD
     behind = plan["kernel"].evaluate(plan["coeffs"], plan["knots"], t[1:-1] - step) * RAD
