@@ -126,6 +126,8 @@ class Simulation:
     grid_acceleration: np.ndarray
     grid_torque: np.ndarray
     grid_desired: np.ndarray
+    knot_left_torque: np.ndarray  # left limits at the interior knots (torque may jump)
+    knot_left_torque_rate: np.ndarray
     parameters: dict = field(default_factory=dict)
 
     @property
@@ -140,9 +142,10 @@ class Simulation:
         rms = math.sqrt(float(np.trapezoid(self.torque**2, self.t)) / (self.t[-1] - self.t[0]))
         return {
             "tracking_rmse_deg": math.degrees(math.sqrt(float(np.mean(self.tracking_error**2)))),
-            "peak_torque_Nm": float(np.abs(self.torque).max()),
+            "peak_torque_Nm": float(np.abs(np.r_[self.torque, self.knot_left_torque]).max()),
             "rms_torque_Nm": rms,
-            "peak_torque_rate_Nm_per_s": float(np.abs(self.torque_rate).max()),
+            "peak_torque_rate_Nm_per_s": float(
+                np.abs(np.r_[self.torque_rate, self.knot_left_torque_rate]).max()),
             "positive_work_J": work,
         }
 
@@ -157,9 +160,10 @@ def step_times(knots: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     nodes = [np.array([knots[0]])]
     for a, b in pairwise(knots):
         n = math.ceil((b - a) / dt - 1e-9)
-        nodes.append(a + (b - a) * np.arange(1, n + 1) / n)
+        ends = a + (b - a) * np.arange(1, n + 1) / n
+        ends[-1] = b  # exactly: a step end a rounding error before a knot would be
+        nodes.append(ends)  # evaluated on the wrong side of a jump
     t = np.concatenate(nodes)
-    t[-1] = knots[-1]
     return t, 0.5 * (t[1:] + t[:-1])
 
 
@@ -310,22 +314,24 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
     grid_t = np.linspace(knots[0], knots[-1], grid_samples)
     grid_desired = kernel.evaluate(coeffs, knots, grid_t) * rad
     believed = controller.believed or model
+    # A time on a knot belongs to the segment on its right; one ulp earlier it
+    # belongs to the left one, whose end the step that ends there has to see.
+    ends = t[1:].copy()
+    on_knot = np.isin(ends, knots[1:-1])
+    ends[on_knot] = np.nextafter(ends[on_knot], -np.inf)
+    end_desired = kernel.evaluate(coeffs, knots, ends) * rad
+    at_knots = np.flatnonzero(np.isin(t, knots[1:-1]))  # their left limits: end_desired[i-1]
     if controller.mode == "motion":
         x, w, acc = nodes[:, 0].copy(), nodes[:, 1].copy(), nodes[:, 2].copy()
         tau, rate = inverse_dynamics(nodes, model)
         gx, gw, ga = grid_desired[:, 0], grid_desired[:, 1], grid_desired[:, 2]
         grid_tau = inverse_dynamics(grid_desired, model)[0]
+        left_tau, left_rate = inverse_dynamics(end_desired[at_knots - 1], model)
     else:
         mode = 0 if controller.mode == "computed-torque" else 1
         ctrl = np.array([kp, kd, believed.inertia, believed.gravity_moment, believed.damping,
                          math.radians(believed.trunk_pitch_deg)])
         mid_desired = kernel.evaluate(coeffs, knots, mids) * rad
-        # A time on a knot belongs to the segment on its right; one ulp earlier
-        # it belongs to the left one, whose end the step has to see.
-        ends = t[1:].copy()
-        on_knot = np.isin(ends, knots[1:-1])
-        ends[on_knot] = np.nextafter(ends[on_knot], -np.inf)
-        end_desired = kernel.evaluate(coeffs, knots, ends) * rad
         x, w, acc, tau = _rk4(t, nodes, mid_desired, end_desired,
                               nodes[0, 0] + initial_error_deg[0] * rad,
                               nodes[0, 1] + initial_error_deg[1] * rad, mode, model.vector(),
@@ -334,6 +340,9 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
         gx = _hermite(t, x, w, grid_t)
         gw = _hermite(t, w, acc, grid_t)
         grid_tau, ga = _torques(gx, gw, grid_desired, mode, model.vector(), ctrl)
+        left = end_desired[at_knots - 1]
+        left_tau, left_acc = _torques(x[at_knots], w[at_knots], left, mode, model.vector(), ctrl)
+        left_rate = _torque_rate(x[at_knots], w[at_knots], left_acc, left, mode, ctrl)
     parameters = {
         "model": {**model.__dict__, "inertia_about_hip_kg_m2": model.inertia},
         "controller": {"mode": controller.mode, "kp": kp, "kd": kd,
@@ -348,4 +357,4 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
                           "velocity_deg_per_s": initial_error_deg[1]},
     }
     return Simulation(t, x, w, acc, tau, rate, nodes, grid_t, gx, gw, ga, grid_tau,
-                      grid_desired, parameters)
+                      grid_desired, left_tau, left_rate, parameters)

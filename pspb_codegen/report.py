@@ -179,8 +179,20 @@ def analyse_table(plan: dict, grid: np.ndarray) -> dict:
          "right_only": [order_name(r) for r in k.right_only]}
         for k in knot_continuity(table)
     ]
+    result["dynamics"] = _dynamics(kernel, coeffs, knots, reference)
     result["_curves"] = _curves(coeffs, knots, reference)
     return result
+
+
+def _dynamics(kernel, coeffs, knots, reference: FourierReference) -> dict:
+    """Torque the trajectory demands (motion mode) and PD tracking, with defaults."""
+    from .dynamics import Controller, simulate
+
+    demanded = simulate(kernel, coeffs, knots, controller=Controller(mode="motion"))
+    tracked = simulate(kernel, coeffs, knots, controller=Controller(mode="pd"))
+    error = np.degrees(tracked.grid_angle) - reference.derivative(tracked.grid_t, 0)
+    return {"motion": demanded.summary(),
+            "pd": {**tracked.summary(), "position_rmse_vs_reference_deg": metrics.rmse(error)}}
 
 
 def _curves(coeffs: np.ndarray, knots: np.ndarray, reference: FourierReference) -> dict:
@@ -281,6 +293,19 @@ def render_markdown(report: dict, figures: Sequence[str] = ()) -> str:
         lines.append(f"| {name} | {_fmt(result['integrated_squared_jerk_deg2_per_s5'])} | "
                      f"{_fmt(result['peak_jerk_deg_per_s3'])} | {via_classes} | "
                      f"C{classes[-1]['class']} |")
+    lines += ["", "## Dynamics (docs/dynamics.md)", "",
+              "Hip model of the paper's Table VII (trunk fixed, thigh a physical pendulum), "
+              "RK4 at dt ≤ 1e-4 s. *Motion mode*: the torque the trajectory demands (inverse "
+              "dynamics). *PD*: default gains (critically damped at 20 rad/s), no feedforward.",
+              "", "| table | peak torque (N·m) | RMS torque (N·m) | peak torque rate (N·m/s) | "
+              "positive work (J) | PD tracking RMSE (°) | PD motion vs reference, RMSE (°) |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for name, result in tables.items():
+        motion, pd = result["dynamics"]["motion"], result["dynamics"]["pd"]
+        lines.append(f"| {name} | {motion['peak_torque_Nm']:.1f} | {motion['rms_torque_Nm']:.1f} "
+                     f"| {motion['peak_torque_rate_Nm_per_s']:,.0f} | "
+                     f"{motion['positive_work_J']:.2f} | {pd['tracking_rmse_deg']:.3f} | "
+                     f"{pd['position_rmse_vs_reference_deg']:.3f} |")
     lines += ["", "## Findings", "", *findings(report), "",
               "## What differs from the paper, and why", "", *differences(report)]
     if figures:
@@ -336,6 +361,15 @@ def findings(report: dict) -> list[str]:
         f"{by_jerk[-1]} ({_fmt(tables[by_jerk[-1]]['integrated_squared_jerk_deg2_per_s5'])} "
         "deg²/s⁵). Jerk errors are in the thousands of deg/s³ for every table, as in the paper: "
         "no table pins J at the via points, so jerk jumps there.")
+    by_rate = sorted(tables, key=lambda n: tables[n]["dynamics"]["motion"][
+        "peak_torque_rate_Nm_per_s"])
+    out.append(
+        f"- **Torque.** The torque a trajectory demands jumps wherever its acceleration jumps, "
+        f"so the peak torque rate is lowest for {by_rate[0]} "
+        f"({tables[by_rate[0]]['dynamics']['motion']['peak_torque_rate_Nm_per_s']:,.0f} N·m/s) "
+        f"and highest for {by_rate[-1]} "
+        f"({tables[by_rate[-1]]['dynamics']['motion']['peak_torque_rate_Nm_per_s']:,.0f} "
+        "N·m/s; rates are taken between the jumps, whose size the knot-jump table gives).")
     pairs = [(a, b) for a, b in (("434-1", "434-2"), ("656-1", "656-2"))
              if a in tables and b in tables]
     if pairs:

@@ -89,6 +89,18 @@ def test_motion_mode_torque_is_the_analytic_inverse_dynamics(plans):
     assert smooth.mean() > 0.99  # only samples next to knots (jumps in A) may differ
 
 
+def test_peak_torque_includes_both_sides_of_each_knot(plans):
+    plan = plans["545-1"]  # its desired acceleration, hence the torque, jumps at knots
+    peaks = [simulate(plan["kernel"], plan["coeffs"], plan["knots"], dt=dt,
+                      controller=Controller(mode="motion")).summary()["peak_torque_Nm"]
+             for dt in (2e-3, 1e-4)]
+    assert peaks[0] == pytest.approx(peaks[1], rel=1e-6)
+    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
+                   controller=Controller(mode="motion"))
+    assert len(sim.knot_left_torque) == 5
+    assert np.abs(sim.knot_left_torque - sim.torque[np.isin(sim.t, plan["knots"][1:-1])]).max() > 1
+
+
 def test_computed_torque_with_the_exact_model_tracks_to_rounding(plans):
     for plan in plans.values():
         sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
