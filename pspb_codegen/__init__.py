@@ -15,6 +15,7 @@ stages that need them.
 
 __version__ = "0.1.0"
 
+from .interop import to_ppoly
 from .runtime import KernelNotBuiltError, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
 from .toml_tables import parse_tables, read_table_file, table, tables
@@ -31,4 +32,5 @@ __all__ = [
     "read_table_file",
     "table",
     "tables",
+    "to_ppoly",
 ]

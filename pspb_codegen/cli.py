@@ -30,6 +30,7 @@ examples:
   python -m pspb_codegen build                 compile the built-in tables into generated/
   python -m pspb_codegen build --check         exit 1 if generated/ is stale (CI)
   python -m pspb_codegen build my.toml --out kernels/
+  python -m pspb_codegen build --target c      C99 sources of the built-in tables, generated/c/
   python -m pspb_codegen list                  the tables and their constraint layouts
   python -m pspb_codegen show 656-1            closed forms and via-point continuity
 
@@ -68,7 +69,11 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("files", nargs="*", metavar="TABLE.toml",
                        help="TOML files of constraint tables (see docs/tables.md)")
     build.add_argument("--out", metavar="DIR", type=Path,
-                       help="output folder (default: the package's generated/ folder)")
+                       help="output folder (default: the package's generated/ folder, "
+                       "generated/c/ for --target c)")
+    build.add_argument("--target", choices=("python", "c"), default="python",
+                       help="python: numba kernel modules (default); c: a C99 header and "
+                       "source per table, for firmware (docs/embedded.md)")
     build.add_argument("--check", action="store_true",
                        help="build in memory only; exit 1 and name each file of DIR that "
                        "is stale or missing")
@@ -199,7 +204,7 @@ def _build(args: argparse.Namespace) -> int:
     from .runtime import default_directory
 
     tables = _tables_from(args.files)
-    default = default_directory()
+    default = default_directory() / ("c" if args.target == "c" else "")
     out = args.out if args.out is not None else default
     if args.files and out.resolve() == default.resolve():
         builtin = {t.module_name: t for t in presets()}
@@ -216,14 +221,15 @@ def _build(args: argparse.Namespace) -> int:
             print(f"[{index}/{total}] {table.name}: derived and rendered in {seconds:.2f} s",
                   file=sys.stderr)
 
-    files = plan_build(tables, progress)
+    files = plan_build(tables, progress, target=args.target)
     if args.check:
         problems = stale_files(files, out)
         for name, status in problems:
             print(f"{out / name}: {status}", file=sys.stderr)
         if problems:
-            print(f"{len(problems)} file(s) out of date: run `python -m pspb_codegen build`"
-                  + (f" {' '.join(args.files)} --out {out}" if args.files else ""),
+            target = " --target c" if args.target == "c" else ""
+            print(f"{len(problems)} file(s) out of date: run `python -m pspb_codegen build"
+                  f"{target}`" + (f" {' '.join(args.files)} --out {out}" if args.files else ""),
                   file=sys.stderr)
             return EXIT_STALE
         if not args.quiet:

@@ -78,9 +78,9 @@ class SegmentCode:
 
 
 def segment_code(solution: SegmentSolution, offset: int, interior_offset: int,
-                 max_degree: int) -> SegmentCode:
-    """Run CSE on a segment's closed form and print it."""
-    printer = _printer()
+                 max_degree: int, printer=None) -> SegmentCode:
+    """Run CSE on a segment's closed form and print it (Python by default)."""
+    printer = printer or _printer()
     replacements, reduced = sp.cse(
         list(solution.coefficients), symbols=sp.numbered_symbols("x"), order="canonical"
     )
@@ -105,15 +105,22 @@ def segment_code(solution: SegmentSolution, offset: int, interior_offset: int,
     )
 
 
+def segments_code(derived: DerivedTable, printer=None) -> list[SegmentCode]:
+    """Printed code of every segment of a table."""
+    segments = []
+    interior_offset = 0
+    for offset, solution in enumerate(derived.segments):
+        segments.append(segment_code(solution, offset, interior_offset,
+                                     derived.table.max_degree, printer))
+        interior_offset += len(solution.segment.interior)
+    return segments
+
+
 def module_body(derived: DerivedTable) -> str:
     """Render a table's kernel module, without its header."""
     table = derived.table
     printer = _printer()
-    segments = []
-    interior_offset = 0
-    for offset, solution in enumerate(derived.segments):
-        segments.append(segment_code(solution, offset, interior_offset, table.max_degree))
-        interior_offset += len(solution.segment.interior)
+    segments = segments_code(derived, printer)
     evaluator = derive_evaluator(table.max_degree)
     return template_environment().get_template("numba_module.py.j2").render(
         table=table,
@@ -152,19 +159,32 @@ def package_init() -> str:
     return template_environment().get_template("package_init.py.j2").render(version=__version__)
 
 
-def plan_build(tables: Iterable[ConstraintTable], progress=None) -> dict[str, str]:
+TARGETS = ("python", "c")
+
+
+def plan_build(tables: Iterable[ConstraintTable], progress=None,
+               target: str = "python") -> dict[str, str]:
     """Render every file of a build in memory: ``{file name: text}``.
 
+    ``target`` is ``"python"`` (numba kernel modules and the package's
+    ``__init__.py``) or ``"c"`` (a C99 header and source per table).
     ``progress(index, total, table, seconds)`` is called after each table.
     Nothing is written; a failure here leaves the output folder untouched.
     """
     import time
 
+    if target not in TARGETS:
+        raise ValueError(f"unknown target {target!r}; known: {', '.join(TARGETS)}")
     tables = list(tables)
-    files = {PACKAGE_INIT: package_init()}
+    files = {PACKAGE_INIT: package_init()} if target == "python" else {}
     for index, table in enumerate(tables, 1):
         started = time.perf_counter()
-        files[f"{table.module_name}.py"] = emit_module(table)
+        if target == "python":
+            files[f"{table.module_name}.py"] = emit_module(table)
+        else:
+            from .emit_c import emit_c
+
+            files.update(emit_c(table))
         if progress is not None:
             progress(index, len(tables), table, time.perf_counter() - started)
     return files

@@ -136,3 +136,20 @@ def reference_solution(plan, model, controller, x0, w0, method="DOP853", rtol=1e
                         rtol=rtol, atol=atol, args=(segment,))
         y = sol.y[:, -1]
     return y
+
+
+def evaluation_scale(coeffs, knots, t) -> np.ndarray:
+    """``(len(t), 4)``: the sum of |terms| of P, V, A, J at each time.
+
+    Two correct evaluations of a polynomial (with or without FMA, Horner or
+    not) may differ by a few ulps of this sum, not of the result, which can
+    be far smaller after cancellation (a 1000 s segment has terms of 1e9).
+    """
+    coeffs, knots, t = np.asarray(coeffs), np.asarray(knots), np.asarray(t)
+    segment = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    tau = np.abs(t - knots[segment])
+    scale = np.zeros((len(t), 4))
+    for r in range(4):
+        for j in range(r, coeffs.shape[1]):
+            scale[:, r] += np.abs(coeffs[segment, j]) * falling(j, r) * tau ** (j - r)
+    return scale
