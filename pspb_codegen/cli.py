@@ -303,6 +303,27 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _show_phase(table: ConstraintTable, phase) -> None:
+    import sympy as sp
+
+    print("The segments of a phase are solved jointly (continuity couples them):")
+    for coupling in table.couplings:
+        print(f"  knot {coupling.knot}: {_names(coupling.orders)} continuous")
+    print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i.")
+    print("Common subexpressions first (sympy.cse):\n")
+    flat = [e for coefficients in phase.coefficients for e in coefficients]
+    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("x"), order="canonical")
+    for lhs, rhs in replacements:
+        print(f"  {lhs} = {rhs}")
+    position = 0
+    for number, segment in enumerate(table.segments, 1):
+        print(f"\nsegment {number}: {segment.layout()}")
+        for j in range(segment.degree + 1):
+            print(f"  a{j} = {reduced[position]}")
+            position += 1
+    print()
+
+
 def _names(orders: Sequence[int]) -> str:
     return ",".join(order_name(r) for r in orders) or "-"
 
@@ -314,6 +335,9 @@ def _list(tables: Sequence[ConstraintTable]) -> int:
             print(f"    {t.description}")
         for number, segment in enumerate(t.segments, 1):
             print(f"    segment {number}: {segment.layout()}")
+        for coupling in t.couplings:
+            print(f"    knot {coupling.knot}: {_names(coupling.orders)} continuous "
+                  "(solved jointly)")
         print(f"    states: {t.state_columns} column(s) per knot; "
               f"interior values per phase: {t.interior_per_phase}")
     return EXIT_OK
@@ -341,6 +365,8 @@ def _show(args: argparse.Namespace) -> int:
         for j, expr in enumerate(solution.coefficients):
             print(f"  a{j} = {expr}")
         print()
+    if derived.phase is not None:
+        _show_phase(table, derived.phase)
     print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
     for k in knot_continuity(table):
         where = "phase boundary" if k.knot == len(table.segments) else "via point"

@@ -18,6 +18,7 @@ into code with ``sympy.cse`` and SymPy's Python code printer.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import sympy as sp
 
@@ -68,11 +69,36 @@ class SegmentSolution:
 
 
 @dataclass(frozen=True)
+class PhaseSolution:
+    """Closed-form coefficients of a continuity-coupled phase, solved jointly.
+
+    Attributes
+    ----------
+    durations, reciprocals : tuple of sympy.Symbol
+        ``T1 .. Tn`` and ``h1 .. hn`` of the phase's segments.
+    values : tuple of tuple of sympy.Symbol
+        Per segment, one symbol per *given* constraint (``P_s_1``, ...).
+    coefficients : tuple of tuple of sympy.Expr
+        Per segment, ``a_0 .. a_degree`` in physical local time.
+    """
+
+    durations: tuple[sp.Symbol, ...]
+    reciprocals: tuple[sp.Symbol, ...]
+    values: tuple[tuple[sp.Symbol, ...], ...]
+    coefficients: tuple[tuple[sp.Expr, ...], ...]
+
+
+@dataclass(frozen=True)
 class DerivedTable:
-    """The IR handed to emission: a table and the solution of each segment."""
+    """The IR handed to emission.
+
+    ``segments`` holds the per-segment solutions of an uncoupled table;
+    ``phase`` the joint solution of a coupled one (``segments`` is then empty).
+    """
 
     table: ConstraintTable
     segments: tuple[SegmentSolution, ...]
+    phase: PhaseSolution | None = None
 
 
 def derive_segment(segment: Segment) -> SegmentSolution:
@@ -117,7 +143,91 @@ def _power(p: int) -> sp.Expr:
 
 def derive_coefficients(table: ConstraintTable) -> DerivedTable:
     """Derive the closed-form coefficient solution of every segment of a table."""
+    if table.coupled:
+        return DerivedTable(table, (), derive_phase(table))
     return DerivedTable(table, tuple(derive_segment(s) for s in table.segments))
+
+
+def _rational(x) -> sp.Rational:
+    return sp.Rational(x.numerator, x.denominator)
+
+
+def derive_phase(table: ConstraintTable) -> PhaseSolution:
+    """Solve a coupled phase jointly, in closed form in the segment durations.
+
+    Each segment's given constraints fix its normalised coefficients up to a
+    null space: ``c_i = Q_i w_i + N_i z_i`` (exact rational ``Q_i``, ``N_i``;
+    ``w_i`` the given values scaled by ``T_i**r``).  The continuity conditions
+    are then a small system ``C(T) z = E(T) y``, which SymPy solves exactly
+    over the field of rational functions of the durations (``DomainMatrix``:
+    far faster than simplifying ``Matrix`` expressions).
+    """
+    from sympy.polys.matrices import DomainMatrix
+
+    count = len(table.segments)
+    durations = sp.symbols(f"T1:{count + 1}", positive=True)
+    reciprocals = sp.symbols(f"h1:{count + 1}", positive=True)
+    particular, nullspaces, values = [], [], []
+    for i, segment in enumerate(table.segments):
+        interior = iter(range(len(segment.interior)))
+        symbols = tuple(
+            sp.Symbol(value_symbol_name(c, next(interior) if c.kind == "interior" else None)
+                      + f"_{i + 1}", real=True)
+            for c in segment.constraints)
+        given = sp.Matrix([[_rational(x) for x in c.row(segment.degree)]
+                           for c in segment.constraints]).reshape(
+            len(segment.constraints), segment.degree + 1)
+        scaled = sp.Matrix([durations[i] ** c.order * v
+                            for c, v in zip(segment.constraints, symbols, strict=True)])
+        right_inverse = given.T * (given * given.T).inv()
+        particular.append(right_inverse * scaled)
+        basis = given.nullspace()
+        nullspaces.append(sp.Matrix.hstack(*basis) if basis else
+                          sp.zeros(segment.degree + 1, 0))
+        values.append(symbols)
+    sizes = [n.cols for n in nullspaces]
+    offsets = [sum(sizes[:i]) for i in range(count)]
+    inputs = [v for vs in values for v in vs]
+    rows, rhs = [], []
+    for coupling in table.couplings:
+        i = coupling.knot - 1
+        for r in coupling.orders:
+            end = sp.Matrix([[_rational(x) for x in Constraint(Fraction(1), r).row(
+                table.segments[i].degree)]]) * durations[i + 1] ** r
+            start = sp.Matrix([[_rational(x) for x in Constraint(Fraction(0), r).row(
+                table.segments[i + 1].degree)]]) * durations[i] ** r
+            row = [sp.S.Zero] * sum(sizes)
+            for j, value in enumerate(end * nullspaces[i]):
+                row[offsets[i] + j] += value
+            for j, value in enumerate(start * nullspaces[i + 1]):
+                row[offsets[i + 1] + j] -= value
+            rows.append(row)
+            residual = sp.expand((start * particular[i + 1])[0] - (end * particular[i])[0])
+            rhs.append([residual.coeff(v) for v in inputs])
+    # Everything from here on in the field of rational functions of the
+    # durations: each coefficient becomes sum_k (p_k / q_k) y_k with p, q
+    # canonical polynomials (no nested fractions left for the printer).
+    field = sp.QQ.frac_field(*durations)
+
+    def to_field(matrix: sp.Matrix) -> DomainMatrix:
+        return DomainMatrix.from_Matrix(matrix).convert_to(field)
+
+    free = to_field(sp.Matrix(rows)).inv() * to_field(sp.Matrix(rhs))
+    coefficients = []
+    for i, segment in enumerate(table.segments):
+        weights = sp.Matrix([[particular[i][j].coeff(v) for v in inputs]
+                             for j in range(segment.degree + 1)])
+        total = to_field(weights)
+        if sizes[i]:
+            rows_i = free.extract(list(range(offsets[i], offsets[i] + sizes[i])),
+                                  list(range(len(inputs))))
+            total = total + to_field(nullspaces[i]) * rows_i
+        matrix = total.to_Matrix()
+        coefficients.append(tuple(
+            reciprocals[i] ** j * sp.Add(*(matrix[j, k] * v for k, v in enumerate(inputs)))
+            for j in range(segment.degree + 1)))
+    return PhaseSolution(tuple(durations), tuple(reciprocals), tuple(values),
+                         tuple(coefficients))
 
 
 def coefficient_symbols(max_degree: int) -> tuple[sp.Symbol, ...]:

@@ -30,7 +30,7 @@ from .derive import (
     derive_evaluator,
 )
 from .files import write_atomically
-from .spec import ConstraintTable
+from .spec import ConstraintTable, order_name
 
 TEMPLATE_PACKAGE = "pspb_codegen.templates"
 PACKAGE_INIT = "__init__.py"
@@ -105,6 +105,46 @@ def segment_code(solution: SegmentSolution, offset: int, interior_offset: int,
     )
 
 
+@dataclass(frozen=True)
+class PhaseCode:
+    """Printed code of a continuity-coupled phase, solved jointly."""
+
+    durations: tuple[tuple[int, bool], ...]  # (segment offset, whether T_i itself is used)
+    inputs: tuple[tuple[str, str, int, int], ...]  # (name, kind, index, segment offset)
+    subexpressions: tuple[tuple[str, str], ...]
+    coefficients: tuple[tuple[int, int, str], ...]  # (segment offset, j, expression)
+    padding: tuple[tuple[int, int], ...]
+
+
+def phase_code(derived: DerivedTable, printer=None) -> PhaseCode:
+    """Run CSE over every coefficient of a coupled phase at once and print it."""
+    printer = printer or _printer()
+    phase, table = derived.phase, derived.table
+    flat = [(i, j, e) for i, coeffs in enumerate(phase.coefficients) for j, e in enumerate(coeffs)]
+    replacements, reduced = sp.cse([e for _, _, e in flat], symbols=sp.numbered_symbols("x"),
+                                   order="canonical")
+    used = set().union(*(e.free_symbols for e in reduced),
+                       *(e.free_symbols for _, e in replacements))
+    inputs = []
+    for i, (segment, symbols) in enumerate(zip(table.segments, phase.values, strict=True)):
+        interior_index = sum(len(s.interior) for s in table.segments[:i])
+        for constraint, symbol in zip(segment.constraints, symbols, strict=True):
+            if constraint.kind == "interior":
+                inputs.append((symbol.name, "interior", interior_index, i))
+                interior_index += 1
+            else:
+                inputs.append((symbol.name, constraint.kind, constraint.order, i))
+    return PhaseCode(
+        durations=tuple((i, phase.durations[i] in used) for i in range(len(table.segments))),
+        inputs=tuple(inputs),
+        subexpressions=tuple((str(lhs), printer.doprint(rhs)) for lhs, rhs in replacements),
+        coefficients=tuple((i, j, printer.doprint(e))
+                           for (i, j, _), e in zip(flat, reduced, strict=True)),
+        padding=tuple((i, j) for i, s in enumerate(table.segments)
+                      for j in range(s.degree + 1, table.max_degree + 1)),
+    )
+
+
 def segments_code(derived: DerivedTable, printer=None) -> list[SegmentCode]:
     """Printed code of every segment of a table."""
     segments = []
@@ -121,12 +161,17 @@ def module_body(derived: DerivedTable) -> str:
     table = derived.table
     printer = _printer()
     segments = segments_code(derived, printer)
+    phase = phase_code(derived, printer) if derived.phase is not None else None
     evaluator = derive_evaluator(table.max_degree)
     return template_environment().get_template("numba_module.py.j2").render(
         table=table,
         source=table.source,
         version=__version__,
         segments=segments,
+        phase=phase,
+        layouts=[s.layout() for s in table.segments],
+        couplings=[(c.knot, ",".join(order_name(r) for r in c.orders)) for c in table.couplings],
+        labels=[tuple(c.label() for c in s.constraints) for s in table.segments],
         degrees=tuple(s.degree for s in table.segments),
         max_degree=table.max_degree,
         state_columns=table.state_columns,

@@ -16,18 +16,19 @@ from sympy.printing.precedence import PRECEDENCE
 
 from . import __version__
 from .derive import coefficient_symbols, derive_coefficients, derive_evaluator
-from .emit import segments_code, template_environment
-from .spec import ConstraintTable
+from .emit import phase_code, segments_code, template_environment
+from .spec import ConstraintTable, order_name
 
 
 class PortableC99Printer(C99CodePrinter):
-    """C99 printer that writes ``x**n`` (n a positive integer) as ``x*x*...*x``."""
+    """C99 printer that writes ``x**n`` (n a nonzero integer) as products, not ``pow``."""
 
     def _print_Pow(self, expr: sp.Pow) -> str:  # noqa: N802 - SymPy's printer protocol
         base, exponent = expr.as_base_exp()
-        if exponent.is_Integer and exponent > 0:
+        if exponent.is_Integer and exponent != 0:
             factor = self.parenthesize(base, PRECEDENCE["Mul"])
-            return "(" + "*".join([factor] * int(exponent)) + ")"
+            product = "(" + "*".join([factor] * abs(int(exponent))) + ")"
+            return product if exponent > 0 else f"(1.0/{product})"
         raise ValueError(f"no libm-free C for {expr}")  # the derivation never produces it
 
 
@@ -49,6 +50,10 @@ def emit_c(table: ConstraintTable) -> dict[str, str]:
         "source": table.source,
         "version": __version__,
         "segments": segments_code(derived, printer),
+        "phase": phase_code(derived, printer) if derived.phase is not None else None,
+        "layouts": [s.layout() for s in table.segments],
+        "couplings": [(c.knot, ",".join(order_name(r) for r in c.orders))
+                      for c in table.couplings],
         "degrees": [s.degree for s in table.segments],
         "max_degree": table.max_degree,
         "state_columns": table.state_columns,

@@ -34,6 +34,7 @@ from .gait import (
 from .runtime import load
 from .spec import knot_continuity, order_name
 from .toml_tables import table as builtin_table
+from .toml_tables import tables as builtin_names
 
 #: The paper's Tables VIII-X: (RMSE, ADE) of position, velocity, acceleration, jerk.
 PAPER_RESULTS: dict[str, dict[str, tuple[float, float]]] = {
@@ -141,7 +142,7 @@ def analyse(settings: ReportSettings,
     info = reference[1]
     grid = np.linspace(0.0, info["cycle_duration_s"], GRID_SAMPLES)
     tables = {}
-    for name in settings.tables or tuple(PAPER_RESULTS):
+    for name in settings.tables or tuple(builtin_names()):
         if progress:
             progress(name)
         tables[name] = analyse_table(plan_trajectory(settings, name, reference), grid)
@@ -359,8 +360,8 @@ def findings(report: dict) -> list[str]:
         f"- **Smoothness.** Integrated squared jerk is lowest for {by_jerk[0]} "
         f"({_fmt(tables[by_jerk[0]]['integrated_squared_jerk_deg2_per_s5'])}) and highest for "
         f"{by_jerk[-1]} ({_fmt(tables[by_jerk[-1]]['integrated_squared_jerk_deg2_per_s5'])} "
-        "deg²/s⁵). Jerk errors are in the thousands of deg/s³ for every table, as in the paper: "
-        "no table pins J at the via points, so jerk jumps there.")
+        "deg²/s⁵). Jerk errors are in the thousands of deg/s³ for every table, as in the "
+        "paper's Tables VIII–X.")
     by_rate = sorted(tables, key=lambda n: tables[n]["dynamics"]["motion"][
         "peak_torque_rate_Nm_per_s"])
     out.append(
@@ -370,6 +371,7 @@ def findings(report: dict) -> list[str]:
         f"and highest for {by_rate[-1]} "
         f"({tables[by_rate[-1]]['dynamics']['motion']['peak_torque_rate_Nm_per_s']:,.0f} "
         "N·m/s; rates are taken between the jumps, whose size the knot-jump table gives).")
+    out += _continuity_finding(tables)
     pairs = [(a, b) for a, b in (("434-1", "434-2"), ("656-1", "656-2"))
              if a in tables and b in tables]
     if pairs:
@@ -383,6 +385,45 @@ def findings(report: dict) -> list[str]:
             "likely reason for the paper's identical velocity RMSEs for these pairs "
             "(0.2141 and 0.0022).")
     return out
+
+
+#: Each coupled preset beside the paper's table of the same degrees that gives
+#: the most at the via points.
+COUPLED_COUNTERPARTS = {"434-c": "434-1", "545-c": "545-2", "656-c": "656-1"}
+
+
+def _continuity_finding(tables: dict) -> list[str]:
+    pairs = [(c, p) for c, p in COUPLED_COUNTERPARTS.items() if c in tables and p in tables]
+    if not pairs:
+        return []
+
+    def row(name: str) -> str:
+        r = tables[name]
+        jumps = max(abs(j) for j in r["knot_jumps"]["acceleration"])
+        return (f"{name}: position RMSE {_fmt(r['position']['rmse'])}°, largest acceleration "
+                f"jump {_fmt(jumps)} deg/s², ∫J² {_fmt(r['integrated_squared_jerk_deg2_per_s5'])}"
+                f", peak torque rate "
+                f"{r['dynamics']['motion']['peak_torque_rate_Nm_per_s']:,.0f} N·m/s")
+
+    lines = "; ".join(f"{row(c)} — against {row(p)}" for c, p in pairs)
+
+    def which(better) -> str:
+        names = [c for c, p in pairs if better(tables[c], tables[p])]
+        return ", ".join(names) if names else "none"
+
+    smoother = which(lambda c, p: c["integrated_squared_jerk_deg2_per_s5"]
+                     < p["integrated_squared_jerk_deg2_per_s5"])
+    gentler = which(lambda c, p: c["dynamics"]["motion"]["peak_torque_rate_Nm_per_s"]
+                    < p["dynamics"]["motion"]["peak_torque_rate_Nm_per_s"])
+    closer = which(lambda c, p: c["position"]["rmse"] < p["position"]["rmse"])
+    return [
+        "- **What continuity buys.** The coupled tables do not take V and A (and J, S) at the "
+        "via points from the reference: they solve for them so that they are continuous. "
+        f"Measured here: {lines}. Continuity removes the acceleration jumps, and with them the "
+        f"steps in the demanded torque. Lower ∫J² than the counterpart: {smoother}; lower peak "
+        f"torque rate: {gentler}; closer to the reference in position: {closer}. The solved "
+        "via-point derivatives differ from the recorded ones, so a coupled trajectory trades "
+        "fidelity to the recording for continuity."]
 
 
 def differences(report: dict) -> list[str]:

@@ -193,6 +193,11 @@ class Segment:
         _validate_segment(self)
 
     @property
+    def free(self) -> int:
+        """Coefficients its own constraints leave open (filled by continuity)."""
+        return self.degree + 1 - len(self.constraints)
+
+    @property
     def start(self) -> tuple[Constraint, ...]:
         return tuple(c for c in self.constraints if c.kind == "start")
 
@@ -221,6 +226,19 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class Coupling:
+    """Orders declared continuous at an inner knot of a phase.
+
+    Instead of being given, derivative ``r`` at knot ``knot`` (between
+    segments ``knot`` and ``knot + 1``, 1-based) is left unknown and required
+    equal on both sides; all segments of a phase are then solved jointly.
+    """
+
+    knot: int
+    orders: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class ConstraintTable:
     """A validated constraint table: the segments of one phase.
 
@@ -243,6 +261,7 @@ class ConstraintTable:
     segments: tuple[Segment, ...]
     description: str = ""
     source: str = field(default="", compare=False)
+    couplings: tuple[Coupling, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
@@ -252,6 +271,19 @@ class ConstraintTable:
             )
         if not self.segments:
             raise TableError("the table has no segments", source=self.source, table=self.name)
+        try:
+            _validate_couplings(self)
+        except TableError as exc:
+            raise exc.located(source=self.source, table=self.name) from None
+
+    @property
+    def coupled(self) -> bool:
+        """Whether the segments of a phase are solved jointly."""
+        return bool(self.couplings)
+
+    def continuous_orders(self, knot: int) -> tuple[int, ...]:
+        """Orders declared continuous at inner knot ``knot`` of a phase."""
+        return next((c.orders for c in self.couplings if c.knot == knot), ())
 
     @property
     def identifier(self) -> str:
@@ -286,13 +318,8 @@ def _validate_segment(segment: Segment) -> None:
         raise TableError(
             f"degree {degree} is outside the supported range {MIN_DEGREE}..{MAX_DEGREE}"
         )
-    count = len(segment.constraints)
-    if count != degree + 1:
-        given = ", ".join(c.label() for c in segment.constraints) or "none"
-        raise TableError(
-            f"a degree-{degree} polynomial needs {degree + 1} constraints, "
-            f"the table gives {count} ({given})"
-        )
+    if len(segment.constraints) > degree + 1:
+        raise _count_error(segment)
     seen: set[Constraint] = set()
     for c in segment.constraints:
         if not 0 <= c.at <= 1:
@@ -312,6 +339,100 @@ def _validate_segment(segment: Segment) -> None:
             f"the constraints do not determine a unique polynomial (singular system): "
             f"{c.label()} depends on the constraints listed before it"
         )
+
+
+#: Durations at which a coupled system is tested for singularity, exactly:
+#: distinct, non-round rationals, so no accidental symmetry makes a regular
+#: system look singular.
+_GENERIC_DURATIONS = (Fraction(7, 5), Fraction(11, 13), Fraction(17, 19), Fraction(23, 29),
+                      Fraction(31, 37), Fraction(41, 43), Fraction(47, 53), Fraction(59, 61))
+
+
+def _validate_couplings(table: ConstraintTable) -> None:
+    segments = table.segments
+    seen_knots: set[int] = set()
+    for coupling in table.couplings:
+        where = f"knot {coupling.knot}"
+        if not 1 <= coupling.knot < len(segments):
+            raise TableError(f"{where}: continuity can only be declared at an inner knot of "
+                             f"the phase (1..{len(segments) - 1})")
+        if coupling.knot in seen_knots:
+            raise TableError(f"{where}: declared twice")
+        seen_knots.add(coupling.knot)
+        if len(set(coupling.orders)) != len(coupling.orders) or not coupling.orders:
+            raise TableError(f"{where}: continuous orders must be distinct and not empty")
+        left, right = segments[coupling.knot - 1], segments[coupling.knot]
+        for r in coupling.orders:
+            name = order_name(r)
+            if r in {c.order for c in left.end}:
+                raise TableError(f"{where}: {name} is declared continuous but segment "
+                                 f"{coupling.knot} also gives end {name}")
+            if r in {c.order for c in right.start}:
+                raise TableError(f"{where}: {name} is declared continuous but segment "
+                                 f"{coupling.knot + 1} also gives start {name}")
+            if r > min(left.degree, right.degree):
+                raise TableError(f"{where}: {name} continuity between degrees {left.degree} "
+                                 f"and {right.degree} is not possible")
+    if not table.couplings:
+        for number, segment in enumerate(segments, 1):
+            if segment.free:
+                error = _count_error(segment, hint=" (or declare orders continuous at its "
+                                     "knots with [[table.knot]])")
+                raise TableError(error.problem, segment=number)
+        return
+    unknowns = sum(s.degree + 1 for s in segments)
+    given = sum(len(s.constraints) for s in segments)
+    continuity = sum(len(c.orders) for c in table.couplings)
+    if given + continuity != unknowns:
+        raise TableError(
+            f"the coupled system has {given + continuity} equations ({given} given constraints "
+            f"+ {continuity} continuity conditions) for {unknowns} coefficients")
+    rows, labels = coupled_matrix(table, _GENERIC_DURATIONS[:len(segments)])
+    dependent = _first_dependent_row(rows)
+    if dependent is not None:
+        raise TableError(f"the coupled system is singular (decided exactly at generic "
+                         f"durations): {labels[dependent]} depends on the equations before it")
+
+
+def coupled_matrix(table: ConstraintTable, durations) -> tuple[list[tuple], list[str]]:
+    """The joint system of one phase in normalised coefficients, with row labels.
+
+    Columns: the normalised coefficients of segment 1, then 2, ...  Rows: the
+    given constraints of each segment, then for each continuous order r at
+    knot k: ``D_r(1)·c_k T_(k+1)^r - D_r(0)·c_(k+1) T_k^r = 0`` (continuity of
+    the physical derivative, multiplied through by ``T_k^r T_(k+1)^r``).
+    """
+    offsets = [sum(s.degree + 1 for s in table.segments[:i]) for i in range(len(table.segments))]
+    width = sum(s.degree + 1 for s in table.segments)
+    rows, labels = [], []
+    for i, segment in enumerate(table.segments):
+        for c in segment.constraints:
+            row = [Fraction(0)] * width
+            row[offsets[i]:offsets[i] + segment.degree + 1] = c.row(segment.degree)
+            rows.append(tuple(row))
+            labels.append(f"segment {i + 1}: {c.label()}")
+    for coupling in table.couplings:
+        i = coupling.knot - 1
+        left, right = table.segments[i], table.segments[i + 1]
+        for r in coupling.orders:
+            row = [Fraction(0)] * width
+            end = Constraint(Fraction(1), r).row(left.degree)
+            start = Constraint(Fraction(0), r).row(right.degree)
+            for j, value in enumerate(end):
+                row[offsets[i] + j] += value * durations[i + 1] ** r
+            for j, value in enumerate(start):
+                row[offsets[i + 1] + j] -= value * durations[i] ** r
+            rows.append(tuple(row))
+            labels.append(f"knot {coupling.knot}: {order_name(r)} continuity")
+    return rows, labels
+
+
+def _count_error(segment: Segment, hint: str = "") -> TableError:
+    given = ", ".join(c.label() for c in segment.constraints) or "none"
+    return TableError(
+        f"a degree-{segment.degree} polynomial needs {segment.degree + 1} constraints, "
+        f"the table gives {len(segment.constraints)} ({given}){hint}"
+    )
 
 
 def _first_dependent_row(rows: tuple[tuple[Fraction, ...], ...]) -> int | None:
@@ -387,8 +508,9 @@ def knot_continuity(table: ConstraintTable) -> tuple[KnotContinuity, ...]:
     for knot in range(1, count + 1):
         left = table.segments[knot - 1]
         right = table.segments[knot % count]
-        pinned_left = {c.order for c in left.end}
-        pinned_right = {c.order for c in right.start}
+        coupled = set(table.continuous_orders(knot)) if knot < count else set()
+        pinned_left = {c.order for c in left.end} | coupled
+        pinned_right = {c.order for c in right.start} | coupled
         everything = pinned_left | pinned_right | set(range(REPORTED_ORDERS))
         report.append(
             KnotContinuity(

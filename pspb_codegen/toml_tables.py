@@ -14,9 +14,18 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-from .spec import Constraint, ConstraintTable, Segment, TableError, parse_fraction, parse_order
+from .spec import (
+    Constraint,
+    ConstraintTable,
+    Coupling,
+    Segment,
+    TableError,
+    parse_fraction,
+    parse_order,
+)
 
-_TABLE_KEYS = {"name", "description", "segment"}
+_TABLE_KEYS = {"name", "description", "segment", "knot"}
+_KNOT_KEYS = {"at", "continuous"}
 _SEGMENT_KEYS = {"degree", "start", "end", "interior"}
 _INTERIOR_KEYS = {"at", "order"}
 PRESET_PACKAGE = "pspb_codegen.presets"
@@ -97,7 +106,8 @@ def presets() -> tuple[ConstraintTable, ...]:
     """The built-in tables, in a stable order (file name, then file order)."""
     found: list[ConstraintTable] = []
     folder = resources.files(PRESET_PACKAGE)
-    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+    # The paper's tables first, then the others by file name.
+    for entry in sorted(folder.iterdir(), key=lambda e: (e.name != "paper.toml", e.name)):
         if entry.name.endswith(".toml"):
             source = f"pspb_codegen/presets/{entry.name}"
             found.extend(parse_tables(entry.read_text(encoding="utf-8"), source))
@@ -145,11 +155,28 @@ def _parse_table(entry: object, source: str, index: int) -> ConstraintTable:
             segments.append(_parse_segment(raw))
         except TableError as exc:
             raise TableError(exc.problem, source=source, table=label, segment=number) from None
+    couplings = tuple(_parse_knot(raw, source, label)
+                      for raw in _as_list(entry.get("knot", []), "knot"))
     try:
         return ConstraintTable(name=name, segments=tuple(segments), description=description,
-                               source=source)
+                               source=source, couplings=couplings)
     except TableError as exc:
         raise exc.located(source=source, table=label) from None
+
+
+def _parse_knot(raw: object, source: str, table: str) -> Coupling:
+    if not isinstance(raw, Mapping) or set(raw) != _KNOT_KEYS:
+        raise TableError(f"[[table.knot]] entries look like {{ at = 1, continuous = [\"V\", "
+                         f"\"A\"] }}, got {raw!r}", source=source, table=table)
+    at = raw["at"]
+    if isinstance(at, bool) or not isinstance(at, int):
+        raise TableError(f"knot {at!r}: 'at' must be the knot's index within the phase "
+                         "(1 = between segments 1 and 2)", source=source, table=table)
+    try:
+        orders = tuple(parse_order(o) for o in _as_list(raw["continuous"], "continuous"))
+    except TableError as exc:
+        raise TableError(f"knot {at}: {exc.problem}", source=source, table=table) from None
+    return Coupling(at, orders)
 
 
 def _parse_segment(raw: object) -> Segment:

@@ -153,3 +153,45 @@ def evaluation_scale(coeffs, knots, t) -> np.ndarray:
         for j in range(r, coeffs.shape[1]):
             scale[:, r] += np.abs(coeffs[segment, j]) * falling(j, r) * tau ** (j - r)
     return scale
+
+
+def solve_coupled_dense(table: ConstraintTable, knots, states, interior) -> np.ndarray:
+    """Coefficients of a continuity-coupled table by one dense solve per phase.
+
+    Physical local time, every segment's coefficients unknown at once; rows:
+    the given constraints, then ``p_i^(r)(T_i) - p_(i+1)^(r)(0) = 0`` for each
+    continuous order.  Independent of the SymPy derivation.
+    """
+    n = len(table.segments)
+    phases = (len(knots) - 1) // n
+    values = segment_values(table, states, interior, phases)
+    width = sum(s.degree + 1 for s in table.segments)
+    offsets = [sum(s.degree + 1 for s in table.segments[:i]) for i in range(n)]
+    max_degree = table.max_degree
+    out = np.zeros((len(knots) - 1, max_degree + 1))
+    for phase in range(phases):
+        base = phase * n
+        durations = np.diff(knots[base:base + n + 1])
+        rows, rhs = [], []
+        for i, segment in enumerate(table.segments):
+            for k, _c in enumerate(segment.constraints):
+                row = np.zeros(width)
+                row[offsets[i]:offsets[i] + segment.degree + 1] = physical_row(
+                    segment, k, float(durations[i]))
+                rows.append(row)
+                rhs.append(values[base + i][k])
+        for coupling in table.couplings:
+            i = coupling.knot - 1
+            left = table.segments[i]
+            for r in coupling.orders:
+                row = np.zeros(width)
+                for j in range(r, left.degree + 1):
+                    row[offsets[i] + j] = falling(j, r) * durations[i] ** (j - r)
+                row[offsets[i + 1] + r] -= falling(r, r)
+                rows.append(row)
+                rhs.append(0.0)
+        solution = np.linalg.solve(np.array(rows), np.array(rhs))
+        for i, segment in enumerate(table.segments):
+            size = segment.degree + 1
+            out[base + i, :size] = solution[offsets[i]:offsets[i] + size]
+    return out

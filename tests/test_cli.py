@@ -137,7 +137,7 @@ def test_builds_are_byte_identical_across_hash_seeds(tmp_path, user_kernel_dir):
                 check=True)
         outputs.append({p.name: p.read_bytes() for p in out.glob("*.py")})
     assert outputs[0] == outputs[1]
-    assert len(outputs[0]) == 1 + 6 + 3
+    assert len(outputs[0]) == 1 + 10 + 3  # __init__, presets, user tables
     # The presets built elsewhere equal the repository's generated/ folder.
     for name, data in outputs[0].items():
         if (REPO / "generated" / name).exists():

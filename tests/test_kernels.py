@@ -28,6 +28,10 @@ from scipy.interpolate import BPoly
 import pspb_codegen
 
 TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8"]
+#: Tables whose segments are solved one at a time (the coupled ones have
+#: their own dense reference in test_coupled.py).
+UNCOUPLED = [name for name in TABLES
+             if name not in pspb_codegen.tables() or not pspb_codegen.table(name).coupled]
 PROPERTY = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 # Zero or 1e-6 <= |value| <= 10: values near the underflow threshold lose
@@ -44,7 +48,15 @@ def inputs(draw, table, max_phases=2):
     """Knots, states and interior values for ``table`` over 1 or 2 phases."""
     n_phases = draw(st.integers(1, max_phases))
     n_segments = n_phases * len(table.segments)
-    exponents = draw(st.lists(st.floats(-3, 3), min_size=n_segments, max_size=n_segments))
+    if table.coupled:
+        # One scale per draw (1e-3 .. 1e3 s), segments within a factor 10 of
+        # each other: the joint system's conditioning grows with the ratio of
+        # adjacent durations (docs/tables.md gives the measured effect).
+        scale = draw(st.floats(-3, 3))
+        exponents = [scale + r for r in draw(st.lists(st.floats(-1, 0), min_size=n_segments,
+                                                      max_size=n_segments))]
+    else:
+        exponents = draw(st.lists(st.floats(-3, 3), min_size=n_segments, max_size=n_segments))
     start = draw(st.floats(-100, 100))
     knots = start + np.concatenate([[0.0], np.cumsum([10.0**e for e in exponents])])
     # Durations stay in [1e-3, 1e3] up to the rounding of the knots themselves.
@@ -75,9 +87,13 @@ def test_every_constraint_holds(name, data, kernels, all_tables):
     n_phases, knots, states, interior = data.draw(inputs(table))
     coeffs = kernel.coefficients(knots, states, interior)
     assert coeffs.shape == (len(knots) - 1, table.max_degree + 1)
-    for i, (segment, duration, values) in enumerate(
-            per_segment(table, knots, states, interior, n_phases)):
-        scale = natural_scale(segment, float(duration), values)
+    rows = list(per_segment(table, knots, states, interior, n_phases))
+    scales = [natural_scale(s, float(d), v) for s, d, v in rows]
+    if table.coupled:  # a coupled segment depends on every value of its phase
+        n = len(table.segments)
+        scales = [max(scales[i - i % n:i - i % n + n]) for i in range(len(scales))]
+    for i, (segment, duration, values) in enumerate(rows):
+        scale = scales[i]
         assert not coeffs[i, segment.degree + 1:].any(), "padding must be zero"
         for c, y in zip(segment.constraints, values, strict=True):
             got = derivative_exact(coeffs[i, :segment.degree + 1], c.at * duration, c.order)
@@ -85,7 +101,7 @@ def test_every_constraint_holds(name, data, kernels, all_tables):
             assert residual <= 1e-9 * scale, (i, c.label(), residual, scale)
 
 
-@pytest.mark.parametrize("name", TABLES)
+@pytest.mark.parametrize("name", UNCOUPLED)
 @PROPERTY
 @given(data=st.data())
 def test_agrees_with_exact_rationals_and_numpy_solve(name, data, kernels, all_tables):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import SHARED, run_cli
 
+import pspb_codegen
 from pspb_codegen import metrics
 from pspb_codegen.gait import (
     FourierReference,
@@ -174,7 +175,7 @@ def test_report_metrics_json_structure(winter_report, tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["reference"]["name"] == "winter"
-    assert set(data["tables"]) == set(PAPER_RESULTS)
+    assert set(data["tables"]) == set(pspb_codegen.tables())
     for result in data["tables"].values():
         for q in metrics.QUANTITIES:
             assert set(result[q]) == {"rmse", "ade", "mae", "max"}

@@ -28,8 +28,8 @@ def one_segment(body: str, name: str = "t") -> str:
     return f'[[table]]\nname = "{name}"\n[[table.segment]]\n{body}\n'
 
 
-def test_presets_are_the_papers_six_tables():
-    assert pspb_codegen.tables() == list(PAPER_LAYOUTS)
+def test_presets_are_the_papers_six_tables_then_the_coupled_ones():
+    assert pspb_codegen.tables() == [*PAPER_LAYOUTS, "434-c", "545-c", "656-c", "cubic-c2"]
     for name, layout in PAPER_LAYOUTS.items():
         table = pspb_codegen.table(name)
         assert tuple(s.degree for s in table.segments) == DEGREES[name[:3]]
@@ -158,8 +158,14 @@ def test_toml_syntax_error_gives_the_line():
 
 
 def test_python_api_validates_like_toml():
-    with pytest.raises(TableError, match="needs 3 constraints, the table gives 2"):
-        Segment(2, (Constraint(Fraction(0), 0), Constraint(Fraction(1), 0)))
+    short = Segment(2, (Constraint(Fraction(0), 0), Constraint(Fraction(1), 0)))
+    assert short.free == 1  # allowed in a segment: continuity may fill it
+    with pytest.raises(TableError, match="segment 1: a degree-2 polynomial needs 3 constraints, "
+                                         "the table gives 2"):
+        ConstraintTable("short", (short,))
+    with pytest.raises(TableError, match="needs 2 constraints, the table gives 3"):
+        Segment(1, (Constraint(Fraction(0), 0), Constraint(Fraction(1), 0),
+                    Constraint(Fraction(0), 1)))
     segment = Segment(1, (Constraint(Fraction(0), 0), Constraint(Fraction(1), 0)))
     with pytest.raises(TableError, match="not allowed"):
         ConstraintTable("bad name", (segment,))
