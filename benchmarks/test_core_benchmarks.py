@@ -80,9 +80,12 @@ def test_scipy_bpoly_from_derivatives(benchmark, expected):
     assert_same(benchmark(bpoly_cycle), expected)
 
 
-@pytest.mark.benchmark(group="build of the six presets (SymPy + render, no JIT)")
-def test_build_six_presets(benchmark):
-    tables = presets()
-    files = benchmark.pedantic(plan_build, args=(tables,), rounds=5, iterations=1,
+@pytest.mark.benchmark(group="build (SymPy + render, no JIT)")
+@pytest.mark.parametrize("which", ["paper", "coupled"])
+def test_build_presets(benchmark, which):
+    """The paper's six presets (target <= 3 s), and the four coupled ones."""
+    tables = [t for t in presets() if t.coupled == (which == "coupled")]
+    assert len(tables) == (6 if which == "paper" else 4)
+    files = benchmark.pedantic(plan_build, args=(tables,), rounds=3, iterations=1,
                                warmup_rounds=1)
     assert len(files) == 1 + len(tables)
