@@ -150,6 +150,20 @@ def _parser() -> argparse.ArgumentParser:
         "  python -m pspb_codegen simulate --table 545-1 --mode pd --initial-error 2\n"
         "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5",
     )
+    bench = commands.add_parser(
+        "bench", help="time the kernels against the peers (our Table XIV)",
+        description="For each of the paper's six presets, time one gait cycle (coefficients "
+        "+ 101 samples of P, V, A, J on the paper's knots) with the generated kernel and with "
+        "the routes one would otherwise take: numpy.linalg.solve per segment, SymPy lambdify "
+        "of the same closed forms, pure Python, and SciPy's BPoly.from_derivatives where it "
+        "can express the table. Every route is checked against the kernel first; medians, "
+        "min–max and ratios come from the same run, beside the paper's MATLAB times "
+        "(Table XIV). The full suite, with batches, threads and a C reference, is "
+        "`python -m pytest benchmarks --benchmark-enable` (docs/performance.md).",
+    )
+    bench.add_argument("--quick", action="store_true",
+                       help="shorter runs, no process-start timing (a few seconds in all)")
+    bench.add_argument("--json", type=Path, metavar="FILE", help="also write the results here")
     simulate.add_argument("--table", required=True, metavar="NAME", help="built-in table")
     simulate.add_argument("--reference", default="winter", metavar="winter|csu|FILE")
     simulate.add_argument("--timing", choices=("paper", "data"), default="paper")
@@ -183,6 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _report(args)
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "bench":
+            return _bench(args)
         return _show(args)
     except (TableError, ValueError) as exc:
         # TableError and GaitDataError are ValueErrors that name the file.
@@ -260,6 +276,18 @@ def _report(args: argparse.Namespace) -> int:
     result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
     for path in write_report(result, args.out):
         print(f"{path}: written", file=sys.stderr)
+    return EXIT_OK
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import format_table, run, write_json
+
+    result = run(quick=args.quick, progress=lambda name: print(f"timing {name}",
+                                                                 file=sys.stderr))
+    print(format_table(result))
+    if args.json:
+        write_json(result, args.json)
+        print(f"{args.json}: written", file=sys.stderr)
     return EXIT_OK
 
 

@@ -292,3 +292,31 @@ def test_non_editable_install_finds_templates_and_kernels(tmp_path):
                             text=True, env=env, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "434-1"
+
+
+def test_every_entry_point_is_cached_on_disk(tmp_path):
+    """numba must be able to cache every kernel (a NumbaWarning says it cannot)."""
+    toml = write(tmp_path, "t.toml", GOOD)
+    out = tmp_path / "out"
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    probe = textwrap.dedent(f"""
+        import warnings, numpy as np, pspb_codegen
+        from numba.core.errors import NumbaWarning
+        warnings.simplefilter("error", NumbaWarning)
+        k = pspb_codegen.load("good", {str(out)!r})
+        knots, states, interior = np.array([0.0, 1.0]), np.ones((2, 2)), np.empty(0)
+        t = np.linspace(0, 1, 5)
+        c = k.coefficients(knots, states, interior)
+        k.coefficients_into(knots, states, interior, c)
+        k.evaluate_into(c, knots, t, k.evaluate(c, knots, t))
+        k.trajectory_into(knots, states, interior, t, k.trajectory(knots, states, interior, t))
+        b = (knots[None], states[None], interior[None, :0].reshape(1, 0), t)
+        k.evaluate_batch_into(*b, k.evaluate_batch(*b))
+        k.evaluate_batch_sum(*b)
+    """)
+    subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
+    cached = {p.name.split(".")[1].split("-")[0] for p in (out / "__pycache__").glob("*.nbi")}
+    for name in ("coefficients", "coefficients_into", "evaluate", "evaluate_into", "trajectory",
+                 "trajectory_into", "evaluate_batch", "evaluate_batch_into",
+                 "evaluate_batch_sum"):
+        assert name in cached, (name, sorted(cached))

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: d27d808aace769842a899d9d4b9657e78abd9e61e49f90dd91d01e54b685f5a8
+ * content-sha256: 1133ccd10f297293c2fd6fc150908d93a291c65ae480682b48f80a5b330552ca
  */
 #include "pspb_434_c.h"
 
@@ -217,26 +217,35 @@ int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knot
     if (coeffs == NULL || ((t == NULL || out == NULL) && n_t > 0)) return PSPB_ERR_NULL;
     for (j = 0; j < n_t; ++j)
         if (!finite(t[j])) return PSPB_ERR_NOT_FINITE;
-    for (j = 0; j < n_t; ++j) {
+    /* Runs of consecutive samples in one segment share its coefficients. */
+    for (j = 0; j < n_t;) {
+        const size_t last = n_knots - 2;
         const double *c;
-        double tau;
+        double lo, hi;
+        size_t end;
         double c0;
         double c1;
         double c2;
         double c3;
         double c4;
         i = find_segment(knots, n_knots, t[j], i);
+        lo = knots[i];
+        hi = knots[i + 1];
+        end = j + 1;
+        while (end < n_t && (i == 0 || t[end] >= lo) && (i == last || t[end] < hi)) ++end;
         c = coeffs + i * N_COEFFS;
-        tau = t[j] - knots[i];
         c0 = c[0];
         c1 = c[1];
         c2 = c[2];
         c3 = c[3];
         c4 = c[4];
-        out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
-        out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + 4*c4*tau));
-        out[4 * j + 2] = 2*c2 + tau*(6*c3 + 12*c4*tau);
-        out[4 * j + 3] = 6*c3 + 24*c4*tau;
+        for (; j < end; ++j) {
+            const double tau = t[j] - lo;
+            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
+            out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + 4*c4*tau));
+            out[4 * j + 2] = 2*c2 + tau*(6*c3 + 12*c4*tau);
+            out[4 * j + 3] = 6*c3 + 24*c4*tau;
+        }
     }
     return PSPB_OK;
 }

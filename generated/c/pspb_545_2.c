@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 8edd6cafba194ed96523d6b9001590d6e0f644249b4e190afa463267bcdd70b6
+ * content-sha256: b105f10e83608fa642470700f53a13cfcc986e1af6403b0148b1db47e828331a
  */
 #include "pspb_545_2.h"
 
@@ -145,9 +145,12 @@ int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
     if (coeffs == NULL || ((t == NULL || out == NULL) && n_t > 0)) return PSPB_ERR_NULL;
     for (j = 0; j < n_t; ++j)
         if (!finite(t[j])) return PSPB_ERR_NOT_FINITE;
-    for (j = 0; j < n_t; ++j) {
+    /* Runs of consecutive samples in one segment share its coefficients. */
+    for (j = 0; j < n_t;) {
+        const size_t last = n_knots - 2;
         const double *c;
-        double tau;
+        double lo, hi;
+        size_t end;
         double c0;
         double c1;
         double c2;
@@ -155,18 +158,24 @@ int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         double c4;
         double c5;
         i = find_segment(knots, n_knots, t[j], i);
+        lo = knots[i];
+        hi = knots[i + 1];
+        end = j + 1;
+        while (end < n_t && (i == 0 || t[end] >= lo) && (i == last || t[end] < hi)) ++end;
         c = coeffs + i * N_COEFFS;
-        tau = t[j] - knots[i];
         c0 = c[0];
         c1 = c[1];
         c2 = c[2];
         c3 = c[3];
         c4 = c[4];
         c5 = c[5];
-        out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
-        out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
-        out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
-        out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);
+        for (; j < end; ++j) {
+            const double tau = t[j] - lo;
+            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
+            out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
+            out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
+            out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);
+        }
     }
     return PSPB_OK;
 }

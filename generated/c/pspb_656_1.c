@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 5da435847694df3f71993066bdd0c5a8a16c54cba8e13b88e97133372d691c11
+ * content-sha256: 5c6884bf5d8cf0619aa6978debd287de0b11b690b2f4a4d4efe9f3a1f812fc56
  */
 #include "pspb_656_1.h"
 
@@ -155,9 +155,12 @@ int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
     if (coeffs == NULL || ((t == NULL || out == NULL) && n_t > 0)) return PSPB_ERR_NULL;
     for (j = 0; j < n_t; ++j)
         if (!finite(t[j])) return PSPB_ERR_NOT_FINITE;
-    for (j = 0; j < n_t; ++j) {
+    /* Runs of consecutive samples in one segment share its coefficients. */
+    for (j = 0; j < n_t;) {
+        const size_t last = n_knots - 2;
         const double *c;
-        double tau;
+        double lo, hi;
+        size_t end;
         double c0;
         double c1;
         double c2;
@@ -166,8 +169,11 @@ int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
         double c5;
         double c6;
         i = find_segment(knots, n_knots, t[j], i);
+        lo = knots[i];
+        hi = knots[i + 1];
+        end = j + 1;
+        while (end < n_t && (i == 0 || t[end] >= lo) && (i == last || t[end] < hi)) ++end;
         c = coeffs + i * N_COEFFS;
-        tau = t[j] - knots[i];
         c0 = c[0];
         c1 = c[1];
         c2 = c[2];
@@ -175,10 +181,13 @@ int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c4 = c[4];
         c5 = c[5];
         c6 = c[6];
-        out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
-        out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
-        out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
-        out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));
+        for (; j < end; ++j) {
+            const double tau = t[j] - lo;
+            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
+            out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
+            out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
+            out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));
+        }
     }
     return PSPB_OK;
 }

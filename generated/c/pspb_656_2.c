@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: eeef9933066c7efea4f32f1d7e5b364499eedce8c63eecf189cd90615e28d25c
+ * content-sha256: b2f29cd05e04b4bbe05f758e8427f11b372423cc38d16c9eed465d7fb7690299
  */
 #include "pspb_656_2.h"
 
@@ -154,9 +154,12 @@ int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
     if (coeffs == NULL || ((t == NULL || out == NULL) && n_t > 0)) return PSPB_ERR_NULL;
     for (j = 0; j < n_t; ++j)
         if (!finite(t[j])) return PSPB_ERR_NOT_FINITE;
-    for (j = 0; j < n_t; ++j) {
+    /* Runs of consecutive samples in one segment share its coefficients. */
+    for (j = 0; j < n_t;) {
+        const size_t last = n_knots - 2;
         const double *c;
-        double tau;
+        double lo, hi;
+        size_t end;
         double c0;
         double c1;
         double c2;
@@ -165,8 +168,11 @@ int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         double c5;
         double c6;
         i = find_segment(knots, n_knots, t[j], i);
+        lo = knots[i];
+        hi = knots[i + 1];
+        end = j + 1;
+        while (end < n_t && (i == 0 || t[end] >= lo) && (i == last || t[end] < hi)) ++end;
         c = coeffs + i * N_COEFFS;
-        tau = t[j] - knots[i];
         c0 = c[0];
         c1 = c[1];
         c2 = c[2];
@@ -174,10 +180,13 @@ int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c4 = c[4];
         c5 = c[5];
         c6 = c[6];
-        out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
-        out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
-        out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
-        out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));
+        for (; j < end; ++j) {
+            const double tau = t[j] - lo;
+            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
+            out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
+            out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
+            out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));
+        }
     }
     return PSPB_OK;
 }

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: b83010a1989ec4d4b2531cff17d5554e53868c5adc09edd2e20e9ca936ecb109
+ * content-sha256: c93bc63d1b1aa677eb21af3d9da78b99aac7a5aa85a3b6d2aadadd512960da0a
  */
 #include "pspb_cubic_c2.h"
 
@@ -190,24 +190,33 @@ int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_k
     if (coeffs == NULL || ((t == NULL || out == NULL) && n_t > 0)) return PSPB_ERR_NULL;
     for (j = 0; j < n_t; ++j)
         if (!finite(t[j])) return PSPB_ERR_NOT_FINITE;
-    for (j = 0; j < n_t; ++j) {
+    /* Runs of consecutive samples in one segment share its coefficients. */
+    for (j = 0; j < n_t;) {
+        const size_t last = n_knots - 2;
         const double *c;
-        double tau;
+        double lo, hi;
+        size_t end;
         double c0;
         double c1;
         double c2;
         double c3;
         i = find_segment(knots, n_knots, t[j], i);
+        lo = knots[i];
+        hi = knots[i + 1];
+        end = j + 1;
+        while (end < n_t && (i == 0 || t[end] >= lo) && (i == last || t[end] < hi)) ++end;
         c = coeffs + i * N_COEFFS;
-        tau = t[j] - knots[i];
         c0 = c[0];
         c1 = c[1];
         c2 = c[2];
         c3 = c[3];
-        out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + c3*tau));
-        out[4 * j + 1] = c1 + tau*(2*c2 + 3*c3*tau);
-        out[4 * j + 2] = 2*c2 + 6*c3*tau;
-        out[4 * j + 3] = 6*c3;
+        for (; j < end; ++j) {
+            const double tau = t[j] - lo;
+            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + c3*tau));
+            out[4 * j + 1] = c1 + tau*(2*c2 + 3*c3*tau);
+            out[4 * j + 2] = 2*c2 + 6*c3*tau;
+            out[4 * j + 3] = 6*c3;
+        }
     }
     return PSPB_OK;
 }

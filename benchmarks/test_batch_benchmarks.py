@@ -1,0 +1,136 @@
+"""Batch benchmarks: evaluate_batch over 100 000 trajectories, 1 and 2 threads,
+full output and compute-bound, against a C reference (gcc -O3 -march=native).
+
+Run: ``python -m pytest benchmarks --benchmark-enable -k batch``.  The C
+reference is the generated C99 kernel of 656-1 driven by
+``c_reference/batch.c``; every row is checked against it before timing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+import pspb_codegen
+
+HERE = Path(__file__).resolve().parent
+N_TRAJ = 100_000
+GROUP_FULL = "batch of 100 000 gait cycles of 656-1, full output (n_traj x 101 x 4)"
+GROUP_SUM = "batch of 100 000 gait cycles of 656-1, compute-bound (sums over t)"
+DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+@pytest.fixture(scope="module")
+def batch(request):
+    """Inputs: jittered paper knots and random states, as a batch optimiser would."""
+    timing = request.config.getoption("benchmark_enable") or not request.config.getoption(
+        "benchmark_disable")
+    n = N_TRAJ if timing else 1000  # the untimed smoke run keeps CI fast
+    rng = np.random.default_rng(7)
+    base = np.array([0.0, 0.12, 0.48, 0.6, 0.68, 0.92, 1.0])
+    knots_b = base + np.c_[np.zeros(n), rng.uniform(-0.02, 0.02, (n, 5)), np.zeros(n)]
+    states_b = rng.normal(size=(n, 7, 4)) * [10.0, 50.0, 500.0, 5000.0]
+    interior_b = np.zeros((n, 0))
+    t = np.linspace(0.0, 1.0, 101)
+    return knots_b, states_b, interior_b, t
+
+
+@pytest.fixture(scope="module")
+def kernel():
+    return pspb_codegen.load("656-1")
+
+
+@pytest.fixture(scope="module")
+def c_reference(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    folder = tmp_path_factory.mktemp("c_reference")
+    generated = Path(pspb_codegen.runtime.default_directory()) / "c"
+    library = folder / "libbatch.so"
+    subprocess.run(["gcc", "-O3", "-march=native", "-shared", "-fPIC", f"-I{generated}",
+                    str(HERE / "c_reference" / "batch.c"), str(generated / "pspb_656_1.c"),
+                    "-o", str(library)], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(library))
+    for name in ("batch_full", "batch_sum"):
+        getattr(lib, name).argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_size_t, ctypes.c_size_t,
+                                       ctypes.c_size_t, DOUBLE_P, ctypes.c_size_t, DOUBLE_P]
+    return lib
+
+
+def c_call(lib, name, knots_b, states_b, t, out):
+    p = lambda a: a.ctypes.data_as(DOUBLE_P)  # noqa: E731
+    status = getattr(lib, name)(p(knots_b), p(states_b), knots_b.shape[0], knots_b.shape[1],
+                                states_b.shape[2], p(t), len(t), p(out))
+    assert status == 0
+    return out
+
+
+def close(got, expected):
+    """Equal to 1e-12 of each column's size: FMA contraction differs between the two."""
+    scale = np.abs(expected).reshape(-1, 4).max(axis=0)
+    return bool((np.abs(got - expected).reshape(-1, 4) <= 1e-12 * scale).all())
+
+
+@pytest.fixture(scope="module")
+def expected_full(batch, c_reference):
+    knots_b, states_b, _, t = batch
+    return c_call(c_reference, "batch_full", knots_b, states_b, t,
+                  np.empty((knots_b.shape[0], len(t), 4)))
+
+
+@pytest.fixture(scope="module")
+def expected_sum(batch, c_reference):
+    knots_b, states_b, _, t = batch
+    return c_call(c_reference, "batch_sum", knots_b, states_b, t,
+                  np.empty((knots_b.shape[0], 4)))
+
+
+@pytest.mark.benchmark(group=GROUP_FULL)
+def test_batch_full_c_reference(benchmark, batch, c_reference, expected_full):
+    knots_b, states_b, _, t = batch
+    out = np.empty_like(expected_full)
+    benchmark(c_call, c_reference, "batch_full", knots_b, states_b, t, out)
+    assert close(out, expected_full)
+
+
+@pytest.mark.benchmark(group=GROUP_FULL)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_batch_full_numba(benchmark, batch, kernel, expected_full, threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("machine has fewer cores")
+    out = np.empty_like(expected_full)
+    numba.set_num_threads(threads)
+    try:
+        kernel.evaluate_batch_into(*batch, out)  # compiled before timing
+        benchmark(kernel.evaluate_batch_into, *batch, out)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert close(out, expected_full)
+
+
+@pytest.mark.benchmark(group=GROUP_SUM)
+def test_batch_sum_c_reference(benchmark, batch, c_reference, expected_sum):
+    knots_b, states_b, _, t = batch
+    out = np.empty_like(expected_sum)
+    benchmark(c_call, c_reference, "batch_sum", knots_b, states_b, t, out)
+    assert close(out, expected_sum)
+
+
+@pytest.mark.benchmark(group=GROUP_SUM)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_batch_sum_numba(benchmark, batch, kernel, expected_sum, threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("machine has fewer cores")
+    numba.set_num_threads(threads)
+    try:
+        kernel.evaluate_batch_sum(*batch)
+        sums = benchmark(kernel.evaluate_batch_sum, *batch)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert close(sums, expected_sum)
