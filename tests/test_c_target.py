@@ -186,3 +186,18 @@ def test_to_ppoly_round_trip(name, kernels, all_tables):
 def test_to_ppoly_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match="coeffs must have shape"):
         to_ppoly(np.zeros((3, 4)), np.array([0.0, 1.0, 2.0]))
+
+
+def test_descriptions_and_sources_reach_c_inert(tmp_path):
+    hostile = ('[[table]]\nname = "hostile"\n'
+               'description = "*/ int evil(void) { return 1; } /* \\u00e9\\n#include <stdio.h>"\n'
+               '[[table.segment]]\ndegree = 1\nstart = ["P"]\nend = ["P"]\n')
+    toml = tmp_path / "h*o.toml"
+    toml.write_text(hostile)
+    out = tmp_path / "c"
+    run_cli("build", str(toml), "--target", "c", "--out", str(out), check=True)
+    obj = tmp_path / "h.o"
+    subprocess.run(["gcc", *CFLAGS, "-c", str(out / "pspb_hostile.c"), "-o", str(obj)],
+                   check=True, capture_output=True)
+    symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True).stdout
+    assert "evil" not in symbols and "pspb_hostile_evaluate" in symbols
