@@ -20,9 +20,11 @@ EXIT_OK, EXIT_STALE, EXIT_USAGE = 0, 1, 2
 
 _DESCRIPTION = """\
 Compile PSPB constraint tables (polynomial segments with polynomial blends)
-into numba kernels: each table is validated, SymPy derives the closed-form
-coefficients of every segment, and Jinja2 templates emit one Python module
-per table with njit(cache=True) evaluators.
+into numba kernels (or C99): each table is validated, SymPy derives the
+closed-form coefficients of every segment, and Jinja2 templates emit one
+module per table with njit(cache=True) evaluators.  Then score the tables
+against a real hip stride (report), drive a hip model with them (simulate)
+and time them against the alternatives (bench).
 """
 
 _EPILOG = """\
@@ -33,6 +35,9 @@ examples:
   python -m pspb_codegen build --target c      C99 sources of the built-in tables, generated/c/
   python -m pspb_codegen list                  the tables and their constraint layouts
   python -m pspb_codegen show 656-1            closed forms and via-point continuity
+  python -m pspb_codegen report --out report   the paper's Tables VIII-XIII on Winter's stride
+  python -m pspb_codegen simulate --table 656-1
+  python -m pspb_codegen bench --quick
 
 then, in Python:
   import pspb_codegen
@@ -120,7 +125,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="paper: 1.0 s cycle, toe-off at 0.6 s, reference time-scaled "
                         "(default); data: the stride's own duration and toe-off")
     report.add_argument("--tables", nargs="+", metavar="NAME",
-                        help="tables to score (default: the six built-in ones)")
+                        help="tables to score (default: all built-in ones, the paper's six "
+                        "and the four coupled)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
     report.add_argument("--toe-off", type=float, metavar="FRACTION",
