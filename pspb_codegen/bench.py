@@ -221,7 +221,7 @@ def process_start(name: str = "656-1") -> dict[str, float]:
         timings = {}
         for label in ("cold_s", "warm_s"):
             started = time.perf_counter()
-            subprocess.run([sys.executable, "-c", probe], check=True, env={**os.environ})
+            subprocess.run([sys.executable, "-c", probe], check=True)
             timings[label] = time.perf_counter() - started
         return timings
     finally:

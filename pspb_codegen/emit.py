@@ -70,7 +70,6 @@ class SegmentCode:
     number: int
     offset: int
     layout: str
-    labels: tuple[str, ...]
     inputs: tuple[tuple[str, str, int], ...]
     subexpressions: tuple[tuple[str, str], ...]
     coefficients: tuple[str, ...]
@@ -97,7 +96,6 @@ def segment_code(solution: SegmentSolution, offset: int, interior_offset: int,
         number=offset + 1,
         offset=offset,
         layout=segment.layout(),
-        labels=tuple(c.label() for c in segment.constraints),
         inputs=tuple(inputs),
         subexpressions=tuple((str(lhs), printer.doprint(rhs)) for lhs, rhs in replacements),
         coefficients=tuple(printer.doprint(e) for e in reduced),

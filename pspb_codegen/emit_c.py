@@ -32,29 +32,21 @@ class PortableC99Printer(C99CodePrinter):
         raise ValueError(f"no libm-free C for {expr}")  # the derivation never produces it
 
 
-def c_identifier(table: ConstraintTable) -> str:
-    """``656-1`` -> ``656_1``: every character outside [0-9A-Za-z] becomes ``_``."""
-    return table.identifier
-
-
 def emit_c(table: ConstraintTable) -> dict[str, str]:
     """``{"pspb_ID.h": ..., "pspb_ID.c": ...}`` for one table."""
     derived = derive_coefficients(table)
     printer = PortableC99Printer()
     evaluator = derive_evaluator(table.max_degree)
-    ident = c_identifier(table)
+    ident = table.identifier  # 656-1 -> 656_1
     context = {
         "table": table,
         "ident": ident,
         "guard": f"PSPB_{ident.upper()}_H",
-        "source": table.source,
-        "version": __version__,
         "segments": segments_code(derived, printer),
         "phase": phase_code(derived, printer) if derived.phase is not None else None,
         "layouts": [s.layout() for s in table.segments],
         "couplings": [(c.knot, ",".join(order_name(r) for r in c.orders))
                       for c in table.couplings],
-        "degrees": [s.degree for s in table.segments],
         "max_degree": table.max_degree,
         "state_columns": table.state_columns,
         "n_interior": table.interior_per_phase,
