@@ -15,6 +15,7 @@ stages that need them.
 
 __version__ = "0.1.0"
 
+from .errors import PathError, SettingError, UserError
 from .interop import to_ppoly
 from .runtime import KernelNotBuiltError, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
@@ -24,8 +25,11 @@ __all__ = [
     "Constraint",
     "ConstraintTable",
     "KernelNotBuiltError",
+    "PathError",
     "Segment",
+    "SettingError",
     "TableError",
+    "UserError",
     "__version__",
     "load",
     "parse_tables",

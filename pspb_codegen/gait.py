@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import UserError
 from .spec import ConstraintTable
 
 TIME_COLUMNS = ("time_s", "time")
@@ -35,7 +36,7 @@ PAPER_CYCLE = 1.0
 PAPER_TOE_OFF = 0.6
 
 
-class GaitDataError(ValueError):
+class GaitDataError(UserError, ValueError):
     """A stride file cannot be used; the message names the file and the problem."""
 
 

@@ -21,10 +21,12 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+from .errors import UserError
+
 GENERATED_PACKAGE = "pspb_codegen.generated"
 
 
-class KernelNotBuiltError(LookupError):
+class KernelNotBuiltError(UserError, LookupError):
     """The kernel module of a table has not been generated (yet)."""
 
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from math import factorial
 
+from .errors import UserError
+
 #: Names accepted for derivative orders (P = position ... S = snap).
 ORDER_NAMES: dict[str, int] = {"P": 0, "V": 1, "A": 2, "J": 3, "S": 4}
 #: Highest derivative order a constraint may pin.
@@ -30,7 +32,7 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 _START, _END = Fraction(0), Fraction(1)
 
 
-class TableError(ValueError):
+class TableError(UserError, ValueError):
     """A constraint table is malformed, inconsistent or singular.
 
     The string form is ``SOURCE: table NAME: segment N: what is wrong``,
