@@ -1,8 +1,11 @@
-"""Command line: ``python -m pspb_codegen build | list | show``.
+"""Command line: ``python -m pspb_codegen COMMAND``.
 
-Errors in tables are printed as ``FILE: table NAME: segment N: problem``
-with exit status 2 and no traceback; nothing is written when any table
-fails.
+Each subcommand's parser names its handler (``set_defaults(handler=...)``);
+:func:`main` parses and calls it.  A user error (:class:`UserError`: a bad
+table, stride, setting or path) is printed as one line, e.g.
+``FILE: table NAME: segment N: problem``, with exit status 2 and no
+traceback; nothing is written when any table fails.  Every other exception is
+a bug and propagates with its traceback.
 """
 
 from __future__ import annotations
@@ -13,10 +16,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import __version__
-from .spec import ConstraintTable, TableError, knot_continuity, order_name
-from .toml_tables import check_unique, presets, read_table_file
-
-EXIT_OK, EXIT_STALE, EXIT_USAGE = 0, 1, 2
+from .errors import EXIT_OK, EXIT_STALE, EXIT_USAGE, SettingError, TableError, UserError
+from .listing import list_command, show_command, tables_from
+from .spec import ConstraintTable
+from .toml_tables import presets
 
 _DESCRIPTION = """\
 Compile PSPB constraint tables (polynomial segments with polynomial blends)
@@ -188,36 +191,26 @@ def _parser() -> argparse.ArgumentParser:
                           help="initial angle error in degrees (default 0)")
     simulate.add_argument("--out", type=Path, default=Path("simulation"), metavar="DIR",
                           help="output folder (default: simulation/)")
+
+    for command, handler in ((build, _build), (listing, list_command), (show, show_command),
+                             (report, _report), (simulate, _simulate), (bench, _bench)):
+        command.set_defaults(handler=handler)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit status."""
+    """Run the command line; return the exit status.
+
+    A :class:`~pspb_codegen.errors.UserError` (bad table, stride, setting or
+    path) is printed as one line with exit status 2; any other exception is a
+    bug and keeps its traceback.
+    """
     args = _parser().parse_args(argv)
     try:
-        if args.command == "build":
-            return _build(args)
-        if args.command == "list":
-            return _list(_tables_from(args.files))
-        if args.command == "report":
-            return _report(args)
-        if args.command == "simulate":
-            return _simulate(args)
-        if args.command == "bench":
-            return _bench(args)
-        return _show(args)
-    except (TableError, ValueError) as exc:
-        # TableError and GaitDataError are ValueErrors that name the file.
+        return args.handler(args)
+    except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-
-
-def _tables_from(files: Sequence[str]) -> list[ConstraintTable]:
-    if not files:
-        return list(presets())
-    found = [t for path in files for t in read_table_file(path)]
-    check_unique(found)
-    return found
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -225,7 +218,7 @@ def _build(args: argparse.Namespace) -> int:
     from .emit import plan_build, stale_files, write_files
     from .runtime import default_directory
 
-    tables = _tables_from(args.files)
+    tables = tables_from(args.files)
     default = default_directory() / ("c" if args.target == "c" else "")
     out = args.out if args.out is not None else default
     if args.files and out.resolve() == default.resolve():
@@ -270,11 +263,11 @@ def _report(args: argparse.Namespace) -> int:
     known = builtin_names()
     unknown = [name for name in args.tables or () if name not in known]
     if unknown:
-        raise ValueError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(known)}")
+        raise SettingError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(known)}")
     if args.toe_off is not None and not 0 < args.toe_off < 1:
-        raise ValueError(f"--toe-off must be a fraction in (0, 1), got {args.toe_off}")
+        raise SettingError(f"--toe-off must be a fraction in (0, 1), got {args.toe_off}")
     if args.harmonics < 1:
-        raise ValueError(f"--harmonics must be at least 1, got {args.harmonics}")
+        raise SettingError(f"--harmonics must be at least 1, got {args.harmonics}")
     settings = ReportSettings(reference=args.reference, timing=args.timing,
                               tables=tuple(args.tables or ()), toe_off=args.toe_off,
                               harmonics=args.harmonics, column=args.column,
@@ -307,13 +300,13 @@ def _simulate(args: argparse.Namespace) -> int:
     from .toml_tables import tables as builtin_names
 
     if args.table not in builtin_names():
-        raise ValueError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
+        raise SettingError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
     for name in ("kp", "kd", "damping"):
         value = getattr(args, name)
         if value is not None and value < 0:
-            raise ValueError(f"--{name} must not be negative, got {value}")
+            raise SettingError(f"--{name} must not be negative, got {value}")
     if not args.mismatch > -1:
-        raise ValueError(f"--mismatch must be above -1, got {args.mismatch}")
+        raise SettingError(f"--mismatch must be above -1, got {args.mismatch}")
     settings = ReportSettings(reference=args.reference, timing=args.timing,
                               tables=(args.table,))
     plan = plan_trajectory(settings, args.table)
@@ -334,82 +327,4 @@ def _simulate(args: argparse.Namespace) -> int:
           f"peak torque {summary['peak_torque_Nm']:.1f} N·m, RMS {summary['rms_torque_Nm']:.1f} "
           f"N·m, peak rate {summary['peak_torque_rate_Nm_per_s']:.0f} N·m/s, positive work "
           f"{summary['positive_work_J']:.2f} J")
-    return EXIT_OK
-
-
-def _show_phase(table: ConstraintTable, phase) -> None:
-    import sympy as sp
-
-    print("The segments of a phase are solved jointly (continuity couples them):")
-    for coupling in table.couplings:
-        print(f"  knot {coupling.knot}: {_names(coupling.orders)} continuous")
-    print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i.")
-    print("Common subexpressions first (sympy.cse):\n")
-    flat = [e for coefficients in phase.coefficients for e in coefficients]
-    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("x"), order="canonical")
-    for lhs, rhs in replacements:
-        print(f"  {lhs} = {rhs}")
-    position = 0
-    for number, segment in enumerate(table.segments, 1):
-        print(f"\nsegment {number}: {segment.layout()}")
-        for j in range(segment.degree + 1):
-            print(f"  a{j} = {reduced[position]}")
-            position += 1
-    print()
-
-
-def _names(orders: Sequence[int]) -> str:
-    return ",".join(order_name(r) for r in orders) or "-"
-
-
-def _list(tables: Sequence[ConstraintTable]) -> int:
-    for t in tables:
-        print(f"{t.name}  ({t.source})")
-        if t.description:
-            print(f"    {t.description}")
-        for number, segment in enumerate(t.segments, 1):
-            print(f"    segment {number}: {segment.layout()}")
-        for coupling in t.couplings:
-            print(f"    knot {coupling.knot}: {_names(coupling.orders)} continuous "
-                  "(solved jointly)")
-        print(f"    states: {t.state_columns} column(s) per knot; "
-              f"interior values per phase: {t.interior_per_phase}")
-    return EXIT_OK
-
-
-def _show(args: argparse.Namespace) -> int:
-    from .derive import derive_coefficients
-
-    candidates = _tables_from([args.file] if args.file else [])
-    matches = [t for t in candidates if t.name == args.name]
-    if not matches:
-        known = ", ".join(t.name for t in candidates)
-        print(f"error: no table {args.name!r}; known: {known}", file=sys.stderr)
-        return EXIT_USAGE
-    table = matches[0]
-    derived = derive_coefficients(table)
-    print(f"table {table.name}  ({table.source})")
-    if table.description:
-        print(f"  {table.description}")
-    print("\nOn segment i, p(t) = sum_j a_j (t - t_i)**j with T = t_(i+1) - t_i and h = 1/T.")
-    print("X_s, X_e: value of X (P, V, A, J, ...) at the segment's start and end knot;")
-    print("X_iK: the K-th interior constraint of the segment.\n")
-    for number, solution in enumerate(derived.segments, 1):
-        print(f"segment {number}: {solution.segment.layout()}")
-        for j, expr in enumerate(solution.coefficients):
-            print(f"  a{j} = {expr}")
-        print()
-    if derived.phase is not None:
-        _show_phase(table, derived.phase)
-    print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
-    for k in knot_continuity(table):
-        where = "phase boundary" if k.knot == len(table.segments) else "via point"
-        cls = f"C{k.continuity_class}" if k.continuity_class >= 0 else "not even C0"
-        print(f"  knot {k.knot} ({where}, segment {k.left} -> {k.right}): {cls}")
-        print(f"    pinned by both sides (continuous): {_names(k.both)}")
-        if k.left_only or k.right_only:
-            print(f"    mismatch: pinned only on the left: {_names(k.left_only)}; "
-                  f"only on the right: {_names(k.right_only)} (these generally jump)")
-        if k.free:
-            print(f"    pinned by neither side: {_names(k.free)}")
     return EXIT_OK

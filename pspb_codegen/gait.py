@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
+from .errors import SettingError, UserError
 from .spec import ConstraintTable
 
 TIME_COLUMNS = ("time_s", "time")
@@ -224,7 +224,7 @@ class FourierReference:
     def fit(cls, stride: Stride, harmonics: int = DEFAULT_HARMONICS) -> FourierReference:
         """Fit a stride by linear least squares."""
         if harmonics < 1:
-            raise ValueError("harmonics must be at least 1")
+            raise SettingError("harmonics must be at least 1")
         if 2 * harmonics + 2 > len(stride.time):
             raise GaitDataError(f"{stride.source}: {harmonics} harmonics need at least "
                                 f"{2 * harmonics + 2} samples, the stride has {len(stride.time)}")
@@ -270,7 +270,7 @@ def gait_plan(duration: float, toe_off: float) -> np.ndarray:
     Via points sit at 20 % and 80 % of each phase.
     """
     if not 0 < toe_off < 1:
-        raise ValueError(f"toe-off must be a fraction of the cycle in (0, 1), got {toe_off}")
+        raise SettingError(f"toe-off must be a fraction of the cycle in (0, 1), got {toe_off}")
     split = toe_off * duration
     a, b = VIA_FRACTIONS
     swing = duration - split
@@ -288,7 +288,7 @@ def plan_inputs(table: ConstraintTable, reference: FourierReference,
     """
     n_segments = len(table.segments)
     if (len(knots) - 1) % n_segments:
-        raise ValueError(f"{len(knots)} knots do not tile table {table.name} "
+        raise SettingError(f"{len(knots)} knots do not tile table {table.name} "
                          f"({n_segments} segments per phase)")
     columns = max(table.state_columns, 4)
     states = np.stack([reference.derivative(knots, r) for r in range(columns)], axis=1)

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .continuity import knot_continuity
+from .errors import SettingError
 from .files import write_atomically
 from .gait import (
     DEFAULT_HARMONICS,
@@ -32,7 +34,7 @@ from .gait import (
     read_stride_csv,
 )
 from .runtime import load
-from .spec import knot_continuity, order_name
+from .spec import order_name
 from .toml_tables import table as builtin_table
 from .toml_tables import tables as builtin_names
 
@@ -103,7 +105,7 @@ def plan_trajectory(settings: ReportSettings, name: str,
 def reference_model(settings: ReportSettings) -> tuple[FourierReference, dict]:
     """The fitted reference on the planned timing, and its description."""
     if settings.timing not in ("paper", "data"):
-        raise ValueError(f"timing must be 'paper' or 'data', got {settings.timing!r}")
+        raise SettingError(f"timing must be 'paper' or 'data', got {settings.timing!r}")
     stride = load_stride(settings)
     fitted = FourierReference.fit(stride, settings.harmonics)
     if settings.timing == "paper":

@@ -16,12 +16,12 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
-import re
 import sys
 from pathlib import Path
 from types import ModuleType
 
 from .errors import UserError
+from .spec import check_name, module_name
 
 GENERATED_PACKAGE = "pspb_codegen.generated"
 
@@ -42,9 +42,8 @@ def default_directory() -> Path:
 
 def module_name_for(name: str) -> str:
     """Generated module name of a table name (``656-1`` -> ``pspb_656_1``)."""
-    if not re.fullmatch(r"[A-Za-z0-9_-]+", name):
-        raise ValueError(f"table name {name!r} is not allowed: use letters, digits, '-' and '_'")
-    return "pspb_" + re.sub(r"[^0-9A-Za-z]", "_", name)
+    check_name(name)
+    return module_name(name)
 
 
 def load(name: str, directory: str | Path | None = None) -> ModuleType:

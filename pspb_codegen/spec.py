@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from math import factorial
 
-from .errors import UserError
+from .errors import TableError
 
 #: Names accepted for derivative orders (P = position ... S = snap).
 ORDER_NAMES: dict[str, int] = {"P": 0, "V": 1, "A": 2, "J": 3, "S": 4}
@@ -32,54 +32,26 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 _START, _END = Fraction(0), Fraction(1)
 
 
-class TableError(UserError, ValueError):
-    """A constraint table is malformed, inconsistent or singular.
+def identifier(name: str) -> str:
+    """A table name with every character outside ``[0-9A-Za-z]`` turned into ``_``.
 
-    The string form is ``SOURCE: table NAME: segment N: what is wrong``,
-    leaving out the parts that are unknown, so the CLI can print it as is.
-
-    Attributes
-    ----------
-    problem : str
-        What is wrong, in one sentence.
-    source, table : str or None
-        Where the table came from and its name.
-    segment : int or None
-        1-based segment number within the table.
+    The one rule for every identifier derived from a table name: Python module
+    names, C symbol prefixes and file names.
     """
+    return re.sub(r"[^0-9A-Za-z]", "_", name)
 
-    def __init__(
-        self,
-        problem: str,
-        *,
-        source: str | None = None,
-        table: str | None = None,
-        segment: int | None = None,
-    ) -> None:
-        self.problem = problem
-        self.source = source
-        self.table = table
-        self.segment = segment
-        super().__init__(str(self))
 
-    def __str__(self) -> str:
-        parts = []
-        if self.source:
-            parts.append(self.source)
-        if self.table is not None:
-            parts.append(f"table {self.table}")
-        if self.segment is not None:
-            parts.append(f"segment {self.segment}")
-        parts.append(self.problem)
-        return ": ".join(parts)
+def module_name(name: str) -> str:
+    """Name of the generated kernel module of table ``name``, e.g. ``pspb_656_1``."""
+    return f"pspb_{identifier(name)}"
 
-    def located(self, *, source: str | None = None, table: str | None = None) -> TableError:
-        """Return a copy with missing location fields filled in."""
-        return TableError(
-            self.problem,
-            source=self.source or source,
-            table=self.table if self.table is not None else table,
-            segment=self.segment,
+
+def check_name(name: object, source: str | None = None) -> None:
+    """Raise :class:`TableError` unless ``name`` is a valid table name."""
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise TableError(
+            f"table name {name!r} is not allowed: use letters, digits, '-' and '_' only",
+            source=source,
         )
 
 
@@ -89,50 +61,6 @@ def order_name(order: int) -> str:
         if value == order:
             return name
     return f"D{order}"
-
-
-def parse_order(value: object) -> int:
-    """Parse an order given as a name (``"A"``) or an integer (``2``).
-
-    Raises
-    ------
-    TableError
-        If the name is unknown or the integer is outside ``0..MAX_ORDER``.
-    """
-    if isinstance(value, bool):
-        raise TableError(f"order {value!r} is not a name or an integer")
-    if isinstance(value, int):
-        order = value
-    elif isinstance(value, str) and value.strip().upper() in ORDER_NAMES:
-        order = ORDER_NAMES[value.strip().upper()]
-    elif isinstance(value, str) and value.strip().isdigit():
-        order = int(value.strip())
-    else:
-        known = ", ".join(ORDER_NAMES)
-        raise TableError(
-            f"unknown derivative order {value!r} (use {known} or an integer 0..{MAX_ORDER})"
-        )
-    if not 0 <= order <= MAX_ORDER:
-        raise TableError(f"derivative order {order} is outside 0..{MAX_ORDER}")
-    return order
-
-
-def parse_fraction(value: object) -> Fraction:
-    """Parse an interior position, keeping it exact.
-
-    ``"1/2"`` and ``"0.25"`` are read as written; a float such as ``0.1`` is read
-    through its shortest decimal representation, so it means 1/10 exactly.
-    """
-    if isinstance(value, bool):
-        raise TableError(f"interior position {value!r} is not a number")
-    try:
-        if isinstance(value, float):
-            return Fraction(repr(value))
-        if isinstance(value, int | str | Fraction):
-            return Fraction(value)
-    except (ValueError, ZeroDivisionError):
-        pass
-    raise TableError(f"interior position {value!r} is not a number or a fraction like \"1/2\"")
 
 
 @dataclass(frozen=True, order=True)
@@ -266,11 +194,7 @@ class ConstraintTable:
     couplings: tuple[Coupling, ...] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
-            raise TableError(
-                f"table name {self.name!r} is not allowed: use letters, digits, '-' and '_' only",
-                source=self.source,
-            )
+        check_name(self.name, self.source)
         if not self.segments:
             raise TableError("the table has no segments", source=self.source, table=self.name)
         try:
@@ -289,13 +213,13 @@ class ConstraintTable:
 
     @property
     def identifier(self) -> str:
-        """Name with every character outside ``[0-9A-Za-z]`` turned into ``_``."""
-        return re.sub(r"[^0-9A-Za-z]", "_", self.name)
+        """The name as an identifier, see :func:`identifier`."""
+        return identifier(self.name)
 
     @property
     def module_name(self) -> str:
         """Name of the generated Python module, e.g. ``pspb_656_1``."""
-        return f"pspb_{self.identifier}"
+        return module_name(self.name)
 
     @property
     def max_degree(self) -> int:
@@ -455,74 +379,3 @@ def _first_dependent_row(rows: tuple[tuple[Fraction, ...], ...]) -> int | None:
             return index
         pivots.append((col, work))
     return None
-
-
-#: Orders the continuity report always covers (P, V, A, J), pinned or not.
-REPORTED_ORDERS = 4
-
-
-@dataclass(frozen=True)
-class KnotContinuity:
-    """Which derivative orders the two segments meeting at a knot pin.
-
-    Both sides read the same row of ``states``, so an order pinned by both
-    is continuous whenever that row is consistent; an order pinned by one
-    side only is left to the other side's polynomial and generally jumps
-    there (the paper's "mismatch at the via point").
-
-    Attributes
-    ----------
-    knot : int
-        Knot index within one phase (``len(segments)`` is the phase
-        boundary, i.e. knot 0 of the next phase when the table tiles).
-    left, right : int
-        1-based numbers of the segments ending and starting there.
-    both, left_only, right_only, free : tuple of int
-        Orders pinned by both sides, by one side only, or by neither
-        (``free`` lists only orders below ``REPORTED_ORDERS``).
-    """
-
-    knot: int
-    left: int
-    right: int
-    both: tuple[int, ...]
-    left_only: tuple[int, ...]
-    right_only: tuple[int, ...]
-    free: tuple[int, ...]
-
-    @property
-    def continuity_class(self) -> int:
-        """Largest ``n`` with orders ``0..n`` all pinned by both sides (-1 if none)."""
-        n = -1
-        while n + 1 in self.both:
-            n += 1
-        return n
-
-
-def knot_continuity(table: ConstraintTable) -> tuple[KnotContinuity, ...]:
-    """Continuity at every knot where two segments meet, for one phase.
-
-    The last entry is the phase boundary: the last segment meeting the
-    first segment of the next phase when the table tiles.
-    """
-    count = len(table.segments)
-    report = []
-    for knot in range(1, count + 1):
-        left = table.segments[knot - 1]
-        right = table.segments[knot % count]
-        coupled = set(table.continuous_orders(knot)) if knot < count else set()
-        pinned_left = {c.order for c in left.end} | coupled
-        pinned_right = {c.order for c in right.start} | coupled
-        everything = pinned_left | pinned_right | set(range(REPORTED_ORDERS))
-        report.append(
-            KnotContinuity(
-                knot=knot,
-                left=knot,
-                right=knot % count + 1,
-                both=tuple(sorted(pinned_left & pinned_right)),
-                left_only=tuple(sorted(pinned_left - pinned_right)),
-                right_only=tuple(sorted(pinned_right - pinned_left)),
-                free=tuple(sorted(everything - pinned_left - pinned_right)),
-            )
-        )
-    return tuple(report)

@@ -14,15 +14,8 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-from .spec import (
-    Constraint,
-    ConstraintTable,
-    Coupling,
-    Segment,
-    TableError,
-    parse_fraction,
-    parse_order,
-)
+from .errors import TableError
+from .spec import MAX_ORDER, ORDER_NAMES, Constraint, ConstraintTable, Coupling, Segment
 
 _TABLE_KEYS = {"name", "description", "segment", "knot"}
 _KNOT_KEYS = {"at", "continuous"}
@@ -216,3 +209,47 @@ def _reject_unknown(mapping: Mapping, allowed: set[str], what: str, **where) -> 
             f"(allowed: {', '.join(sorted(allowed))})",
             **where,
         )
+
+
+def parse_order(value: object) -> int:
+    """Parse an order given as a name (``"A"``) or an integer (``2``).
+
+    Raises
+    ------
+    TableError
+        If the name is unknown or the integer is outside ``0..MAX_ORDER``.
+    """
+    if isinstance(value, bool):
+        raise TableError(f"order {value!r} is not a name or an integer")
+    if isinstance(value, int):
+        order = value
+    elif isinstance(value, str) and value.strip().upper() in ORDER_NAMES:
+        order = ORDER_NAMES[value.strip().upper()]
+    elif isinstance(value, str) and value.strip().isdigit():
+        order = int(value.strip())
+    else:
+        known = ", ".join(ORDER_NAMES)
+        raise TableError(
+            f"unknown derivative order {value!r} (use {known} or an integer 0..{MAX_ORDER})"
+        )
+    if not 0 <= order <= MAX_ORDER:
+        raise TableError(f"derivative order {order} is outside 0..{MAX_ORDER}")
+    return order
+
+
+def parse_fraction(value: object) -> Fraction:
+    """Parse an interior position, keeping it exact.
+
+    ``"1/2"`` and ``"0.25"`` are read as written; a float such as ``0.1`` is read
+    through its shortest decimal representation, so it means 1/10 exactly.
+    """
+    if isinstance(value, bool):
+        raise TableError(f"interior position {value!r} is not a number")
+    try:
+        if isinstance(value, float):
+            return Fraction(repr(value))
+        if isinstance(value, int | str | Fraction):
+            return Fraction(value)
+    except (ValueError, ZeroDivisionError):
+        pass
+    raise TableError(f"interior position {value!r} is not a number or a fraction like \"1/2\"")
