@@ -10,7 +10,6 @@ measured side by side.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -296,9 +295,3 @@ def _time(seconds: float) -> str:
         if seconds >= scale:
             return f"{seconds / scale:7.2f} {unit}"
     return f"{seconds / 1e-9:7.0f} ns"
-
-
-def write_json(result: dict, path: Path) -> None:
-    from .files import write_atomically
-
-    write_atomically(path, (json.dumps(result, indent=2) + "\n").encode("utf-8"))

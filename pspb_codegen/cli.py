@@ -279,13 +279,17 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from .bench import format_table, run, write_json
+    from .bench import format_table, run
+    from .files import check_output_file, ensure_dir, write_json
 
+    if args.json:
+        check_output_file(args.json)
     result = run(quick=args.quick, progress=lambda name: print(f"timing {name}",
                                                                  file=sys.stderr))
     print(format_table(result))
     if args.json:
-        write_json(result, args.json)
+        ensure_dir(args.json.parent)
+        write_json(args.json, result)
         print(f"{args.json}: written", file=sys.stderr)
     return EXIT_OK
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import save_figure
 from .metrics import QUANTITIES, UNITS, WINDOW
 
 SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
@@ -73,7 +74,7 @@ def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
                  f"({ref['timing']} timing)")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out / f"{quantity}.png"
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -101,7 +102,7 @@ def _via_point_figure(plt, report: dict, out: Path) -> Path:
                  y=0.995)
     fig.tight_layout()
     path = out / "via_point_rmse.png"
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -127,6 +128,6 @@ def draw_simulation(sim, table: str, path: Path) -> Path:
                  f"peak torque {summary['peak_torque_Nm']:.1f} N·m, "
                  f"positive work {summary['positive_work_J']:.2f} J")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
