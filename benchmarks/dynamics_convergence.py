@@ -17,20 +17,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from reference import reference_solution
 
 from pspb_codegen.dynamics import Controller, HipModel, simulate
-from pspb_codegen.report import ReportSettings, plan_trajectory
+from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
 
 
 def main() -> None:
-    plan = plan_trajectory(ReportSettings(), "545-1")
+    plan = plan_builtin(load_reference(PlanSettings()), "545-1")
     model, controller = HipModel(damping=0.3), Controller(mode="pd")
-    first = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    first = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                      controller=controller, initial_error_deg=(2.0, 0.0))
     exact = reference_solution(plan, model, controller, first.angle[0], first.velocity[0])[0]
     print("| dt (s) | steps | end-of-cycle angle error (rad) | ratio to the next dt |")
     print("| --- | ---: | ---: | ---: |")
     rows = []
     for dt in (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5):
-        sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+        sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                        controller=controller, dt=dt, initial_error_deg=(2.0, 0.0))
         rows.append((dt, len(sim.t) - 1, abs(sim.angle[-1] - exact)))
     for i, (dt, steps, error) in enumerate(rows):

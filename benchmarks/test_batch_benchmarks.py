@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import pspb_codegen
+from pspb_codegen.gait import paper_knots
 
 HERE = Path(__file__).resolve().parent
 N_TRAJ = 100_000
@@ -33,7 +34,7 @@ def batch(request):
         "benchmark_disable")
     n = N_TRAJ if timing else 1000  # the untimed smoke run keeps CI fast
     rng = np.random.default_rng(7)
-    base = np.array([0.0, 0.12, 0.48, 0.6, 0.68, 0.92, 1.0])
+    base = paper_knots()
     knots_b = base + np.c_[np.zeros(n), rng.uniform(-0.02, 0.02, (n, 5)), np.zeros(n)]
     states_b = rng.normal(size=(n, 7, 4)) * [10.0, 50.0, 500.0, 5000.0]
     interior_b = np.zeros((n, 0))

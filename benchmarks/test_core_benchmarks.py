@@ -13,11 +13,12 @@ from scipy.interpolate import BPoly
 
 import pspb_codegen
 from pspb_codegen.emit import plan_build
+from pspb_codegen.gait import paper_knots
 from pspb_codegen.toml_tables import presets
 
 # The paper's gait cycle: stance 0-0.6 s, swing 0.6-1.0 s, via points at 20 %
 # and 80 % of each phase; 101 samples at 0.01 s.
-KNOTS = np.array([0.0, 0.12, 0.48, 0.6, 0.68, 0.92, 1.0])
+KNOTS = paper_knots()
 T = np.linspace(0.0, 1.0, 101)
 STATES = np.random.default_rng(2026).normal(size=(7, 4)) * [10.0, 50.0, 500.0, 5000.0]
 INTERIOR = np.empty(0)

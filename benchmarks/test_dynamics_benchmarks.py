@@ -17,7 +17,7 @@ import pytest
 
 from pspb_codegen import dynamics
 from pspb_codegen.dynamics import Controller, HipModel, simulate
-from pspb_codegen.report import ReportSettings, plan_trajectory
+from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
 
 # The slow SciPy reference is shared with the test suite.
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -31,18 +31,18 @@ ERROR = (2.0, 0.0)
 
 @pytest.fixture(scope="module")
 def plan():
-    return plan_trajectory(ReportSettings(), "545-1")
+    return plan_builtin(load_reference(PlanSettings()), "545-1")
 
 
 @pytest.fixture(scope="module")
 def exact(plan):
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=MODEL,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=MODEL,
                    controller=CONTROLLER, initial_error_deg=ERROR)
     return reference_solution(plan, MODEL, CONTROLLER, sim.angle[0], sim.velocity[0])[0]
 
 
 def run(plan, dt):
-    return simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=MODEL,
+    return simulate(plan.kernel, plan.coefficients, plan.knots, model=MODEL,
                     controller=CONTROLLER, dt=dt, initial_error_deg=ERROR)
 
 
@@ -59,8 +59,8 @@ def test_rk4_loop_only(benchmark, plan, exact):
     """The compiled RK4 loop at dt = 1e-4 on precomputed stage samples."""
     sim = run(plan, 1e-4)
     rad = math.pi / 180
-    t, mids = dynamics.step_times(plan["knots"], 1e-4)
-    kernel, coeffs, knots = plan["kernel"], plan["coeffs"], plan["knots"]
+    t, mids = dynamics.step_times(plan.knots, 1e-4)
+    kernel, coeffs, knots = plan.kernel, plan.coefficients, plan.knots
     nodes = kernel.evaluate(coeffs, knots, t) * rad
     middle = kernel.evaluate(coeffs, knots, mids) * rad
     ends = kernel.evaluate(coeffs, knots, t[1:]) * rad

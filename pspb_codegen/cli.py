@@ -264,17 +264,9 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import ReportSettings, analyse, write_report
-    from .toml_tables import tables as builtin_names
+    from .report import write_report
+    from .report_analysis import ReportSettings, analyse
 
-    known = builtin_names()
-    unknown = [name for name in args.tables or () if name not in known]
-    if unknown:
-        raise ValueError(f"unknown table(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    if args.toe_off is not None and not 0 < args.toe_off < 1:
-        raise ValueError(f"--toe-off must be a fraction in (0, 1), got {args.toe_off}")
-    if args.harmonics < 1:
-        raise ValueError(f"--harmonics must be at least 1, got {args.harmonics}")
     settings = ReportSettings(reference=args.reference, timing=args.timing,
                               tables=tuple(args.tables or ()), toe_off=args.toe_off,
                               harmonics=args.harmonics, column=args.column,
@@ -301,35 +293,36 @@ def _simulate(args: argparse.Namespace) -> int:
     import json
 
     from .dynamics import Controller, HipModel, simulate
+    from .errors import SettingError
     from .figures import draw_simulation
     from .files import write_atomically
-    from .report import ReportSettings, plan_trajectory, simulation_record
+    from .planning import PlanSettings, load_reference, plan_builtin
+    from .records import simulation_record
     from .toml_tables import tables as builtin_names
 
     if args.table not in builtin_names():
-        raise ValueError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
+        raise SettingError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
     for name in ("kp", "kd", "damping"):
         value = getattr(args, name)
-        if value is not None and value < 0:
-            raise ValueError(f"--{name} must not be negative, got {value}")
+        if value is not None and not value >= 0:
+            raise SettingError(f"--{name} must not be negative, got {value}")
     if not args.mismatch > -1:
-        raise ValueError(f"--mismatch must be above -1, got {args.mismatch}")
-    settings = ReportSettings(reference=args.reference, timing=args.timing,
-                              tables=(args.table,))
-    plan = plan_trajectory(settings, args.table)
+        raise SettingError(f"--mismatch must be above -1, got {args.mismatch}")
+    plan = plan_builtin(load_reference(PlanSettings(reference=args.reference,
+                                                    timing=args.timing)), args.table)
     model = HipModel(damping=args.damping)
     controller = Controller(mode=args.mode, kp=args.kp, kd=args.kd,
                             believed=model.scaled(1.0 + args.mismatch))
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                    controller=controller, dt=args.dt, initial_error_deg=(args.initial_error, 0))
-    result = simulation_record(sim, plan, args.table)
+    result = simulation_record(sim, plan)
     args.out.mkdir(parents=True, exist_ok=True)
     write_atomically(args.out / "simulation.json",
                      (json.dumps(result, indent=2) + "\n").encode("utf-8"))
     figure = draw_simulation(sim, args.table, args.out / "simulation.png")
     for path in (args.out / "simulation.json", figure):
         print(f"{path}: written", file=sys.stderr)
-    summary = result["summary"]
+    summary = sim.summary()
     print(f"{args.table} ({args.mode}): tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
           f"peak torque {summary['peak_torque_Nm']:.1f} N·m, RMS {summary['rms_torque_Nm']:.1f} "
           f"N·m, peak rate {summary['peak_torque_rate_Nm_per_s']:.0f} N·m/s, positive work "

@@ -32,6 +32,8 @@ from itertools import pairwise
 import numpy as np
 from numba import njit
 
+from .errors import SettingError
+
 GRAVITY = 9.81
 MODES = ("computed-torque", "pd", "motion")
 #: Default closed-loop bandwidth of the feedback: critically damped at 20 rad/s.
@@ -153,10 +155,10 @@ class Simulation:
 def step_times(knots: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Step ends and midpoints: each segment split into ``ceil(T/dt)`` equal steps."""
     if not dt > 0:
-        raise ValueError(f"dt must be positive, got {dt}")
+        raise SettingError(f"dt must be positive, got {dt}")
     shortest = float(np.min(np.diff(knots)))
     if dt > shortest:
-        raise ValueError(f"dt = {dt} s is larger than the shortest segment ({shortest:.6g} s)")
+        raise SettingError(f"dt = {dt} s is larger than the shortest segment ({shortest:.6g} s)")
     nodes = [np.array([knots[0]])]
     for a, b in pairwise(knots):
         n = math.ceil((b - a) / dt - 1e-9)
@@ -304,10 +306,10 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
     model = model or HipModel()
     controller = controller or Controller()
     if controller.mode not in MODES:
-        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {controller.mode!r}")
+        raise SettingError(f"mode must be one of {', '.join(MODES)}, got {controller.mode!r}")
     kp, kd = controller.gains(model)
     if kp < 0 or kd < 0:
-        raise ValueError(f"gains must not be negative (kp = {kp}, kd = {kd})")
+        raise SettingError(f"gains must not be negative (kp = {kp}, kd = {kd})")
     t, mids = step_times(np.asarray(knots, dtype=float), dt)
     rad = math.pi / 180.0
     nodes = kernel.evaluate(coeffs, knots, t) * rad

@@ -9,13 +9,19 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 
+from .dynamics import Simulation
 from .metrics import QUANTITIES, UNITS, WINDOW
+from .planning import Plan
+from .report_analysis import Analysis
 
 SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
+#: Samples per segment for the smooth curves of the figures.
+PLOT_SAMPLES = 60
 
 
 def _pyplot():
@@ -29,36 +35,50 @@ def _pyplot():
     return plt
 
 
-def draw_figures(report: dict, out: Path) -> list[Path]:
-    """Draw every figure into ``out``; return the paths written."""
+def draw_figures(analysis: Analysis, out: Path) -> list[Path]:
+    """Draw every figure of the report into ``out``; return the paths written."""
     plt = _pyplot()
-    written = [_profile_figure(plt, report, r, out) for r in range(len(QUANTITIES))]
-    written.append(_via_point_figure(plt, report, out))
+    written = [_profile_figure(plt, analysis, r, out) for r in range(len(QUANTITIES))]
+    written.append(_via_point_figure(plt, analysis, out))
     return written
 
 
-def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
+def segment_curves(plan: Plan) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Dense ``(t, pvaj)`` samples of each segment over its own closed interval.
+
+    Segment ends are sampled from their own side, so a jump at a knot shows
+    as a vertical step rather than being averaged away.
+    """
+    segments = []
+    for i, (a, b) in enumerate(pairwise(plan.knots)):
+        tau = np.linspace(0.0, b - a, PLOT_SAMPLES)
+        poly = np.polynomial.Polynomial(plan.coefficients[i])
+        segments.append((a + tau, np.stack([poly.deriv(r)(tau) for r in range(4)], axis=1)))
+    return segments
+
+
+def _profile_figure(plt, analysis: Analysis, r: int, out: Path) -> Path:
     quantity = QUANTITIES[r]
-    tables = report["tables"]
-    ref = report["reference"]
+    tables = analysis.tables
+    ref = analysis.reference
     columns = 2
     rows = math.ceil(len(tables) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(10, 2.4 * rows + 0.6), sharex=True,
                              squeeze=False)
-    knots = np.array(ref["knots_s"])
+    knots = ref.knots
+    reference_t = np.linspace(knots[0], knots[-1], 20 * PLOT_SAMPLES)
     for ax, (name, result) in zip(axes.flat, tables.items(), strict=False):
-        curves = result["_curves"]
-        ax.plot(curves["reference_t"], curves["reference"][:, r], color="black", lw=1.2,
+        reference = result.plan.reference.model.pvaj(reference_t)
+        ax.plot(reference_t, reference[:, r], color="black", lw=1.2,
                 ls="--", label="reference")
-        for i, (t, values) in enumerate(curves["segments"]):
+        for i, (t, values) in enumerate(segment_curves(result.plan)):
             ax.plot(t, values[:, r], color="tab:red", lw=1.4,
                     label="PSPB trajectory (each segment to its own ends)" if i == 0 else None)
         for k in knots[1:-1]:
             ax.axvline(k, color="tab:blue", lw=0.8, ls=":", alpha=0.8)
-        ax.plot(knots[1:-1], np.interp(knots[1:-1], curves["reference_t"],
-                                       curves["reference"][:, r]),
+        ax.plot(knots[1:-1], np.interp(knots[1:-1], reference_t, reference[:, r]),
                 "o", color="tab:blue", ms=3.5, label="via points / toe-off")
-        ax.set_title(f"{name}: RMSE {result[quantity]['rmse']:.4g} {UNITS[quantity]}")
+        ax.set_title(f"{name}: RMSE {result.errors[quantity]['rmse']:.4g} {UNITS[quantity]}")
         ax.set_ylabel(f"{SYMBOLS[quantity]} ({UNITS[quantity]})")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False,
@@ -69,8 +89,8 @@ def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
         if index + columns >= len(tables):  # lowest visible panel of its column
             ax.tick_params(labelbottom=True)
             ax.set_xlabel("time in the gait cycle (s)")
-    fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref['name']} reference "
-                 f"({ref['timing']} timing)")
+    fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref.stride.name} reference "
+                 f"({ref.timing} timing)")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out / f"{quantity}.png"
     fig.savefig(path)
@@ -78,18 +98,18 @@ def _profile_figure(plt, report: dict, r: int, out: Path) -> Path:
     return path
 
 
-def _via_point_figure(plt, report: dict, out: Path) -> Path:
-    tables = report["tables"]
+def _via_point_figure(plt, analysis: Analysis, out: Path) -> Path:
+    tables = analysis.tables
     names = list(tables)
-    first = tables[names[0]]["via_points"]
-    labels = [f"{v['time_s']:.2f} s\n{v['kind']}" for v in first]
+    first = tables[names[0]].via_points
+    labels = [f"{v.time:.2f} s\n{v.kind}" for v in first]
     quantities = ("position", "velocity", "acceleration")
     fig, axes = plt.subplots(len(quantities), 1, figsize=(10, 8.4), sharex=True)
     x = np.arange(len(first))
     width = 0.8 / len(names)
     for ax, quantity in zip(axes, quantities, strict=True):
         for n, name in enumerate(names):
-            values = [max(v[quantity], 1e-12) for v in tables[name]["via_points"]]
+            values = [max(v.rmse[quantity], 1e-12) for v in tables[name].via_points]
             ax.bar(x + (n - (len(names) - 1) / 2) * width, values, width, label=name)
         ax.set_yscale("log")
         ax.set_ylabel(f"RMSE of {SYMBOLS[quantity]}\n({UNITS[quantity]})")
@@ -106,7 +126,7 @@ def _via_point_figure(plt, report: dict, out: Path) -> Path:
     return path
 
 
-def draw_simulation(sim, table: str, path: Path) -> Path:
+def draw_simulation(sim: Simulation, table: str, path: Path) -> Path:
     """Desired vs actual angle, joint torque and tracking error of one simulation."""
     plt = _pyplot()
     degrees = 180.0 / math.pi

@@ -186,6 +186,10 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
     return Stride(name, time - time[0], angle, None, source)
 
 
+#: What :class:`FourierReference` is, as the report and its records name it.
+REFERENCE_MODEL = "least-squares Fourier series plus linear drift"
+
+
 @dataclass(frozen=True, eq=False)
 class FourierReference:
     """Least-squares Fourier series plus a linear drift, over one cycle.
@@ -276,6 +280,11 @@ def gait_plan(duration: float, toe_off: float) -> np.ndarray:
     swing = duration - split
     return np.array([0.0, a * split, b * split, split, split + a * swing, split + b * swing,
                      duration])
+
+
+def paper_knots() -> np.ndarray:
+    """The paper's knots: a 1.0 s cycle, toe-off at 0.6 s (0, 0.12, 0.48, 0.6, 0.68, 0.92, 1)."""
+    return gait_plan(PAPER_CYCLE, PAPER_TOE_OFF)
 
 
 def plan_inputs(table: ConstraintTable, reference: FourierReference,

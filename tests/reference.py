@@ -106,7 +106,7 @@ def reference_solution(plan, model, controller, x0, w0, method="DOP853", rtol=1e
     """
     from scipy.integrate import solve_ivp
 
-    coeffs, knots = plan["coeffs"], plan["knots"]
+    coeffs, knots = plan.coefficients, plan.knots
     kp, kd = controller.gains(model)
     believed = controller.believed or model
     inertia = model.thigh_mass * ((model.thigh_gyration_ratio * model.thigh_length) ** 2

@@ -15,15 +15,15 @@ from reference import reference_solution
 
 import pspb_codegen
 from pspb_codegen.dynamics import Controller, HipModel, inverse_dynamics, simulate, step_times
-from pspb_codegen.report import ReportSettings, plan_trajectory
+from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
 
 RAD = math.pi / 180
 
 
 @pytest.fixture(scope="module")
 def plans(kernels):
-    settings = ReportSettings()
-    return {name: plan_trajectory(settings, name) for name in ("545-1", "656-1")}
+    reference = load_reference(PlanSettings())
+    return {name: plan_builtin(reference, name) for name in ("545-1", "656-1")}
 
 
 @pytest.mark.parametrize(("name", "controller", "error"), [
@@ -33,7 +33,7 @@ def plans(kernels):
 def test_rk4_matches_solve_ivp_dop853(plans, name, controller, error):
     plan = plans[name]
     model = HipModel(damping=0.3)
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                    controller=controller, initial_error_deg=(error, 0.0))
     expected = reference_solution(plan, model, controller, sim.angle[0], sim.velocity[0])
     assert abs(sim.angle[-1] - expected[0]) <= 1e-8
@@ -44,10 +44,10 @@ def test_rk4_matches_solve_ivp_dop853(plans, name, controller, error):
 def test_rk4_converges_with_order_four(plans):
     plan = plans["545-1"]
     controller, model = Controller(mode="pd"), HipModel(damping=0.3)
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                    controller=controller, initial_error_deg=(2.0, 0.0))
     exact = reference_solution(plan, model, controller, sim.angle[0], sim.velocity[0])[0]
-    errors = [abs(simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    errors = [abs(simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                            controller=controller, dt=dt,
                            initial_error_deg=(2.0, 0.0)).angle[-1] - exact)
               for dt in (8e-3, 4e-3, 2e-3)]
@@ -58,7 +58,7 @@ def test_rk4_converges_with_order_four(plans):
 def test_unforced_undamped_pendulum_conserves_energy(plans):
     plan = plans["656-1"]
     model = HipModel()
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                    controller=Controller(mode="pd", kp=0.0, kd=0.0),
                    initial_error_deg=(25.0, 0.0))
     assert np.abs(sim.torque).max() == 0.0
@@ -71,10 +71,10 @@ def test_unforced_undamped_pendulum_conserves_energy(plans):
 def test_motion_mode_torque_is_the_analytic_inverse_dynamics(plans):
     plan = plans["545-1"]
     model = HipModel(damping=0.7, trunk_pitch_deg=5.0)
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"], model=model,
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
                    controller=Controller(mode="motion"))
     t = sim.t
-    desired = plan["kernel"].evaluate(plan["coeffs"], plan["knots"], t) * RAD
+    desired = plan.kernel.evaluate(plan.coefficients, plan.knots, t) * RAD
     inertia = 15.961 * ((0.323 * 0.5287) ** 2 + 0.3183**2)
     expected = (inertia * desired[:, 2] + 15.961 * 9.81 * 0.3183 * np.sin(desired[:, 0] + 5 * RAD)
                 + 0.7 * desired[:, 1])
@@ -82,8 +82,8 @@ def test_motion_mode_torque_is_the_analytic_inverse_dynamics(plans):
     np.testing.assert_array_equal(sim.angle, desired[:, 0])
     rate = inverse_dynamics(desired, model)[1]
     step = 1e-7
-    ahead = plan["kernel"].evaluate(plan["coeffs"], plan["knots"], t[1:-1] + step) * RAD
-    behind = plan["kernel"].evaluate(plan["coeffs"], plan["knots"], t[1:-1] - step) * RAD
+    ahead = plan.kernel.evaluate(plan.coefficients, plan.knots, t[1:-1] + step) * RAD
+    behind = plan.kernel.evaluate(plan.coefficients, plan.knots, t[1:-1] - step) * RAD
     numeric = (inverse_dynamics(ahead, model)[0] - inverse_dynamics(behind, model)[0]) / (2 * step)
     smooth = np.abs(numeric - rate[1:-1]) < 1e-3 * np.abs(rate).max()
     assert smooth.mean() > 0.99  # only samples next to knots (jumps in A) may differ
@@ -91,19 +91,19 @@ def test_motion_mode_torque_is_the_analytic_inverse_dynamics(plans):
 
 def test_peak_torque_includes_both_sides_of_each_knot(plans):
     plan = plans["545-1"]  # its desired acceleration, hence the torque, jumps at knots
-    peaks = [simulate(plan["kernel"], plan["coeffs"], plan["knots"], dt=dt,
+    peaks = [simulate(plan.kernel, plan.coefficients, plan.knots, dt=dt,
                       controller=Controller(mode="motion")).summary()["peak_torque_Nm"]
              for dt in (2e-3, 1e-4)]
     assert peaks[0] == pytest.approx(peaks[1], rel=1e-6)
-    sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots,
                    controller=Controller(mode="motion"))
     assert len(sim.knot_left_torque) == 5
-    assert np.abs(sim.knot_left_torque - sim.torque[np.isin(sim.t, plan["knots"][1:-1])]).max() > 1
+    assert np.abs(sim.knot_left_torque - sim.torque[np.isin(sim.t, plan.knots[1:-1])]).max() > 1
 
 
 def test_computed_torque_with_the_exact_model_tracks_to_rounding(plans):
     for plan in plans.values():
-        sim = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
+        sim = simulate(plan.kernel, plan.coefficients, plan.knots,
                        model=HipModel(damping=0.4), controller=Controller())
         assert np.abs(sim.tracking_error).max() < 1e-12
         assert sim.summary()["tracking_rmse_deg"] < 1e-10
@@ -111,10 +111,10 @@ def test_computed_torque_with_the_exact_model_tracks_to_rounding(plans):
 
 def test_model_mismatch_and_initial_error_show_up_as_tracking_error(plans):
     plan = plans["656-1"]
-    mismatched = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
+    mismatched = simulate(plan.kernel, plan.coefficients, plan.knots,
                           controller=Controller(believed=HipModel().scaled(1.3)))
     assert mismatched.summary()["tracking_rmse_deg"] > 1e-3
-    started_off = simulate(plan["kernel"], plan["coeffs"], plan["knots"],
+    started_off = simulate(plan.kernel, plan.coefficients, plan.knots,
                            initial_error_deg=(2.0, 0.0))
     error = np.abs(started_off.tracking_error) / RAD
     assert error[0] == pytest.approx(2.0) and error[-1] < 1e-3  # decays at 20 rad/s
@@ -130,7 +130,7 @@ def test_model_mismatch_and_initial_error_show_up_as_tracking_error(plans):
 def test_bad_simulation_inputs(plans, kwargs, message):
     plan = plans["656-1"]
     with pytest.raises(ValueError, match=message):
-        simulate(plan["kernel"], plan["coeffs"], plan["knots"], **kwargs)
+        simulate(plan.kernel, plan.coefficients, plan.knots, **kwargs)
 
 
 def test_steps_end_on_every_knot():

@@ -20,7 +20,10 @@ from pspb_codegen.gait import (
     parse_stride_csv,
     read_stride_csv,
 )
-from pspb_codegen.report import PAPER_RESULTS, ReportSettings, analyse, write_report
+from pspb_codegen.records import metrics_record
+from pspb_codegen.report import write_report
+from pspb_codegen.report_analysis import ReportSettings, analyse
+from pspb_codegen.report_text import PAPER_RESULTS
 
 OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
 
@@ -186,7 +189,7 @@ def test_report_metrics_json_structure(winter_report, tmp_path):
 
 
 def test_continuity_findings(winter_report):
-    tables = winter_report["tables"]
+    tables = metrics_record(winter_report)["tables"]
     via = [0, 1, 3, 4]  # interior knots that are via points (2 is toe-off)
     acceleration_scale = max(abs(r["acceleration"]["max"]) for r in tables.values())
     for name in ("656-1", "656-2"):
@@ -204,7 +207,7 @@ def test_continuity_findings(winter_report):
 def test_via_point_accuracy_is_consistent_with_the_samples(winter_report):
     # At a knot the trajectory interpolates the reference, so errors in a window
     # around it are far below the errors over the whole cycle.
-    for result in winter_report["tables"].values():
+    for result in metrics_record(winter_report)["tables"].values():
         assert max(v["position"] for v in result["via_points"]) < result["position"]["max"]
 
 
@@ -213,7 +216,7 @@ def test_via_point_accuracy_is_consistent_with_the_samples(winter_report):
     ReportSettings(reference="winter", timing="data", tables=("656-1",)),
 ])
 def test_report_runs_on_both_shipped_strides(settings, kernels):
-    report = analyse(settings)
+    report = metrics_record(analyse(settings))
     ref = report["reference"]
     assert ref["cycle_duration_s"] == pytest.approx(ref["stride_duration_s"])
     assert ref["toe_off_fraction"] == ref["data_toe_off_fraction"]

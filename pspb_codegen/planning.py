@@ -1,0 +1,305 @@
+"""Planning: a table laid on a hip stride, as one typed object.
+
+Every consumer that puts a table on a gait cycle (``report``, ``simulate``,
+and the coming ``fit`` and ``limits``) plans it here, in one chain:
+
+=====================  ==============================  ===========================
+stage                  input                           output
+=====================  ==============================  ===========================
+:class:`PlanSettings`  the user's options              validated settings
+:func:`load_stride`    settings                        :class:`~.gait.Stride`
+:func:`load_reference` settings                        :class:`Reference`: smooth
+                                                       model on the planned timing,
+                                                       the timing's knots
+:func:`make_plan`      reference, table, kernel        :class:`Plan`: knots,
+                       (knots)                         states, interior,
+                                                       coefficients
+=====================  ==============================  ===========================
+
+A :class:`Plan` is rebuilt, never edited: :meth:`Plan.with_inputs` (moved
+knots, solved states: a fit) and :meth:`Plan.time_scaled` (the same motion
+faster or slower: actuator limits) recompute the coefficients through the
+kernel.  JSON is made from these objects at the edge only
+(:mod:`pspb_codegen.records`); nothing here reads a number back from a dict.
+
+Units: degrees and seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from numbers import Integral
+from types import ModuleType
+
+import numpy as np
+
+from .errors import SettingError
+from .gait import (
+    DEFAULT_HARMONICS,
+    DEFAULT_TOE_OFF,
+    PAPER_CYCLE,
+    PAPER_TOE_OFF,
+    FourierReference,
+    Stride,
+    builtin_stride,
+    builtin_strides,
+    gait_plan,
+    plan_inputs,
+    read_stride_csv,
+)
+from .runtime import load
+from .spec import ConstraintTable
+from .toml_tables import table as builtin_table
+
+TIMINGS = ("paper", "data")
+#: Samples of the grid a plan is scored on (the paper's 101 over one cycle).
+GRID_SAMPLES = 101
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """Which stride a table is planned on, and on which timing.
+
+    Attributes
+    ----------
+    reference : str
+        ``"winter"``, ``"csu"`` or the path of a stride CSV.
+    timing : str
+        ``"paper"``: a 1.0 s cycle with toe-off at 0.6 of it, the reference
+        time-scaled to it; ``"data"``: the stride's own duration and toe-off.
+    toe_off : float or None
+        Toe-off as a fraction of the cycle, overriding the timing's.
+    harmonics : int
+        Harmonics of the reference's Fourier model.
+    column : str or None
+        Angle column of a CSV reference.
+    cycle_duration : float or None
+        Stride duration of a CSV that gives time as percent of the cycle.
+
+    Raises
+    ------
+    SettingError
+        On construction, for a value out of range; the message names the
+        option as the command line spells it.
+    """
+
+    reference: str = "winter"
+    timing: str = "paper"
+    toe_off: float | None = None
+    harmonics: int = DEFAULT_HARMONICS
+    column: str | None = None
+    cycle_duration: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.timing not in TIMINGS:
+            raise SettingError(f"timing must be 'paper' or 'data', got {self.timing!r}")
+        if self.toe_off is not None and not 0 < self.toe_off < 1:
+            raise SettingError(f"--toe-off must be a fraction in (0, 1), got {self.toe_off}")
+        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, Integral) \
+                or self.harmonics < 1:
+            raise SettingError(f"--harmonics must be at least 1, got {self.harmonics}")
+        if self.reference in builtin_strides():
+            for option, value in (("--column", self.column),
+                                  ("--cycle-duration", self.cycle_duration)):
+                if value is not None:
+                    raise SettingError(f"{option} is for a CSV reference; the built-in stride "
+                                       f"{self.reference!r} does not take it")
+
+
+def load_stride(settings: PlanSettings) -> Stride:
+    """The stride named by the settings (built-in or CSV)."""
+    if settings.reference in builtin_strides():
+        return builtin_stride(settings.reference)
+    return read_stride_csv(settings.reference, column=settings.column,
+                           cycle_duration=settings.cycle_duration)
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The smooth reference a table is planned on, with its timing.
+
+    Attributes
+    ----------
+    stride : Stride
+        The recorded stride.
+    model : FourierReference
+        Its Fourier model on the planned timing (time-scaled to the cycle
+        with ``timing="paper"``).
+    timing : str
+        ``"paper"`` or ``"data"``, as in :class:`PlanSettings`.
+    toe_off : float
+        Toe-off as a fraction of the cycle.
+    knots : ndarray
+        The timing's knots (:func:`~.gait.gait_plan`): cycle start, via
+        points at 20 % and 80 % of each phase, toe-off, cycle end.
+    """
+
+    stride: Stride
+    model: FourierReference
+    timing: str
+    toe_off: float
+    knots: np.ndarray
+
+    @property
+    def cycle_duration(self) -> float:
+        """Planned cycle duration, s."""
+        return self.model.duration
+
+    @property
+    def end_minus_start(self) -> float:
+        """Last recorded angle minus the first, deg (absorbed by the model's drift)."""
+        return float(self.stride.angle[-1] - self.stride.angle[0])
+
+    def grid(self, samples: int = GRID_SAMPLES) -> np.ndarray:
+        """Evenly spaced times over the cycle, both ends included."""
+        return np.linspace(0.0, self.cycle_duration, samples)
+
+    def scaled(self, factor: float) -> Reference:
+        """The same motion on a cycle ``factor`` times as long."""
+        return replace(self, model=self.model.scaled(self.cycle_duration * factor),
+                       knots=self.knots * factor)
+
+
+def load_reference(settings: PlanSettings) -> Reference:
+    """Load the stride, fit its model and place the knots of the settings' timing."""
+    stride = load_stride(settings)
+    fitted = FourierReference.fit(stride, settings.harmonics)
+    if settings.timing == "paper":
+        cycle = PAPER_CYCLE
+        toe_off = settings.toe_off if settings.toe_off is not None else PAPER_TOE_OFF
+        model = fitted.scaled(cycle)
+    else:
+        cycle = stride.duration
+        toe_off = settings.toe_off if settings.toe_off is not None else (
+            stride.toe_off if stride.toe_off is not None else DEFAULT_TOE_OFF)
+        model = fitted
+    return Reference(stride, model, settings.timing, toe_off, gait_plan(cycle, toe_off))
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One table planned on a reference: everything its kernel needs, and what it gave.
+
+    Build it with :func:`make_plan` (or :func:`plan_builtin`); derive others
+    with :meth:`with_inputs` and :meth:`time_scaled`.  Treat the arrays as
+    read-only: a plan is replaced, not edited.
+
+    Attributes
+    ----------
+    table : ConstraintTable
+    kernel : module
+        The table's generated kernel module (:func:`pspb_codegen.load`).
+    reference : Reference
+        The reference the plan follows (its knots are the timing's, which
+        a fitted plan may have moved away from).
+    knots : ndarray
+        ``(n_knots,)``, s.
+    states : ndarray
+        ``(n_knots, columns)``: ``states[i, r]`` is derivative ``r`` at knot ``i``.
+    interior : ndarray
+        Interior constraint values in (phase, segment, constraint) order.
+    coefficients : ndarray
+        ``kernel.coefficients(knots, states, interior)``.
+    """
+
+    table: ConstraintTable
+    kernel: ModuleType
+    reference: Reference
+    knots: np.ndarray
+    states: np.ndarray
+    interior: np.ndarray
+    coefficients: np.ndarray
+
+    @property
+    def name(self) -> str:
+        return self.table.name
+
+    @property
+    def cycle_duration(self) -> float:
+        """Duration of the planned cycle, s."""
+        return float(self.knots[-1] - self.knots[0])
+
+    @property
+    def phase_knots(self) -> tuple[int, ...]:
+        """Indices of the knots that start or end a phase (cycle start, toe-off, end)."""
+        return tuple(range(0, len(self.knots), len(self.table.segments)))
+
+    @property
+    def toe_off_time(self) -> float:
+        """Time of toe-off (the end of the first phase), s."""
+        return float(self.knots[len(self.table.segments)])
+
+    @property
+    def toe_off(self) -> float:
+        """Toe-off as a fraction of the cycle."""
+        return (self.toe_off_time - float(self.knots[0])) / self.cycle_duration
+
+    @property
+    def interior_orders(self) -> tuple[int, ...]:
+        """Derivative order of each entry of ``interior``."""
+        segments = self.table.segments
+        return tuple(c.order for i in range(len(self.knots) - 1)
+                     for c in segments[i % len(segments)].interior)
+
+    def evaluate(self, t) -> np.ndarray:
+        """``(len(t), 4)``: P, V, A, J of the trajectory at times ``t``."""
+        return self.kernel.evaluate(self.coefficients, self.knots,
+                                    np.ascontiguousarray(t, dtype=float))
+
+    def with_inputs(self, *, knots: np.ndarray | None = None, states: np.ndarray | None = None,
+                    interior: np.ndarray | None = None) -> Plan:
+        """The same table and reference with other inputs; coefficients recomputed.
+
+        Inputs not given are kept.  The kernel checks the shapes and values
+        (``ValueError``).
+        """
+        knots = self.knots if knots is None else _float_array(knots)
+        states = self.states if states is None else _float_array(states)
+        interior = self.interior if interior is None else _float_array(interior)
+        return replace(self, knots=knots, states=states, interior=interior,
+                       coefficients=self.kernel.coefficients(knots, states, interior))
+
+    def time_scaled(self, factor: float) -> Plan:
+        """The same motion on a cycle ``factor`` times as long.
+
+        Knots are multiplied by ``factor``, derivative ``r`` of every state
+        and interior value divided by ``factor**r``; the reference is
+        time-scaled with them.
+        """
+        if not (math.isfinite(factor) and factor > 0):
+            raise SettingError(f"a time-scaling factor must be positive, got {factor}")
+        orders = np.arange(self.states.shape[1])
+        interior_orders = np.array(self.interior_orders, dtype=float)
+        scaled = replace(self, reference=self.reference.scaled(factor))
+        return scaled.with_inputs(knots=self.knots * factor,
+                                  states=self.states / factor**orders,
+                                  interior=self.interior / factor**interior_orders)
+
+
+def make_plan(reference: Reference, table: ConstraintTable, kernel: ModuleType,
+              knots: np.ndarray | None = None) -> Plan:
+    """Plan ``table`` on ``reference``: states and interior values read off its model.
+
+    Parameters
+    ----------
+    reference : Reference
+    table : ConstraintTable
+    kernel : module
+        The table's kernel module (``pspb_codegen.load(table.name[, folder])``).
+    knots : ndarray, optional
+        Where to put the knots; by default the reference's timing's.
+    """
+    knots = reference.knots if knots is None else _float_array(knots)
+    states, interior = plan_inputs(table, reference.model, knots)
+    return Plan(table, kernel, reference, knots, states, interior,
+                kernel.coefficients(knots, states, interior))
+
+
+def plan_builtin(reference: Reference, name: str) -> Plan:
+    """:func:`make_plan` for a built-in table and its kernel in ``generated/``."""
+    return make_plan(reference, builtin_table(name), load(name))
+
+
+def _float_array(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=float)

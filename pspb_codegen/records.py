@@ -1,0 +1,98 @@
+"""JSON records: the typed results as the files write them (the edge, and only the edge).
+
+``metrics.json`` is :func:`metrics_record`, ``simulation.json`` is
+:func:`simulation_record`; :func:`plan_record` is a plan's inputs and
+coefficients.  Every value is a plain ``float``/``int``/``str``/list/dict;
+nothing reads these dicts back to compute.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import metrics
+from .dynamics import Simulation
+from .gait import REFERENCE_MODEL
+from .planning import GRID_SAMPLES, Plan, Reference
+from .report_analysis import Analysis, TableAnalysis
+from .spec import order_name
+
+
+def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
+    """What ``metrics.json`` says about the reference and the timing."""
+    stride, model = reference.stride, reference.model
+    return {
+        "name": stride.name,
+        "source": stride.source,
+        "stride_duration_s": stride.duration,
+        "data_toe_off_fraction": stride.toe_off,
+        "timing": reference.timing,
+        "cycle_duration_s": reference.cycle_duration,
+        "toe_off_fraction": reference.toe_off,
+        "knots_s": reference.knots.tolist(),
+        "samples": samples,
+        "model": REFERENCE_MODEL,
+        "harmonics": model.harmonics,
+        "drift_deg": model.drift,
+        "fit_residual_rms_deg": model.residual_rms,
+        "fit_residual_max_deg": model.residual_max,
+        "end_minus_start_deg": reference.end_minus_start,
+    }
+
+
+def plan_record(plan: Plan) -> dict:
+    """A plan's inputs and coefficients (``states[i][r]``: derivative ``r`` at knot ``i``)."""
+    return {"table": plan.name, "knots_s": plan.knots.tolist(), "states": plan.states.tolist(),
+            "interior": plan.interior.tolist(), "coefficients": plan.coefficients.tolist()}
+
+
+def table_record(result: TableAnalysis) -> dict:
+    """One table's entry of ``metrics.json``."""
+    return {
+        **{q: dict(result.errors[q]) for q in metrics.QUANTITIES},
+        "position_error_share_by_segment": list(result.position_error_share),
+        "via_points": [{"knot": v.knot, "time_s": v.time, "kind": v.kind, **v.rmse}
+                       for v in result.via_points],
+        "knot_jumps": {q: result.jumps(q).tolist() for q in metrics.QUANTITIES},
+        "integrated_squared_jerk_deg2_per_s5": result.integrated_squared_jerk,
+        "peak_jerk_deg_per_s3": result.peak_jerk,
+        "continuity": [
+            {"knot": k.knot, "class": k.continuity_class,
+             "both": [order_name(r) for r in k.both],
+             "left_only": [order_name(r) for r in k.left_only],
+             "right_only": [order_name(r) for r in k.right_only]}
+            for k in result.continuity],
+        "dynamics": {"motion": dict(result.motion),
+                     "pd": {**result.pd,
+                            "position_rmse_vs_reference_deg": result.pd_position_rmse}},
+    }
+
+
+def metrics_record(analysis: Analysis) -> dict:
+    """The content of ``metrics.json``."""
+    return {"generator": analysis.generator,
+            "reference": reference_record(analysis.reference, analysis.samples),
+            "tables": {name: table_record(r) for name, r in analysis.tables.items()}}
+
+
+def simulation_record(sim: Simulation, plan: Plan) -> dict:
+    """The content of ``simulation.json``: the run, its grid, and its scores."""
+    degrees = 180.0 / math.pi
+    simulated = np.stack([sim.grid_angle, sim.grid_velocity, sim.grid_acceleration], 1) * degrees
+    expected = plan.reference.model.pvaj(sim.grid_t)[:, :3]
+    scores = metrics.error_summary(np.c_[simulated, np.zeros(len(simulated))],
+                                   np.c_[expected, np.zeros(len(expected))])
+    return {
+        "parameters": {**sim.parameters, "table": plan.name,
+                       "reference": reference_record(plan.reference),
+                       "knots_s": plan.knots.tolist()},
+        "grid": {"t": sim.grid_t.tolist(),
+                 "desired_angle": (sim.grid_desired[:, 0] * degrees).tolist(),
+                 "actual_angle": (sim.grid_angle * degrees).tolist(),
+                 "torque": sim.grid_torque.tolist()},
+        "summary": sim.summary(),
+        "against_reference": {q: scores[q] for q in metrics.QUANTITIES[:3]},
+        "units": {"angle": "deg", "t": "s", "torque": "N·m"},
+    }

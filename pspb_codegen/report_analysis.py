@@ -1,0 +1,161 @@
+"""The report's numbers: every table planned on a hip stride and scored.
+
+:func:`analyse` plans each table (:mod:`pspb_codegen.planning`) and returns an
+:class:`Analysis`, typed, in degrees and seconds.  Nothing here formats text:
+:mod:`pspb_codegen.report_text` writes the prose, :mod:`pspb_codegen.figures`
+draws, :mod:`pspb_codegen.records` makes ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import __version__, metrics
+from .dynamics import Controller, simulate
+from .errors import SettingError
+from .planning import Plan, PlanSettings, Reference, load_reference, plan_builtin
+from .spec import KnotContinuity, knot_continuity
+from .toml_tables import tables as builtin_names
+
+
+@dataclass(frozen=True)
+class ReportSettings(PlanSettings):
+    """What the report compares: the plan settings, and which built-in tables.
+
+    ``tables`` empty means every built-in table.
+
+    Raises
+    ------
+    SettingError
+        As :class:`~.planning.PlanSettings`, and for an unknown table name.
+    """
+
+    tables: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        known = builtin_names()
+        unknown = [name for name in self.tables if name not in known]
+        if unknown:
+            raise SettingError(f"unknown table(s) {', '.join(unknown)}; "
+                               f"known: {', '.join(known)}")
+
+
+@dataclass(frozen=True)
+class ViaPoint:
+    """Accuracy in the ±``metrics.WINDOW`` s window around one interior knot.
+
+    ``kind`` is ``"via point"`` or ``"toe-off"``; ``rmse`` maps each of
+    ``metrics.QUANTITIES`` to its RMSE over the window.
+    """
+
+    knot: int
+    time: float
+    kind: str
+    rmse: Mapping[str, float]
+
+
+@dataclass(frozen=True, eq=False)
+class TableAnalysis:
+    """The scores of one planned table.
+
+    Attributes
+    ----------
+    plan : Plan
+        What was scored.
+    errors : mapping
+        ``errors[quantity]`` is ``{"rmse", "ade", "mae", "max"}`` on the grid
+        (:func:`metrics.error_summary`).
+    position_error_share : tuple of float
+        Each segment's share of the squared position error on the grid.
+    via_points : tuple of ViaPoint
+        One per interior knot.
+    knot_jumps : ndarray
+        ``(interior knots, 4)``: right minus left limit of P, V, A, J.
+    integrated_squared_jerk : float
+        ∫J² dt over the cycle, deg²/s⁵.
+    peak_jerk : float
+        max |J|, deg/s³, exact.
+    continuity : tuple of KnotContinuity
+        The table's structural continuity at the knots of one phase.
+    motion, pd : mapping
+        :meth:`Simulation.summary` of the hip model in motion mode (the
+        torque the trajectory demands) and under default PD control.
+    pd_position_rmse : float
+        RMSE of the PD-tracked angle against the reference, deg.
+    """
+
+    plan: Plan
+    errors: Mapping[str, Mapping[str, float]]
+    position_error_share: tuple[float, ...]
+    via_points: tuple[ViaPoint, ...]
+    knot_jumps: np.ndarray
+    integrated_squared_jerk: float
+    peak_jerk: float
+    continuity: tuple[KnotContinuity, ...]
+    motion: Mapping[str, float]
+    pd: Mapping[str, float]
+    pd_position_rmse: float
+
+    def jumps(self, quantity: str) -> np.ndarray:
+        """The jumps of one of ``metrics.QUANTITIES`` at the interior knots."""
+        return self.knot_jumps[:, metrics.QUANTITIES.index(quantity)]
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """The whole report: the reference and each table's scores, in settings order."""
+
+    generator: str
+    reference: Reference
+    samples: int
+    tables: Mapping[str, TableAnalysis]
+
+
+def analyse(settings: ReportSettings,
+            progress: Callable[[str], None] | None = None) -> Analysis:
+    """Plan and score every table of the settings (default: all built-in ones)."""
+    reference = load_reference(settings)
+    grid = reference.grid()
+    tables = {}
+    for name in settings.tables or tuple(builtin_names()):
+        if progress:
+            progress(name)
+        tables[name] = analyse_table(plan_builtin(reference, name), grid)
+    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables)
+
+
+def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
+    """Score one plan on ``grid`` against its reference."""
+    knots, coeffs, model = plan.knots, plan.coefficients, plan.reference.model
+    samples = plan.evaluate(grid)
+    via = []
+    for k in range(1, len(knots) - 1):
+        window = metrics.window_times(knots[k])
+        errors = metrics.error_summary(plan.evaluate(window), model.pvaj(window))
+        via.append(ViaPoint(k, float(knots[k]),
+                            "toe-off" if k == len(plan.table.segments) else "via point",
+                            {q: errors[q]["rmse"] for q in metrics.QUANTITIES}))
+    segment_of = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, len(knots) - 2)
+    squared = (samples[:, 0] - model.derivative(grid, 0)) ** 2
+    share = tuple(float(squared[segment_of == i].sum() / squared.sum()) if squared.sum() else 0.0
+                  for i in range(len(knots) - 1))
+    demanded = simulate(plan.kernel, coeffs, knots, controller=Controller(mode="motion"))
+    tracked = simulate(plan.kernel, coeffs, knots, controller=Controller(mode="pd"))
+    pd_error = np.degrees(tracked.grid_angle) - model.derivative(tracked.grid_t, 0)
+    return TableAnalysis(
+        plan=plan,
+        errors=metrics.error_summary(samples, model.pvaj(grid)),
+        position_error_share=share,
+        via_points=tuple(via),
+        knot_jumps=metrics.knot_jumps(coeffs, knots),
+        integrated_squared_jerk=metrics.integrated_squared_jerk(coeffs, knots),
+        peak_jerk=metrics.peak_jerk(coeffs, knots),
+        continuity=knot_continuity(plan.table),
+        motion=demanded.summary(),
+        pd=tracked.summary(),
+        pd_position_rmse=metrics.rmse(pd_error),
+    )
