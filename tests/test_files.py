@@ -112,7 +112,7 @@ def test_an_output_folder_that_is_a_file_is_refused(tmp_path):
         check_output_dir(afile / "sub")
     with pytest.raises(UserError, match="is a folder, not a file"):
         check_output_file(tmp_path, "--json")
-    with pytest.raises(PathError, match="folder .*report: is a file"):
+    with pytest.raises(PathError, match=r"folder .*report: is a file"):
         check_output_file(afile / "bench.json")
 
 
