@@ -16,7 +16,9 @@ and dicts (no kernels, no report state):
   velocity sums to zero, so their velocity values tie, as the paper's do.
 
 :func:`paper_checks` builds the ``metrics.json["paper_checks"]`` dict and
-:func:`render_section` the report.md section from it.  docs/reference.md
+:func:`render_section` the report.md section from it.  The paper's published
+figures are an argument (the report keeps them as ``PAPER_RESULTS``): this
+module imports nothing from the report, which calls it.  docs/reference.md
 gives the derivations.  Units: degrees and seconds.
 """
 
@@ -171,7 +173,8 @@ def _factor(value: float) -> str:
     return f"{value:,.0f}×" if value >= 100 else f"{value:.3g}×"
 
 
-def _wirtinger_lines(checks: dict, t_max: float, paper_results: PaperResults) -> list[str]:
+def _wirtinger_lines(checks: dict, t_max: float, paper_results: PaperResults,
+                     samples: int) -> list[str]:
     verdicts, ours = checks["wirtinger"], checks["ours"]
     bound = t_max / math.pi
     lines = [
@@ -179,7 +182,8 @@ def _wirtinger_lines(checks: dict, t_max: float, paper_results: PaperResults) ->
         "reference at its knots, the position error e vanishes at both ends of every segment, "
         "so on a segment of length T, ∫e² ≤ (T/π)²∫e′² (Wirtinger); summed over the cycle, "
         f"RMSE(P) ≤ (T_max/π)·RMSE(V). Here T_max = {t_max:.3f} s, so the bound is "
-        f"{bound:.4f} s (docs/reference.md: derivation, and the slack of the 101-sample grid).",
+        f"{bound:.4f} s (docs/reference.md: derivation, and the slack of the {samples}-sample "
+        "grid).",
         "",
         "| paper table | RMSE P (°) | RMSE V (deg/s) | ratio P/V (s) | bound (s) | verdict |",
         "| --- | ---: | ---: | ---: | ---: | --- |",
@@ -291,5 +295,5 @@ def render_section(checks: dict, knots, samples: int,
         The paper's Tables VIII-X, as passed to :func:`paper_checks`.
     """
     t_max = longest_segment(knots)
-    return [f"## {SECTION_TITLE}", "", *_wirtinger_lines(checks, t_max, paper_results), "",
+    return [f"## {SECTION_TITLE}", "", *_wirtinger_lines(checks, t_max, paper_results, samples), "",
             *_signed_lines(checks, knots_on_grid(knots, samples), samples)]
