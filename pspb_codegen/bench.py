@@ -26,13 +26,13 @@ from pathlib import Path
 import numpy as np
 
 from .gait import paper_knots
+from .paper import PAPER_TABLE_XIV
 from .runtime import default_directory, load
 from .spec import ConstraintTable
 from .toml_tables import table as builtin_table
 from .toml_tables import tables as builtin_names
 
 #: The paper's Table XIV: executed time of each technique, MATLAB, seconds.
-PAPER_TABLE_XIV = {"434": 0.013485, "545": 0.0141786, "656": 0.0146022}
 KNOTS = paper_knots()
 TIMES = np.linspace(0.0, 1.0, 101)
 

@@ -1,8 +1,8 @@
 """The report's prose: ``report.md`` rendered from an :class:`~.report_analysis.Analysis`.
 
 Every number printed comes from the analysis; the paper's published figures
-(:data:`PAPER_RESULTS`) are kept here only to be printed beside ours, never
-to tune anything.
+(:data:`~.paper.PAPER_RESULTS`) are printed beside ours, never used to tune
+anything.
 """
 
 from __future__ import annotations
@@ -13,24 +13,10 @@ from pathlib import Path
 
 from . import metrics
 from .gait import REFERENCE_MODEL
+from .paper import PAPER_RESULTS
 from .report_analysis import Analysis, TableAnalysis
 from .spec import order_name
 
-#: The paper's Tables VIII-X: (RMSE, ADE) of position, velocity, acceleration, jerk.
-PAPER_RESULTS: dict[str, dict[str, tuple[float, float]]] = {
-    "434-1": {"position": (0.4574, 0.0455), "velocity": (0.2141, 0.0213),
-              "acceleration": (30.2723, 3.0122), "jerk": (7297.5864, 726.1370)},
-    "434-2": {"position": (0.0172, 0.0017), "velocity": (0.2141, 0.0213),
-              "acceleration": (149.1475, 14.8407), "jerk": (7403.6354, 736.6893)},
-    "545-1": {"position": (10.9089, 1.0855), "velocity": (3.1170, 0.3102),
-              "acceleration": (442.1972, 44.0003), "jerk": (52944.2011, 5268.1449)},
-    "545-2": {"position": (0.1242, 0.0124), "velocity": (0.5167, 0.0514),
-              "acceleration": (227.6179, 22.6488), "jerk": (66940.5884, 6660.8375)},
-    "656-1": {"position": (0.6153, 0.0612), "velocity": (0.0022, 0.00022),
-              "acceleration": (21.9663, 2.1857), "jerk": (3853.6152, 383.4491)},
-    "656-2": {"position": (0.3128, 0.0311), "velocity": (0.0022, 0.00022),
-              "acceleration": (41.238, 4.1033), "jerk": (4611.0020, 458.8118)},
-}
 #: Each coupled preset beside the paper's table of the same degrees that gives
 #: the most at the via points.
 COUPLED_COUNTERPARTS = {"434-c": "434-1", "545-c": "545-2", "656-c": "656-1"}

@@ -28,7 +28,7 @@ from pspb_codegen.gait import (
     gait_plan,
     plan_inputs,
 )
-from pspb_codegen.report import PAPER_RESULTS
+from pspb_codegen.paper import PAPER_RESULTS
 
 GRID = 101
 PAPER_KNOTS = gait_plan(PAPER_CYCLE, PAPER_TOE_OFF)

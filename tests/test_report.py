@@ -20,10 +20,10 @@ from pspb_codegen.gait import (
     parse_stride_csv,
     read_stride_csv,
 )
+from pspb_codegen.paper import PAPER_RESULTS
 from pspb_codegen.records import metrics_record
 from pspb_codegen.report import write_report
 from pspb_codegen.report_analysis import ReportSettings, analyse
-from pspb_codegen.report_text import PAPER_RESULTS
 
 OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
 

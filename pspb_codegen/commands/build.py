@@ -1,0 +1,87 @@
+"""``build``: compile tables into kernel modules (numba) or C99 sources."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import EXIT_OK, EXIT_STALE, TableError
+from ..listing import tables_from
+from ..spec import ConstraintTable
+from ..toml_tables import presets
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add the ``build`` parser."""
+    build = commands.add_parser(
+        "build",
+        help="compile tables into kernel modules",
+        description="Validate tables, derive their closed forms and emit one numba kernel "
+        "module per table. Without FILEs, compiles the built-in tables (the paper's "
+        "Tables I-VI). All tables are checked and rendered in memory first: if any "
+        "fails, nothing is written. A file whose contents would not change is left "
+        "untouched, so numba's compiled cache of it stays valid.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="exit status: 0 ok; 1 with --check when files are stale or missing; "
+        "2 for an invalid table or bad usage",
+    )
+    build.add_argument("files", nargs="*", metavar="TABLE.toml",
+                       help="TOML files of constraint tables (see docs/tables.md)")
+    build.add_argument("--out", metavar="DIR", type=Path,
+                       help="output folder (default: the package's generated/ folder, "
+                       "generated/c/ for --target c)")
+    build.add_argument("--target", choices=("python", "c"), default="python",
+                       help="python: numba kernel modules (default); c: a C99 header and "
+                       "source per table, for firmware (docs/embedded.md)")
+    build.add_argument("--check", action="store_true",
+                       help="build in memory only; exit 1 and name each file of DIR that "
+                       "is stale or missing")
+    build.add_argument("-q", "--quiet", action="store_true", help="print errors only")
+    build.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build (or, with --check, compare) every table; return the exit status."""
+    # Imported here: SymPy and Jinja2 are only needed to build.
+    from ..emit import plan_build, stale_files, write_files
+    from ..runtime import default_directory
+
+    tables = tables_from(args.files)
+    default = default_directory() / ("c" if args.target == "c" else "")
+    out = args.out if args.out is not None else default
+    if args.files and out.resolve() == default.resolve():
+        builtin = {t.module_name: t for t in presets()}
+        for t in tables:
+            if t.module_name in builtin:
+                preset = builtin[t.module_name].name
+                raise TableError(
+                    f"would overwrite the kernel of the built-in table {preset} in {out}; "
+                    "rename the table or choose another folder with --out",
+                    source=t.source, table=t.name)
+
+    def progress(index: int, total: int, table: ConstraintTable, seconds: float) -> None:
+        if not args.quiet:
+            print(f"[{index}/{total}] {table.name}: derived and rendered in {seconds:.2f} s",
+                  file=sys.stderr)
+
+    files = plan_build(tables, progress, target=args.target)
+    if args.check:
+        problems = stale_files(files, out)
+        for name, status in problems:
+            print(f"{out / name}: {status}", file=sys.stderr)
+        if problems:
+            target = " --target c" if args.target == "c" else ""
+            print(f"{len(problems)} file(s) out of date: run `python -m pspb_codegen build"
+                  f"{target}`" + (f" {' '.join(args.files)} --out {out}" if args.files else ""),
+                  file=sys.stderr)
+            return EXIT_STALE
+        if not args.quiet:
+            print(f"{out}: {len(files)} file(s) up to date", file=sys.stderr)
+        return EXIT_OK
+    for name, status in write_files(files, out):
+        if not args.quiet:
+            print(f"{out / name}: {status}", file=sys.stderr)
+    return EXIT_OK
+
+

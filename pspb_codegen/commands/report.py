@@ -1,0 +1,54 @@
+"""``report``: score the tables against a real hip stride."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import EXIT_OK
+from .options import STRIDE_HELP, add_stride_options, stride_settings
+
+EPILOG = f"""\
+examples:
+  python -m pspb_codegen report                          Winter's stride, paper timing
+  python -m pspb_codegen report --reference csu --timing data
+  python -m pspb_codegen report --reference my.csv --column hip_deg --toe-off 0.62
+  python -m pspb_codegen report --reference pct.csv --cycle-duration 1.1
+
+{STRIDE_HELP}"""
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add the ``report`` parser."""
+    report = commands.add_parser(
+        "report", help="score the tables against a real hip trajectory",
+        description="Plan every table on a real hip stride (two phases, stance then swing, "
+        "via points at 20 %% and 80 %% of each), score it against the stride's smooth "
+        "reference model (RMSE, the paper's ADE, MAE, max; accuracy in ±0.01 s windows at "
+        "the via points; jumps at the knots; jerk) and write report.md, metrics.json and "
+        "PNG figures.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EPILOG,
+    )
+    report.add_argument("--tables", nargs="+", metavar="NAME",
+                        help="tables to score (default: all built-in ones, the paper's six "
+                        "and the four coupled)")
+    report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
+                        help="output folder (default: report/)")
+    add_stride_options(report)
+    report.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, score and write the report; return the exit status."""
+    from ..files import check_output_dir
+    from ..report import write_report
+    from ..report_analysis import ReportSettings, analyse
+
+    settings = ReportSettings(tables=tuple(args.tables or ()), **stride_settings(args))
+    check_output_dir(args.out)
+    result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
+    for path in write_report(result, args.out):
+        print(f"{path}: written", file=sys.stderr)
+    return EXIT_OK

@@ -1,0 +1,87 @@
+"""``simulate``: drive the hip model along a table's trajectory."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import EXIT_OK, SettingError
+from .options import add_stride_options, stride_settings
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` parser."""
+    simulate = commands.add_parser(
+        "simulate", help="drive the hip model along a table's trajectory",
+        description="Plan a table on a hip stride (as `report` does), then drive the hip "
+        "model of docs/dynamics.md (trunk fixed, thigh a physical pendulum, the paper's "
+        "Table VII) along it with a fixed-step RK4, and write simulation.json and "
+        "simulation.png: desired and actual angle, joint torque, tracking error.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="modes:\n"
+        "  computed-torque  feedforward through the believed model + PD feedback;\n"
+        "                   --kp [1/s²], --kd [1/s] (default 400, 40: critically damped)\n"
+        "  pd               pure PD; --kp [N·m/rad], --kd [N·m·s/rad] (default I·400, I·40)\n"
+        "  motion           prescribed motion, torque by inverse dynamics (the paper's\n"
+        "                   motion mode)\n\n"
+        "examples:\n"
+        "  python -m pspb_codegen simulate --table 656-1\n"
+        "  python -m pspb_codegen simulate --table 545-1 --mode pd --initial-error 2\n"
+        "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5",
+    )
+    simulate.add_argument("--table", required=True, metavar="NAME", help="built-in table")
+    simulate.add_argument("--mode", choices=("computed-torque", "pd", "motion"),
+                          default="computed-torque")
+    simulate.add_argument("--dt", type=float, default=1e-4, metavar="SECONDS",
+                          help="largest RK4 step (default 1e-4; each segment gets equal steps)")
+    simulate.add_argument("--kp", type=float, help="proportional gain (units: see modes)")
+    simulate.add_argument("--kd", type=float, help="derivative gain (units: see modes)")
+    simulate.add_argument("--damping", type=float, default=0.0, metavar="N·m·s/rad",
+                          help="viscous joint damping of the model (default 0)")
+    simulate.add_argument("--mismatch", type=float, default=0.0, metavar="FRACTION",
+                          help="the controller believes a thigh mass (1 + FRACTION) times "
+                          "the true one (default 0)")
+    simulate.add_argument("--initial-error", type=float, default=0.0, metavar="DEG",
+                          help="initial angle error in degrees (default 0)")
+    simulate.add_argument("--out", type=Path, default=Path("simulation"), metavar="DIR",
+                          help="output folder (default: simulation/)")
+    add_stride_options(simulate)
+    simulate.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan the table, simulate, write simulation.json/.png; return the exit status."""
+    from ..dynamics import Controller, HipModel, simulate
+    from ..figures import draw_simulation
+    from ..files import check_output_dir, ensure_dir, write_json
+    from ..planning import PlanSettings, load_reference, plan_builtin
+    from ..records import simulation_record
+    from ..toml_tables import tables as builtin_names
+
+    if args.table not in builtin_names():
+        raise SettingError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
+    for name in ("kp", "kd", "damping"):
+        value = getattr(args, name)
+        if value is not None and not value >= 0:
+            raise SettingError(f"--{name} must not be negative, got {value}")
+    if not args.mismatch > -1:
+        raise SettingError(f"--mismatch must be above -1, got {args.mismatch}")
+    check_output_dir(args.out)
+    plan = plan_builtin(load_reference(PlanSettings(**stride_settings(args))), args.table)
+    model = HipModel(damping=args.damping)
+    controller = Controller(mode=args.mode, kp=args.kp, kd=args.kd,
+                            believed=model.scaled(1.0 + args.mismatch))
+    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
+                   controller=controller, dt=args.dt, initial_error_deg=(args.initial_error, 0))
+    ensure_dir(args.out)
+    write_json(args.out / "simulation.json", simulation_record(sim, plan))
+    figure = draw_simulation(sim, args.table, args.out / "simulation.png")
+    for path in (args.out / "simulation.json", figure):
+        print(f"{path}: written", file=sys.stderr)
+    summary = sim.summary()
+    print(f"{args.table} ({args.mode}): tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
+          f"peak torque {summary['peak_torque_Nm']:.1f} N·m, RMS {summary['rms_torque_Nm']:.1f} "
+          f"N·m, peak rate {summary['peak_torque_rate_Nm_per_s']:.0f} N·m/s, positive work "
+          f"{summary['positive_work_J']:.2f} J")
+    return EXIT_OK
