@@ -74,7 +74,8 @@ def metrics_record(analysis: Analysis) -> dict:
     """The content of ``metrics.json``."""
     return {"generator": analysis.generator,
             "reference": reference_record(analysis.reference, analysis.samples),
-            "tables": {name: table_record(r) for name, r in analysis.tables.items()}}
+            "tables": {name: table_record(r) for name, r in analysis.tables.items()},
+            "paper_checks": analysis.paper_checks}
 
 
 def simulation_record(sim: Simulation, plan: Plan) -> dict:

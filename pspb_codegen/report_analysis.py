@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__, metrics
+from . import __version__, metrics, paper_checks
 from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
+from .paper import PAPER_RESULTS
 from .planning import Plan, PlanSettings, Reference, load_reference, plan_builtin
 from .toml_tables import tables as builtin_names
 
@@ -107,12 +108,17 @@ class TableAnalysis:
 
 @dataclass(frozen=True, eq=False)
 class Analysis:
-    """The whole report: the reference and each table's scores, in settings order."""
+    """The whole report: the reference and each table's scores, in settings order.
+
+    ``paper_checks`` is :func:`.paper_checks.paper_checks` of the scored
+    tables: what the paper's published numbers can be (issue 16).
+    """
 
     generator: str
     reference: Reference
     samples: int
     tables: Mapping[str, TableAnalysis]
+    paper_checks: Mapping[str, Mapping]
 
 
 def analyse(settings: ReportSettings,
@@ -125,7 +131,12 @@ def analyse(settings: ReportSettings,
         if progress:
             progress(name)
         tables[name] = analyse_table(plan_builtin(reference, name), grid)
-    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables)
+    checks = paper_checks.paper_checks(
+        reference.knots, reference.model.pvaj(grid),
+        {name: t.plan.evaluate(grid) for name, t in tables.items()},
+        {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
+         for name, t in tables.items()}, PAPER_RESULTS)
+    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks)
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:

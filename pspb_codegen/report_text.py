@@ -11,7 +11,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from . import metrics
+from . import metrics, paper_checks
 from .gait import REFERENCE_MODEL
 from .paper import PAPER_RESULTS
 from .report_analysis import Analysis, TableAnalysis
@@ -110,6 +110,8 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
                      f"| {motion['peak_torque_rate_Nm_per_s']:,.0f} | "
                      f"{motion['positive_work_J']:.2f} | {result.pd['tracking_rmse_deg']:.3f} | "
                      f"{result.pd_position_rmse:.3f} |")
+    lines += ["", *paper_checks.render_section(analysis.paper_checks, analysis.reference.knots,
+                                               analysis.samples, PAPER_RESULTS)]
     lines += ["", "## Findings", "", *findings(analysis), "",
               "## What differs from the paper, and why", "", *differences(analysis)]
     if figures:

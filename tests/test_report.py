@@ -234,3 +234,31 @@ def test_report_on_the_opensim_stride_through_the_cli(tmp_path):
     assert data["reference"]["stride_duration_s"] == pytest.approx(1.234, abs=1e-3)
     assert data["reference"]["toe_off_fraction"] == 0.641
     assert set(data["tables"]) == {"434-1", "656-1"}
+
+
+def test_default_report_shows_the_wirtinger_verdicts_and_the_ties(winter_report, tmp_path):
+    # Expected values written out from the paper's Tables VIII-IX (literals, not the
+    # product's PAPER_RESULTS) and the paper timing's longest segment, 0.48 - 0.12 s.
+    published = {"434-1": (0.4574, 0.2141), "434-2": (0.0172, 0.2141),
+                 "545-1": (10.9089, 3.1170), "545-2": (0.1242, 0.5167),
+                 "656-1": (0.6153, 0.0022), "656-2": (0.3128, 0.0022)}
+    bound = 0.36 / math.pi
+    write_report(winter_report, tmp_path)
+    checks = json.loads((tmp_path / "metrics.json").read_text())["paper_checks"]
+    for name, (p, v) in published.items():
+        row = checks["wirtinger"][name]
+        assert row["paper_ratio_s"] == pytest.approx(p / v, rel=1e-12)
+        assert row["bound_s"] == pytest.approx(bound, rel=1e-12)
+        assert row["consistent"] is (name == "434-2")
+    for name, row in checks["ours"].items():
+        assert row["ratio_s"] <= row["bound_s"] * (1 + 1e-4), name
+    signed = checks["signed_sum"]
+    for a, b in (("434-1", "434-2"), ("656-1", "656-2")):
+        va, vb = signed[a]["velocity"]["sum_rmse"], signed[b]["velocity"]["sum_rmse"]
+        assert va == pytest.approx(vb, rel=1e-7)
+    assert signed["545-1"]["velocity"]["sum_rmse"] != pytest.approx(
+        signed["545-2"]["velocity"]["sum_rmse"], rel=0.1)
+    text = (tmp_path / "report.md").read_text()
+    assert "## What the paper's numbers can be" in text
+    assert "5 of the 6 published tables break the bound" in text and "consistent: 434-2" in text
+    assert "434-1 0.11774 and 434-2 0.11774 deg/s tie" in text
