@@ -222,7 +222,7 @@ def _tables_from(files: Sequence[str]) -> list[ConstraintTable]:
 
 def _build(args: argparse.Namespace) -> int:
     # Imported here: SymPy and Jinja2 are only needed to build.
-    from .emit import plan_build, stale_files, write_files
+    from .compiler import plan_build, stale_files, write_files
     from .runtime import default_directory
 
     tables = _tables_from(args.files)
@@ -337,16 +337,13 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _show_phase(table: ConstraintTable, phase) -> None:
-    import sympy as sp
-
+def _show_phase(table: ConstraintTable, block) -> None:
     print("The segments of a phase are solved jointly (continuity couples them):")
     for coupling in table.couplings:
         print(f"  knot {coupling.knot}: {_names(coupling.orders)} continuous")
     print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i.")
     print("Common subexpressions first (sympy.cse):\n")
-    flat = [e for coefficients in phase.coefficients for e in coefficients]
-    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("x"), order="canonical")
+    replacements, reduced = block.subexpressions, [e for _, _, e in block.coefficients]
     for lhs, rhs in replacements:
         print(f"  {lhs} = {rhs}")
     position = 0
@@ -378,6 +375,7 @@ def _list(tables: Sequence[ConstraintTable]) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    from .cse import reduce_table
     from .derive import derive_coefficients
 
     candidates = _tables_from([args.file] if args.file else [])
@@ -400,7 +398,7 @@ def _show(args: argparse.Namespace) -> int:
             print(f"  a{j} = {expr}")
         print()
     if derived.phase is not None:
-        _show_phase(table, derived.phase)
+        _show_phase(table, reduce_table(derived).blocks[0])
     print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
     for k in knot_continuity(table):
         where = "phase boundary" if k.knot == len(table.segments) else "via point"

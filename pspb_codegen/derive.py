@@ -11,8 +11,10 @@ therefore the exact expression
 
     a_j = h**j * sum_k Minv[j, k] * T**r_k * y_k
 
-SymPy inverts ``M`` exactly; :mod:`pspb_codegen.emit` turns the expressions
-into code with ``sympy.cse`` and SymPy's Python code printer.
+SymPy inverts ``M`` exactly.  The IR also records, once, where the kernels
+read each input (:class:`InputBinding`), and the Horner forms of the
+evaluator; :mod:`pspb_codegen.cse` and :mod:`pspb_codegen.render` take it from
+here (see :mod:`pspb_codegen.compiler` for the whole chain).
 """
 
 from __future__ import annotations
@@ -45,6 +47,65 @@ def value_symbol_name(constraint: Constraint, interior_index: int | None = None)
     if constraint.kind == "end":
         return f"{name}_e"
     return f"{name}_i{interior_index}"
+
+
+@dataclass(frozen=True)
+class InputBinding:
+    """Where the kernels read one input of a phase: one record per given constraint.
+
+    Attributes
+    ----------
+    symbol : sympy.Symbol
+        The input's symbol in the closed forms (``P_s``, ``A_e_2``, ``V_i0``).
+    segment : int
+        Offset of the constraint's segment within the phase.
+    array : {"states", "interior"}
+        The kernel argument the value comes from.
+    row : int or None
+        ``states`` only: knot offset within the phase (``segment`` for a start
+        constraint, ``segment + 1`` for an end one).
+    column : int or None
+        ``states`` only: the derivative order.
+    slot : int or None
+        ``interior`` only: index within the phase's interior values.
+    """
+
+    symbol: sp.Symbol
+    segment: int
+    array: str
+    row: int | None = None
+    column: int | None = None
+    slot: int | None = None
+
+    @property
+    def name(self) -> str:
+        """The variable name the kernels give the input."""
+        return self.symbol.name
+
+
+def input_bindings(table: ConstraintTable) -> tuple[InputBinding, ...]:
+    """Every input of one phase, in (segment, constraint) order.
+
+    A coupled table's symbols carry their segment's number (``P_s_1``): its
+    phase is solved as one system, so names must be unique across segments.
+    """
+    bindings = []
+    slot = 0
+    for offset, segment in enumerate(table.segments):
+        suffix = f"_{offset + 1}" if table.coupled else ""
+        interior_index = 0
+        for c in segment.constraints:
+            if c.kind == "interior":
+                name = value_symbol_name(c, interior_index)
+                bindings.append(InputBinding(sp.Symbol(name + suffix, real=True), offset,
+                                             "interior", slot=slot))
+                interior_index += 1
+                slot += 1
+            else:
+                row = offset if c.kind == "start" else offset + 1
+                bindings.append(InputBinding(sp.Symbol(value_symbol_name(c) + suffix, real=True),
+                                             offset, "states", row=row, column=c.order))
+    return tuple(bindings)
 
 
 @dataclass(frozen=True)
@@ -92,25 +153,34 @@ class PhaseSolution:
 class DerivedTable:
     """The IR handed to emission.
 
-    ``segments`` holds the per-segment solutions of an uncoupled table;
-    ``phase`` the joint solution of a coupled one (``segments`` is then empty).
+    Attributes
+    ----------
+    table : ConstraintTable
+    bindings : tuple of InputBinding
+        Where the kernels read each input of a phase.
+    segments : tuple of SegmentSolution
+        The per-segment solutions of an uncoupled table (empty if coupled).
+    phase : PhaseSolution or None
+        The joint solution of a coupled table.
+    evaluator : tuple of sympy.Expr
+        Horner forms of P, V, A, J in the coefficients and local time.
     """
 
     table: ConstraintTable
+    bindings: tuple[InputBinding, ...]
     segments: tuple[SegmentSolution, ...]
-    phase: PhaseSolution | None = None
+    phase: PhaseSolution | None
+    evaluator: tuple[sp.Expr, ...]
 
 
-def derive_segment(segment: Segment) -> SegmentSolution:
-    """Solve one segment's constraint system exactly."""
+def derive_segment(segment: Segment, values: tuple[sp.Symbol, ...]) -> SegmentSolution:
+    """Solve one segment's constraint system exactly.
+
+    ``values`` holds one input symbol per constraint, in the segment's order.
+    """
     matrix = sp.Matrix([[sp.Rational(x.numerator, x.denominator) for x in row]
                         for row in segment.matrix()])
     inverse = matrix.inv()
-    interior = iter(range(len(segment.interior)))
-    values = tuple(
-        sp.Symbol(value_symbol_name(c, next(interior) if c.kind == "interior" else None), real=True)
-        for c in segment.constraints
-    )
     coefficients = tuple(
         _coefficient(j, inverse.row(j), segment.constraints, values)
         for j in range(segment.degree + 1)
@@ -142,22 +212,29 @@ def _power(p: int) -> sp.Expr:
 
 
 def derive_coefficients(table: ConstraintTable) -> DerivedTable:
-    """Derive the closed-form coefficient solution of every segment of a table."""
+    """Derive the IR of a table: closed forms, input bindings and evaluator."""
+    bindings = input_bindings(table)
+    values = tuple(tuple(b.symbol for b in bindings if b.segment == offset)
+                   for offset in range(len(table.segments)))
+    evaluator = derive_evaluator(table.max_degree)
     if table.coupled:
-        return DerivedTable(table, (), derive_phase(table))
-    return DerivedTable(table, tuple(derive_segment(s) for s in table.segments))
+        return DerivedTable(table, bindings, (), derive_phase(table, values), evaluator)
+    segments = tuple(derive_segment(s, v) for s, v in zip(table.segments, values, strict=True))
+    return DerivedTable(table, bindings, segments, None, evaluator)
 
 
 def _rational(x) -> sp.Rational:
     return sp.Rational(x.numerator, x.denominator)
 
 
-def derive_phase(table: ConstraintTable) -> PhaseSolution:
+def derive_phase(table: ConstraintTable,
+                 values: tuple[tuple[sp.Symbol, ...], ...]) -> PhaseSolution:
     """Solve a coupled phase jointly, in closed form in the segment durations.
 
     Each segment's given constraints fix its normalised coefficients up to a
     null space: ``c_i = Q_i w_i + N_i z_i`` (exact rational ``Q_i``, ``N_i``;
-    ``w_i`` the given values scaled by ``T_i**r``).  The continuity conditions
+    ``w_i`` the given values scaled by ``T_i**r``; ``values[i]`` holds the
+    input symbols of segment ``i``).  The continuity conditions
     are then a small system ``C(T) z = E(T) y``, which SymPy solves exactly
     over the field of rational functions of the durations (``DomainMatrix``:
     far faster than simplifying ``Matrix`` expressions).
@@ -167,13 +244,8 @@ def derive_phase(table: ConstraintTable) -> PhaseSolution:
     count = len(table.segments)
     durations = sp.symbols(f"T1:{count + 1}", positive=True)
     reciprocals = sp.symbols(f"h1:{count + 1}", positive=True)
-    particular, nullspaces, values = [], [], []
-    for i, segment in enumerate(table.segments):
-        interior = iter(range(len(segment.interior)))
-        symbols = tuple(
-            sp.Symbol(value_symbol_name(c, next(interior) if c.kind == "interior" else None)
-                      + f"_{i + 1}", real=True)
-            for c in segment.constraints)
+    particular, nullspaces = [], []
+    for i, (segment, symbols) in enumerate(zip(table.segments, values, strict=True)):
         given = sp.Matrix([[_rational(x) for x in c.row(segment.degree)]
                            for c in segment.constraints]).reshape(
             len(segment.constraints), segment.degree + 1)
@@ -184,7 +256,6 @@ def derive_phase(table: ConstraintTable) -> PhaseSolution:
         basis = given.nullspace()
         nullspaces.append(sp.Matrix.hstack(*basis) if basis else
                           sp.zeros(segment.degree + 1, 0))
-        values.append(symbols)
     sizes = [n.cols for n in nullspaces]
     offsets = [sum(sizes[:i]) for i in range(count)]
     inputs = [v for vs in values for v in vs]
@@ -226,8 +297,7 @@ def derive_phase(table: ConstraintTable) -> PhaseSolution:
         coefficients.append(tuple(
             reciprocals[i] ** j * sp.Add(*(matrix[j, k] * v for k, v in enumerate(inputs)))
             for j in range(segment.degree + 1)))
-    return PhaseSolution(tuple(durations), tuple(reciprocals), tuple(values),
-                         tuple(coefficients))
+    return PhaseSolution(tuple(durations), tuple(reciprocals), values, tuple(coefficients))
 
 
 def coefficient_symbols(max_degree: int) -> tuple[sp.Symbol, ...]:

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: ecab73ded8ba4de823c40cf648ab2620b6487a379fde92e71c701094bbd596cb
+ * sympy: 1.14.0
+ * content-sha256: d6e3ac70077a61bb103119e081b1385487b01776da7c23fc12e7d3bf01e0e52e
  */
 #include "pspb_434_1.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_434_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -48,18 +49,16 @@ int pspb_434_1_coefficients(const double *knots, size_t n_knots,
     for (phase = 0; phase < n_phases; ++phase) {
         const size_t k = phase * N_SEGMENTS;
         { /* segment 1: deg 4: start P,V,A | end P,V */
-            const double T = knots[k + 1] - knots[k];
-            const double h = 1.0 / T;
-            double *out = coeffs + (k) * N_COEFFS;
-            const double P_s = states[(k) * n_state_cols + 0];
-            const double V_s = states[(k) * n_state_cols + 1];
-            const double A_s = states[(k) * n_state_cols + 2];
-            const double P_e = states[(k + 1) * n_state_cols + 0];
+            const double h = 1.0 / (knots[k + 1] - knots[k]);
+            double *out = coeffs + k * N_COEFFS;
+            const double P_s = states[k * n_state_cols];
+            const double V_s = states[k * n_state_cols + 1];
+            const double A_s = states[k * n_state_cols + 2];
+            const double P_e = states[(k + 1) * n_state_cols];
             const double V_e = states[(k + 1) * n_state_cols + 1];
             const double x0 = (1.0/2.0)*A_s;
             const double x1 = (h*h);
             const double x2 = (h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -67,15 +66,13 @@ int pspb_434_1_coefficients(const double *knots, size_t n_knots,
             out[4] = (h*h*h*h)*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s);
         }
         { /* segment 2: deg 3: start P,V | end P,V */
-            const double T = knots[k + 2] - knots[k + 1];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 2] - knots[k + 1]);
             double *out = coeffs + (k + 1) * N_COEFFS;
-            const double P_s = states[(k + 1) * n_state_cols + 0];
+            const double P_s = states[(k + 1) * n_state_cols];
             const double V_s = states[(k + 1) * n_state_cols + 1];
-            const double P_e = states[(k + 2) * n_state_cols + 0];
+            const double P_e = states[(k + 2) * n_state_cols];
             const double V_e = states[(k + 2) * n_state_cols + 1];
             const double x0 = (h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = h*(-V_e - 2*V_s) + x0*(3*P_e - 3*P_s);
@@ -83,19 +80,17 @@ int pspb_434_1_coefficients(const double *knots, size_t n_knots,
             out[4] = 0.0;
         }
         { /* segment 3: deg 4: start P,V | end P,V,A */
-            const double T = knots[k + 3] - knots[k + 2];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 3] - knots[k + 2]);
             double *out = coeffs + (k + 2) * N_COEFFS;
-            const double P_s = states[(k + 2) * n_state_cols + 0];
+            const double P_s = states[(k + 2) * n_state_cols];
             const double V_s = states[(k + 2) * n_state_cols + 1];
-            const double P_e = states[(k + 3) * n_state_cols + 0];
+            const double P_e = states[(k + 3) * n_state_cols];
             const double V_e = states[(k + 3) * n_state_cols + 1];
             const double A_e = states[(k + 3) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_e;
             const double x1 = 3*V_s;
             const double x2 = (h*h);
             const double x3 = (h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = h*(-3*V_e - x1) + x0 + x2*(6*P_e - 6*P_s);
@@ -122,7 +117,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_434_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 33afe4dab68a23105108de95ecc8918a07a5448b95ec1e7b0831d1fc0a17f1cb
+ * sympy: 1.14.0
+ * content-sha256: 645af043b5a89b757704fd9f151dbff90fca8ebda6f7f2782db223d12e44389d
  */
 /* PSPB constraint table 434-1: Paper Table I, 4-3-4 PSPB-1: acceleration pinned at the phase start and end
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_434_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_434_1_H */

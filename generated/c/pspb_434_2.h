@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 14533f428ef5ff93c2e5860b13ccf108c8566bdea588f4c88dbba0442a86fa23
+ * sympy: 1.14.0
+ * content-sha256: 841010fa6a4c0b915c03056882b46f649472328ee84182c223718e26fda56bcd
  */
 /* PSPB constraint table 434-2: Paper Table II, 4-3-4 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_434_2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_434_2_H */

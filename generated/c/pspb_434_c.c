@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 1133ccd10f297293c2fd6fc150908d93a291c65ae480682b48f80a5b330552ca
+ * sympy: 1.14.0
+ * content-sha256: 0826264aec68ea599031814a7f8f4bf74d012a823ecd0b3d76183da2d085404d
  */
 #include "pspb_434_c.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_434_c_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -54,14 +55,14 @@ int pspb_434_c_coefficients(const double *knots, size_t n_knots,
             const double h2 = 1.0 / T2;
             const double T3 = knots[k + 3] - knots[k + 2];
             const double h3 = 1.0 / T3;
-            const double P_s_1 = states[(k) * n_state_cols + 0];
-            const double V_s_1 = states[(k) * n_state_cols + 1];
-            const double A_s_1 = states[(k) * n_state_cols + 2];
-            const double P_e_1 = states[(k + 1) * n_state_cols + 0];
-            const double P_s_2 = states[(k + 1) * n_state_cols + 0];
-            const double P_e_2 = states[(k + 2) * n_state_cols + 0];
-            const double P_s_3 = states[(k + 2) * n_state_cols + 0];
-            const double P_e_3 = states[(k + 3) * n_state_cols + 0];
+            const double P_s_1 = states[k * n_state_cols];
+            const double V_s_1 = states[k * n_state_cols + 1];
+            const double A_s_1 = states[k * n_state_cols + 2];
+            const double P_e_1 = states[(k + 1) * n_state_cols];
+            const double P_s_2 = states[(k + 1) * n_state_cols];
+            const double P_e_2 = states[(k + 2) * n_state_cols];
+            const double P_s_3 = states[(k + 2) * n_state_cols];
+            const double P_e_3 = states[(k + 3) * n_state_cols];
             const double V_e_3 = states[(k + 3) * n_state_cols + 1];
             const double A_e_3 = states[(k + 3) * n_state_cols + 2];
             const double x0 = (T1*T1);
@@ -169,19 +170,16 @@ int pspb_434_c_coefficients(const double *knots, size_t n_knots,
             const double x102 = -x101;
             const double x103 = 8*x2 + 16*x7 + x70;
             const double x104 = x4 + x56 + x6 + 6*x7;
-            (void)T1; (void)h1;
-            (void)T2; (void)h2;
-            (void)T3; (void)h3;
-            coeffs[(k) * N_COEFFS + 0] = P_s_1;
-            coeffs[(k) * N_COEFFS + 1] = T1*V_s_1*h1;
-            coeffs[(k) * N_COEFFS + 2] = (1.0/2.0)*A_s_1*(h1*h1)*x0;
-            coeffs[(k) * N_COEFFS + 3] = (h1*h1*h1)*(-x11 + x17 + x29 - x31 + x32*x41 + x45*x46 - x45*x49 + x47*x48 + x51*(-T1*x44 - 6*x1 - 3*x15 - x50) + x55*(-15*x0*x5 - 10*x16 - 12*x53 - 6*x54));
-            coeffs[(k) * N_COEFFS + 4] = (h1*h1*h1*h1)*(x11 - x17 - x29 + x31 + x32*x48 + x41*x47 - x46*x57 + x49*x57 + x51*(4*x1 + 2*x15 + x58) + x55*(x0*x44 + 4*x16 + 6*x53 + 3*x54));
-            coeffs[(k + 1) * N_COEFFS + 0] = P_s_2;
+            coeffs[k * N_COEFFS] = P_s_1;
+            coeffs[k * N_COEFFS + 1] = T1*V_s_1*h1;
+            coeffs[k * N_COEFFS + 2] = (1.0/2.0)*A_s_1*(h1*h1)*x0;
+            coeffs[k * N_COEFFS + 3] = (h1*h1*h1)*(-x11 + x17 + x29 - x31 + x32*x41 + x45*x46 - x45*x49 + x47*x48 + x51*(-T1*x44 - 6*x1 - 3*x15 - x50) + x55*(-15*x0*x5 - 10*x16 - 12*x53 - 6*x54));
+            coeffs[k * N_COEFFS + 4] = (h1*h1*h1*h1)*(x11 - x17 - x29 + x31 + x32*x48 + x41*x47 - x46*x57 + x49*x57 + x51*(4*x1 + 2*x15 + x58) + x55*(x0*x44 + 4*x16 + 6*x53 + 3*x54));
+            coeffs[(k + 1) * N_COEFFS] = P_s_2;
             coeffs[(k + 1) * N_COEFFS + 1] = h2*(x10*x33 - x14*x59 - x28*x34 + x30*x34 - x39*x51 + x55*(-x5*x64 - x63) + x60*x61 - x60*x62 + x66*x68 - x66*x69);
             coeffs[(k + 1) * N_COEFFS + 2] = (h2*h2)*(-T3*x35*x72 + x10*x36 - x28*x65 + x30*x65 + x51*(x25 + x65) + x61*x73 - x62*x73 - x68*x76 + x69*x76 + x74*(2*T1*x35 + x59));
             coeffs[(k + 1) * N_COEFFS + 3] = (h2*h2*h2)*(x10*(-x33 - x36) + x14*(T3*x36 + x59) + x28*x79 - x30*x79 + x51*(-x36 - x37) + x55*(-x59 - x63) - x61*x77 + x62*x77 + x68*x78 - x69*x78);
-            coeffs[(k + 2) * N_COEFFS + 0] = P_s_3;
+            coeffs[(k + 2) * N_COEFFS] = P_s_3;
             coeffs[(k + 2) * N_COEFFS + 1] = h3*(-x10*x26 + x14*x88 + x41*x91 + x48*x90 + x70*x83 - x70*x84 + x80 + x82 - x85 + x86);
             coeffs[(k + 2) * N_COEFFS + 2] = (h3*h3)*(x10*(-x100 - x94) + x101*x41 + x102*x48 + x12*x83 - x12*x84 + x72*(x98 + 2*x99) - x92 - x93 + x95 - x96);
             coeffs[(k + 2) * N_COEFFS + 3] = (h3*h3*h3)*(x10*(5*x20 + 10*x21 + x50 + x75) + x101*x48 + x102*x41 - x103*x83 + x103*x84 + x72*(-x88 - 2*x98 - 4*x99) + x92 + x93 - x95 + x96);
@@ -208,7 +206,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: b2bcb79a1fa1d89462b35a0f8f948a7ac5deddfbac46dfed702e70867ad9c69d
+ * sympy: 1.14.0
+ * content-sha256: fbe3b92cccc5a482e3d9d0a89dfdc6459a580c294795a6e35b59c0bbb535beb7
  */
 /* PSPB constraint table 434-c: Classical 4-3-4: P, V, A at the phase ends, P at the via points, V and A continuous there
  *
@@ -47,15 +48,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_434_c_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_434_C_H */

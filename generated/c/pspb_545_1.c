@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: f6c2afa20bb9002776547dfecd9e04ceb5835494d598eb0606719367f0db8c1c
+ * sympy: 1.14.0
+ * content-sha256: 672967b24b2cd888d0ad2f99ce5304526e95d3cab5a5bf4cd956079a56aaeda4
  */
 #include "pspb_545_1.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_545_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -48,20 +49,18 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
     for (phase = 0; phase < n_phases; ++phase) {
         const size_t k = phase * N_SEGMENTS;
         { /* segment 1: deg 5: start P,V,A,J | end P,V */
-            const double T = knots[k + 1] - knots[k];
-            const double h = 1.0 / T;
-            double *out = coeffs + (k) * N_COEFFS;
-            const double P_s = states[(k) * n_state_cols + 0];
-            const double V_s = states[(k) * n_state_cols + 1];
-            const double A_s = states[(k) * n_state_cols + 2];
-            const double J_s = states[(k) * n_state_cols + 3];
-            const double P_e = states[(k + 1) * n_state_cols + 0];
+            const double h = 1.0 / (knots[k + 1] - knots[k]);
+            double *out = coeffs + k * N_COEFFS;
+            const double P_s = states[k * n_state_cols];
+            const double V_s = states[k * n_state_cols + 1];
+            const double A_s = states[k * n_state_cols + 2];
+            const double J_s = states[k * n_state_cols + 3];
+            const double P_e = states[(k + 1) * n_state_cols];
             const double V_e = states[(k + 1) * n_state_cols + 1];
             const double x0 = (1.0/6.0)*J_s;
             const double x1 = (h*h);
             const double x2 = (h*h*h);
             const double x3 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = (1.0/2.0)*A_s;
@@ -70,18 +69,16 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
             out[5] = A_s*x2 + (h*h*h*h*h)*(-4*P_e + 4*P_s) + x0*x1 + x3*(V_e + 3*V_s);
         }
         { /* segment 2: deg 4: start P,V,A | end P,V */
-            const double T = knots[k + 2] - knots[k + 1];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 2] - knots[k + 1]);
             double *out = coeffs + (k + 1) * N_COEFFS;
-            const double P_s = states[(k + 1) * n_state_cols + 0];
+            const double P_s = states[(k + 1) * n_state_cols];
             const double V_s = states[(k + 1) * n_state_cols + 1];
             const double A_s = states[(k + 1) * n_state_cols + 2];
-            const double P_e = states[(k + 2) * n_state_cols + 0];
+            const double P_e = states[(k + 2) * n_state_cols];
             const double V_e = states[(k + 2) * n_state_cols + 1];
             const double x0 = (1.0/2.0)*A_s;
             const double x1 = (h*h);
             const double x2 = (h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -90,13 +87,12 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
             out[5] = 0.0;
         }
         { /* segment 3: deg 5: start P,V,A | end P,V,A */
-            const double T = knots[k + 3] - knots[k + 2];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 3] - knots[k + 2]);
             double *out = coeffs + (k + 2) * N_COEFFS;
-            const double P_s = states[(k + 2) * n_state_cols + 0];
+            const double P_s = states[(k + 2) * n_state_cols];
             const double V_s = states[(k + 2) * n_state_cols + 1];
             const double A_s = states[(k + 2) * n_state_cols + 2];
-            const double P_e = states[(k + 3) * n_state_cols + 0];
+            const double P_e = states[(k + 3) * n_state_cols];
             const double V_e = states[(k + 3) * n_state_cols + 1];
             const double A_e = states[(k + 3) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_s;
@@ -105,7 +101,6 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h);
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -133,7 +128,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 928839b33377a6cb69bf4fc709fa4d952c06e438d2fa8ecb3fc2a1f7373b7177
+ * sympy: 1.14.0
+ * content-sha256: 0fd664157143e6b5ec63e0a242a74820a9b5882cb58baf6dd2ecda4d7391c57b
  */
 /* PSPB constraint table 545-1: Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_545_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_545_1_H */

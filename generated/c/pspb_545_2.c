@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: b105f10e83608fa642470700f53a13cfcc986e1af6403b0148b1db47e828331a
+ * sympy: 1.14.0
+ * content-sha256: 6dc7583ed9ca8ec305e744cf957fc5c9ac8c4f6698f022259b56c6bd438f2115
  */
 #include "pspb_545_2.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_545_2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -49,13 +50,12 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
         const size_t k = phase * N_SEGMENTS;
         const size_t m = phase * N_INTERIOR;
         { /* segment 1: deg 5: start P,V,A | end P,V,A */
-            const double T = knots[k + 1] - knots[k];
-            const double h = 1.0 / T;
-            double *out = coeffs + (k) * N_COEFFS;
-            const double P_s = states[(k) * n_state_cols + 0];
-            const double V_s = states[(k) * n_state_cols + 1];
-            const double A_s = states[(k) * n_state_cols + 2];
-            const double P_e = states[(k + 1) * n_state_cols + 0];
+            const double h = 1.0 / (knots[k + 1] - knots[k]);
+            double *out = coeffs + k * N_COEFFS;
+            const double P_s = states[k * n_state_cols];
+            const double V_s = states[k * n_state_cols + 1];
+            const double A_s = states[k * n_state_cols + 2];
+            const double P_e = states[(k + 1) * n_state_cols];
             const double V_e = states[(k + 1) * n_state_cols + 1];
             const double A_e = states[(k + 1) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_s;
@@ -64,7 +64,6 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h);
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -73,18 +72,16 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
             out[5] = (h*h*h*h*h)*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s);
         }
         { /* segment 2: deg 4: start P,V | end P,V | P@1/2 */
-            const double T = knots[k + 2] - knots[k + 1];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 2] - knots[k + 1]);
             double *out = coeffs + (k + 1) * N_COEFFS;
-            const double P_s = states[(k + 1) * n_state_cols + 0];
+            const double P_s = states[(k + 1) * n_state_cols];
             const double V_s = states[(k + 1) * n_state_cols + 1];
-            const double P_e = states[(k + 2) * n_state_cols + 0];
+            const double P_e = states[(k + 2) * n_state_cols];
             const double V_e = states[(k + 2) * n_state_cols + 1];
-            const double P_i0 = interior[m + 0];
+            const double P_i0 = interior[m];
             const double x0 = (h*h);
             const double x1 = -16*P_i0;
             const double x2 = (h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1);
@@ -93,13 +90,12 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
             out[5] = 0.0;
         }
         { /* segment 3: deg 5: start P,V,A | end P,V,A */
-            const double T = knots[k + 3] - knots[k + 2];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 3] - knots[k + 2]);
             double *out = coeffs + (k + 2) * N_COEFFS;
-            const double P_s = states[(k + 2) * n_state_cols + 0];
+            const double P_s = states[(k + 2) * n_state_cols];
             const double V_s = states[(k + 2) * n_state_cols + 1];
             const double A_s = states[(k + 2) * n_state_cols + 2];
-            const double P_e = states[(k + 3) * n_state_cols + 0];
+            const double P_e = states[(k + 3) * n_state_cols];
             const double V_e = states[(k + 3) * n_state_cols + 1];
             const double A_e = states[(k + 3) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_s;
@@ -108,7 +104,6 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h);
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -136,7 +131,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

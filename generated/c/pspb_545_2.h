@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: b1ef1c51dec232314c0a74fa78589583343f34dabdb7356dea341ab16092e745
+ * sympy: 1.14.0
+ * content-sha256: 7e4a14f0d619a4b5d68cdab9575c09c680e747262ae2f6f586aaee7a2a0928f2
  */
 /* PSPB constraint table 545-2: Paper Table IV, 5-4-5 PSPB-2: acceleration at both ends of the outer segments, Pm in the middle segment
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_545_2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_545_2_H */

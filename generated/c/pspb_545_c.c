@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 6f541ead39cbbafff6c18b73b5e73df65a2da8cfb1281681ae643ed04379f285
+ * sympy: 1.14.0
+ * content-sha256: 0831c13adee0213416677abd47395c90f27e900df60bd54da99b2c5e852fc5b6
  */
 #include "pspb_545_c.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_545_c_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -55,15 +56,15 @@ int pspb_545_c_coefficients(const double *knots, size_t n_knots,
             const double h2 = 1.0 / T2;
             const double T3 = knots[k + 3] - knots[k + 2];
             const double h3 = 1.0 / T3;
-            const double P_s_1 = states[(k) * n_state_cols + 0];
-            const double V_s_1 = states[(k) * n_state_cols + 1];
-            const double A_s_1 = states[(k) * n_state_cols + 2];
-            const double P_e_1 = states[(k + 1) * n_state_cols + 0];
-            const double P_s_2 = states[(k + 1) * n_state_cols + 0];
-            const double P_e_2 = states[(k + 2) * n_state_cols + 0];
-            const double P_i0_2 = interior[m + 0];
-            const double P_s_3 = states[(k + 2) * n_state_cols + 0];
-            const double P_e_3 = states[(k + 3) * n_state_cols + 0];
+            const double P_s_1 = states[k * n_state_cols];
+            const double V_s_1 = states[k * n_state_cols + 1];
+            const double A_s_1 = states[k * n_state_cols + 2];
+            const double P_e_1 = states[(k + 1) * n_state_cols];
+            const double P_s_2 = states[(k + 1) * n_state_cols];
+            const double P_e_2 = states[(k + 2) * n_state_cols];
+            const double P_i0_2 = interior[m];
+            const double P_s_3 = states[(k + 2) * n_state_cols];
+            const double P_e_3 = states[(k + 3) * n_state_cols];
             const double V_e_3 = states[(k + 3) * n_state_cols + 1];
             const double A_e_3 = states[(k + 3) * n_state_cols + 2];
             const double x0 = (T1*T1);
@@ -285,21 +286,18 @@ int pspb_545_c_coefficients(const double *knots, size_t n_knots,
             const double x216 = x167 + x183 + x215;
             const double x217 = x113 + x17 + x188 + x24 + 192*x29 + 306*x57 + 136*x58;
             const double x218 = x192 + x193;
-            (void)T1; (void)h1;
-            (void)T2; (void)h2;
-            (void)T3; (void)h3;
-            coeffs[(k) * N_COEFFS + 0] = P_s_1;
-            coeffs[(k) * N_COEFFS + 1] = T1*V_s_1*h1;
-            coeffs[(k) * N_COEFFS + 2] = (1.0/2.0)*A_s_1*(h1*h1)*x0;
-            coeffs[(k) * N_COEFFS + 3] = (h1*h1*h1)*(x104*(x0*x100 + x0*x102 + x101 + x103 + 684*x31 + 432*x74 + x99) + x26*(x3 + 24*x5 + 48*x8) + x38*(-x28 - 6*x30 - 12*x31) - x40*x52 + x40*x53 + x63*x64 - x63*x65 + x72*(-336*x5 - 96*x66 - 238*x67 - 306*x69 - 630*x70 - x71 - 180*x8) + x80*(-168*x30 - 360*x31 - 84*x73 - 192*x74 - 70*x75 - 136*x76 - x79) + x93*(x0*x82 + x0*x83 + 276*x31 + 336*x74 + 64*x76 + x81 + x85) + x98*(-864*x0*x29 - x0*x95 - 960*x31 - 768*x74 - 256*x76 - x94 - x97));
-            coeffs[(k) * N_COEFFS + 4] = (h1*h1*h1*h1)*(x104*(-1053*x30 - 1197*x31 - 594*x73 - 756*x74 - 369*x75 - 336*x76 - 204*x78 - x96) + x105*x52 - x105*x53 - x107*x64 + x107*x65 + x26*(-56*x2 - 36*x5 - 84*x8) + x38*(14*x27 + 9*x30 + 21*x31) + x72*(384*x5 + 128*x66 + 272*x67 + 408*x69 + 720*x70 + x71 + 240*x8) + x80*(132*x30 + 315*x31 + 66*x73 + 168*x74 + 55*x75 + 119*x76 + x79) + x93*(-243*x30 - 483*x31 - 270*x73 - 588*x74 - 63*x75 - 112*x76 - 372*x78 - x96) + x98*(576*x27 + 1296*x30 + 1680*x31 + 864*x73 + 1344*x74 + 432*x75 + 448*x76 + 128*x77 + 576*x78));
-            coeffs[(k) * N_COEFFS + 5] = (h1*h1*h1*h1*h1)*(x104*(x103 + x122 + 351*x30 + 513*x31 + 198*x73 + 324*x74 + 144*x76) - x112*x52 + x112*x53 + x114*x64 - x114*x65 + x26*(x108 + x3 + 36*x8) + x38*(-x109 - x28 - 9*x31) + x72*(-x111 - x115 - x116 - x117 - 120*x5 - 153*x69 - 225*x70) + x80*(-T3*x111 - x118 - 51*x27 - 36*x30 - 18*x73 - 48*x74 - 34*x76 - 16*x77 - 30*x78) + x93*(T2*x115 + x119 + 81*x30 + 207*x31 + 90*x73 + 252*x74 + x85) + x98*(-x0*x120 - x101 - x121 - 432*x30 - 720*x31 - 576*x74 - x97));
-            coeffs[(k + 1) * N_COEFFS + 0] = P_s_2;
+            coeffs[k * N_COEFFS] = P_s_1;
+            coeffs[k * N_COEFFS + 1] = T1*V_s_1*h1;
+            coeffs[k * N_COEFFS + 2] = (1.0/2.0)*A_s_1*(h1*h1)*x0;
+            coeffs[k * N_COEFFS + 3] = (h1*h1*h1)*(x104*(x0*x100 + x0*x102 + x101 + x103 + 684*x31 + 432*x74 + x99) + x26*(x3 + 24*x5 + 48*x8) + x38*(-x28 - 6*x30 - 12*x31) - x40*x52 + x40*x53 + x63*x64 - x63*x65 + x72*(-336*x5 - 96*x66 - 238*x67 - 306*x69 - 630*x70 - x71 - 180*x8) + x80*(-168*x30 - 360*x31 - 84*x73 - 192*x74 - 70*x75 - 136*x76 - x79) + x93*(x0*x82 + x0*x83 + 276*x31 + 336*x74 + 64*x76 + x81 + x85) + x98*(-864*x0*x29 - x0*x95 - 960*x31 - 768*x74 - 256*x76 - x94 - x97));
+            coeffs[k * N_COEFFS + 4] = (h1*h1*h1*h1)*(x104*(-1053*x30 - 1197*x31 - 594*x73 - 756*x74 - 369*x75 - 336*x76 - 204*x78 - x96) + x105*x52 - x105*x53 - x107*x64 + x107*x65 + x26*(-56*x2 - 36*x5 - 84*x8) + x38*(14*x27 + 9*x30 + 21*x31) + x72*(384*x5 + 128*x66 + 272*x67 + 408*x69 + 720*x70 + x71 + 240*x8) + x80*(132*x30 + 315*x31 + 66*x73 + 168*x74 + 55*x75 + 119*x76 + x79) + x93*(-243*x30 - 483*x31 - 270*x73 - 588*x74 - 63*x75 - 112*x76 - 372*x78 - x96) + x98*(576*x27 + 1296*x30 + 1680*x31 + 864*x73 + 1344*x74 + 432*x75 + 448*x76 + 128*x77 + 576*x78));
+            coeffs[k * N_COEFFS + 5] = (h1*h1*h1*h1*h1)*(x104*(x103 + x122 + 351*x30 + 513*x31 + 198*x73 + 324*x74 + 144*x76) - x112*x52 + x112*x53 + x114*x64 - x114*x65 + x26*(x108 + x3 + 36*x8) + x38*(-x109 - x28 - 9*x31) + x72*(-x111 - x115 - x116 - x117 - 120*x5 - 153*x69 - 225*x70) + x80*(-T3*x111 - x118 - 51*x27 - 36*x30 - 18*x73 - 48*x74 - 34*x76 - 16*x77 - 30*x78) + x93*(T2*x115 + x119 + 81*x30 + 207*x31 + 90*x73 + 252*x74 + x85) + x98*(-x0*x120 - x101 - x121 - 432*x30 - 720*x31 - 576*x74 - x97));
+            coeffs[(k + 1) * N_COEFFS] = P_s_2;
             coeffs[(k + 1) * N_COEFFS + 1] = h2*(x129*x52 - x129*x53 + x131*x133 - x131*x134 + x135*(-x11 - 81*x15 - 84*x55 - 90*x56 - 21*x57 - 69*x58) + x138*(x136 + x137 + 192*x55 + 288*x56 + 144*x57 + 240*x58) + x139*(-48*x10 - 351*x15 - 108*x55 - 198*x56 - 123*x57 - 171*x58) + x26*(-x108 - x123) + x38*(x109 + 3*x89) + x72*(-x124 - 48*x125 - 20*x126) + x80*(-T3*x123 - x128 - 5*x91));
             coeffs[(k + 1) * N_COEFFS + 2] = (h2*h2)*(-x133*x142 + x134*x142 + x135*(x143 - 42*x46 + 186*x55 - x82 - x83) + x138*(864*T3*x4 - x137 + 576*x16 - 288*x55 - 288*x58 + 288*x6*x9) + x139*(-x100 - x102 + x143 - 246*x46 + 102*x55) - x141*x52 + x141*x53 + x26*(-x124 + 28*x5) + x38*(6*T3*x86 - 7*x30) + x72*(68*x126 + x140 + 96*x86) + x80*(T1*x124 + 45*x89 + 17*x91));
             coeffs[(k + 1) * N_COEFFS + 3] = (h2*h2*h2)*(x133*x146 - x134*x146 + x135*(x147 + x148 + 504*x16 + 414*x29 + 558*x56) + x138*(-x149 - 864*x15 - 1152*x16 - 1440*x29 - 384*x46 - 192*x57) + x139*(x148 + 648*x16 + 1026*x29 + 288*x46 + 306*x56) - x145*x52 + x145*x53 + x26*(x87 + 84*x88) + x38*(-18*T3*x86 - 21*x89) + x72*(-204*x125 - 64*x126 - x144) + x80*(-30*T1*x86 - 51*x89 - 16*x91));
             coeffs[(k + 1) * N_COEFFS + 4] = (h2*h2*h2*h2)*(A_e_3*x25*(T3*x127 + x153 + 2*x30) + A_s_1*x25*(x128 + x153 + 2*x91) - x133*x154 + x134*x154 + x135*(-x156 - 180*x29 - 24*x46 - 72*x55 - 396*x56) + x138*(x136 + x147 + 576*x29 + 96*x55 + 576*x56 + 48*x57 + 48*x58 + x95) + x139*(-x156 - 396*x29 - 72*x46 - 24*x55 - 180*x56) + x155*x52 - x155*x53 + x26*(-x150 - x151 - x4*x43) + x72*(16*x126 + x150 + x152));
-            coeffs[(k + 2) * N_COEFFS + 0] = P_s_3;
+            coeffs[(k + 2) * N_COEFFS] = P_s_3;
             coeffs[(k + 2) * N_COEFFS + 1] = h3*(P_e_2*x173*(198*x126 + 108*x157 + 171*x170 + x172 + 351*x47 + 123*x67) + P_i0_2*x173*(-288*x126 - 192*x157 - 240*x170 - x174 - 432*x47 - 144*x67) + P_s_2*x173*(90*x126 + 84*x157 + 69*x170 + x44 + 81*x47 + 21*x67) + x133*x168 - x134*x168 + x163*x164 - x163*x165 + x26*(-24*x125 - 48*x166 - 20*x70) + x38*(6*x169 + 5*x75 + 12*x91) + x72*(-12*x157 - x158) + x80*(-3*x159 - x160));
             coeffs[(k + 2) * N_COEFFS + 2] = (h3*h3)*(x104*(-x194 + x200 - x201) - x133*x185 + x134*x185 + x164*x182 - x165*x182 + x26*(-T1*x188 - 96*x126 - 68*x67) + x38*(45*x159 + 24*x186 + 17*x187) + x72*(-x177 + x178) + x80*(-x180 + x181) + x93*(x190 - x194 - x195) + x98*(-x196 - x197 - x198 + x199));
             coeffs[(k + 2) * N_COEFFS + 3] = (h3*h3*h3)*(x104*(-414*x159 - 504*x186 - 96*x187 - x212) - x133*x206 + x134*x206 + x164*x207 - x165*x207 + x204*x38 + x26*(-120*x157 - 204*x170 - x174) + x72*(72*x157 + x202) + x80*(18*x159 + x203) + x93*(-1026*x159 - 648*x186 - 288*x187 - x209) + x98*(1440*x159 + 1152*x186 + x210 + x211));
@@ -327,7 +325,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_545_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

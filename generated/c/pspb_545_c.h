@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 87fdb492dcd81600b6fb7874d5207bfd2104d6b90eac7abff01b95c28915a7fa
+ * sympy: 1.14.0
+ * content-sha256: 94b99b70f5783e2fb93affdd4c02ac9f3cc552577b40c2d3ebaa72db0aa0cc49
  */
 /* PSPB constraint table 545-c: 5-4-5: P, V, A at the phase ends, P at the via points and Pm in the middle, V, A, J continuous
  *
@@ -47,15 +48,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_545_c_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_545_C_H */

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 5c6884bf5d8cf0619aa6978debd287de0b11b690b2f4a4d4efe9f3a1f812fc56
+ * sympy: 1.14.0
+ * content-sha256: eadafc5000c1fd79e54970b2e88297bd3c6d7352e1c3788885c3377b03445354
  */
 #include "pspb_656_1.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_656_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -48,14 +49,13 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
     for (phase = 0; phase < n_phases; ++phase) {
         const size_t k = phase * N_SEGMENTS;
         { /* segment 1: deg 6: start P,V,A,J | end P,V,A */
-            const double T = knots[k + 1] - knots[k];
-            const double h = 1.0 / T;
-            double *out = coeffs + (k) * N_COEFFS;
-            const double P_s = states[(k) * n_state_cols + 0];
-            const double V_s = states[(k) * n_state_cols + 1];
-            const double A_s = states[(k) * n_state_cols + 2];
-            const double J_s = states[(k) * n_state_cols + 3];
-            const double P_e = states[(k + 1) * n_state_cols + 0];
+            const double h = 1.0 / (knots[k + 1] - knots[k]);
+            double *out = coeffs + k * N_COEFFS;
+            const double P_s = states[k * n_state_cols];
+            const double V_s = states[k * n_state_cols + 1];
+            const double A_s = states[k * n_state_cols + 2];
+            const double J_s = states[k * n_state_cols + 3];
+            const double P_e = states[(k + 1) * n_state_cols];
             const double V_e = states[(k + 1) * n_state_cols + 1];
             const double A_e = states[(k + 1) * n_state_cols + 2];
             const double x0 = (1.0/6.0)*J_s;
@@ -65,7 +65,6 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
             const double x6 = (h*h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = (1.0/2.0)*A_s;
@@ -75,13 +74,12 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
             out[6] = (h*h*h*h*h*h)*(10*P_e - 10*P_s) - x0*x4 + x5*(-3.0/2.0*A_s + x3) + x6*(-4*V_e - 6*V_s);
         }
         { /* segment 2: deg 5: start P,V,A | end P,V,A */
-            const double T = knots[k + 2] - knots[k + 1];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 2] - knots[k + 1]);
             double *out = coeffs + (k + 1) * N_COEFFS;
-            const double P_s = states[(k + 1) * n_state_cols + 0];
+            const double P_s = states[(k + 1) * n_state_cols];
             const double V_s = states[(k + 1) * n_state_cols + 1];
             const double A_s = states[(k + 1) * n_state_cols + 2];
-            const double P_e = states[(k + 2) * n_state_cols + 0];
+            const double P_e = states[(k + 2) * n_state_cols];
             const double V_e = states[(k + 2) * n_state_cols + 1];
             const double A_e = states[(k + 2) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_s;
@@ -90,7 +88,6 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h);
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -100,13 +97,12 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
             out[6] = 0.0;
         }
         { /* segment 3: deg 6: start P,V,A | end P,V,A,J */
-            const double T = knots[k + 3] - knots[k + 2];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 3] - knots[k + 2]);
             double *out = coeffs + (k + 2) * N_COEFFS;
-            const double P_s = states[(k + 2) * n_state_cols + 0];
+            const double P_s = states[(k + 2) * n_state_cols];
             const double V_s = states[(k + 2) * n_state_cols + 1];
             const double A_s = states[(k + 2) * n_state_cols + 2];
-            const double P_e = states[(k + 3) * n_state_cols + 0];
+            const double P_e = states[(k + 3) * n_state_cols];
             const double V_e = states[(k + 3) * n_state_cols + 1];
             const double A_e = states[(k + 3) * n_state_cols + 2];
             const double J_e = states[(k + 3) * n_state_cols + 3];
@@ -117,7 +113,6 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
             const double x4 = (1.0/2.0)*J_e;
             const double x5 = (h*h*h*h);
             const double x6 = (h*h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = (1.0/2.0)*A_s;
@@ -146,7 +141,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

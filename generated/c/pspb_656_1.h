@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 405f245646d05f55fe616cbe3a7e3a672734b5a53aef9a84f2ce6c9b328fa05f
+ * sympy: 1.14.0
+ * content-sha256: 0d63e9720a281154b4969708a80fc23b31b909a20663d8e7b53fb6a9f58c0407
  */
 /* PSPB constraint table 656-1: Paper Table V, 6-5-6 PSPB-1: jerk pinned at the phase start and end
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_656_1_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_656_1_H */

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: b2f29cd05e04b4bbe05f758e8427f11b372423cc38d16c9eed465d7fb7690299
+ * sympy: 1.14.0
+ * content-sha256: f8af9de97f24ce9c4b957bf13998bba784b826286232bcb7947627f0078e9983
  */
 #include "pspb_656_2.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_656_2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -49,23 +50,21 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
         const size_t k = phase * N_SEGMENTS;
         const size_t m = phase * N_INTERIOR;
         { /* segment 1: deg 6: start P,V,A | end P,V,A | P@1/2 */
-            const double T = knots[k + 1] - knots[k];
-            const double h = 1.0 / T;
-            double *out = coeffs + (k) * N_COEFFS;
-            const double P_s = states[(k) * n_state_cols + 0];
-            const double V_s = states[(k) * n_state_cols + 1];
-            const double A_s = states[(k) * n_state_cols + 2];
-            const double P_e = states[(k + 1) * n_state_cols + 0];
+            const double h = 1.0 / (knots[k + 1] - knots[k]);
+            double *out = coeffs + k * N_COEFFS;
+            const double P_s = states[k * n_state_cols];
+            const double V_s = states[k * n_state_cols + 1];
+            const double A_s = states[k * n_state_cols + 2];
+            const double P_e = states[(k + 1) * n_state_cols];
             const double V_e = states[(k + 1) * n_state_cols + 1];
             const double A_e = states[(k + 1) * n_state_cols + 2];
-            const double P_i0 = interior[m + 0];
+            const double P_i0 = interior[m];
             const double x0 = (h*h);
             const double x1 = (h*h*h);
             const double x2 = -64*P_i0;
             const double x3 = (h*h*h*h);
             const double x4 = -192*P_i0;
             const double x5 = (h*h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = (1.0/2.0)*A_s;
@@ -75,13 +74,12 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
             out[6] = (h*h*h*h*h*h)*(32*P_e + 32*P_s + x2) + x3*(A_e + A_s) + x5*(-10*V_e + 10*V_s);
         }
         { /* segment 2: deg 5: start P,V,A | end P,V,A */
-            const double T = knots[k + 2] - knots[k + 1];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 2] - knots[k + 1]);
             double *out = coeffs + (k + 1) * N_COEFFS;
-            const double P_s = states[(k + 1) * n_state_cols + 0];
+            const double P_s = states[(k + 1) * n_state_cols];
             const double V_s = states[(k + 1) * n_state_cols + 1];
             const double A_s = states[(k + 1) * n_state_cols + 2];
-            const double P_e = states[(k + 2) * n_state_cols + 0];
+            const double P_e = states[(k + 2) * n_state_cols];
             const double V_e = states[(k + 2) * n_state_cols + 1];
             const double A_e = states[(k + 2) * n_state_cols + 2];
             const double x0 = (1.0/2.0)*A_s;
@@ -90,7 +88,6 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h);
             const double x4 = (h*h*h);
             const double x5 = (h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = x0;
@@ -100,13 +97,12 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
             out[6] = 0.0;
         }
         { /* segment 3: deg 6: start P,V,A | end P,V,A | P@1/2 */
-            const double T = knots[k + 3] - knots[k + 2];
-            const double h = 1.0 / T;
+            const double h = 1.0 / (knots[k + 3] - knots[k + 2]);
             double *out = coeffs + (k + 2) * N_COEFFS;
-            const double P_s = states[(k + 2) * n_state_cols + 0];
+            const double P_s = states[(k + 2) * n_state_cols];
             const double V_s = states[(k + 2) * n_state_cols + 1];
             const double A_s = states[(k + 2) * n_state_cols + 2];
-            const double P_e = states[(k + 3) * n_state_cols + 0];
+            const double P_e = states[(k + 3) * n_state_cols];
             const double V_e = states[(k + 3) * n_state_cols + 1];
             const double A_e = states[(k + 3) * n_state_cols + 2];
             const double P_i0 = interior[m + 1];
@@ -116,7 +112,6 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
             const double x3 = (h*h*h*h);
             const double x4 = -192*P_i0;
             const double x5 = (h*h*h*h*h);
-            (void)T; (void)h;
             out[0] = P_s;
             out[1] = V_s;
             out[2] = (1.0/2.0)*A_s;
@@ -145,7 +140,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                        const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 67e96e5de346c03b3c430551a8a47400a974c6b36bd87110def8a106ed2c7e48
+ * sympy: 1.14.0
+ * content-sha256: 405a16d8c0511482f80bd1705e589d5926e9f5d0c81f4443ca14dacb7a3ce4d8
  */
 /* PSPB constraint table 656-2: Paper Table VI, 6-5-6 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -45,15 +46,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_656_2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_656_2_H */

@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: b53518e7ba22a4180309925b3b1c7e5c6cae945adfb63d6f3bdcca4f3debea86
+ * sympy: 1.14.0
+ * content-sha256: 1be6eacf153864373a62bbf101e350116f46a9af1bafaa9fc830cb18906b3987
  */
 /* PSPB constraint table 656-c: 6-5-6: P, V, A, J at the phase ends, P at the via points, V, A, J, S continuous
  *
@@ -47,15 +48,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_656_c_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                            const double *states, size_t n_state_cols,
+                            const double *interior, size_t n_interior,
+                            double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                        const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_656_C_H */

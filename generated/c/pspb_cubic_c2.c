@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: c93bc63d1b1aa677eb21af3d9da78b99aac7a5aa85a3b6d2aadadd512960da0a
+ * sympy: 1.14.0
+ * content-sha256: 1ca51487c6280b72175374a2a60b706cc953b5f3e9499c02153ce26363fc4b0d
  */
 #include "pspb_cubic_c2.h"
 
@@ -28,9 +29,9 @@ static int check_knots(const double *knots, size_t n_knots, size_t *n_phases)
 }
 
 int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs)
+                               const double *states, size_t n_state_cols,
+                               const double *interior, size_t n_interior,
+                               double *coeffs)
 {
     size_t n_phases, phase, i, r;
     int status = check_knots(knots, n_knots, &n_phases);
@@ -54,13 +55,13 @@ int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
             const double h2 = 1.0 / T2;
             const double T3 = knots[k + 3] - knots[k + 2];
             const double h3 = 1.0 / T3;
-            const double P_s_1 = states[(k) * n_state_cols + 0];
-            const double V_s_1 = states[(k) * n_state_cols + 1];
-            const double P_e_1 = states[(k + 1) * n_state_cols + 0];
-            const double P_s_2 = states[(k + 1) * n_state_cols + 0];
-            const double P_e_2 = states[(k + 2) * n_state_cols + 0];
-            const double P_s_3 = states[(k + 2) * n_state_cols + 0];
-            const double P_e_3 = states[(k + 3) * n_state_cols + 0];
+            const double P_s_1 = states[k * n_state_cols];
+            const double V_s_1 = states[k * n_state_cols + 1];
+            const double P_e_1 = states[(k + 1) * n_state_cols];
+            const double P_s_2 = states[(k + 1) * n_state_cols];
+            const double P_e_2 = states[(k + 2) * n_state_cols];
+            const double P_s_3 = states[(k + 2) * n_state_cols];
+            const double P_e_3 = states[(k + 3) * n_state_cols];
             const double V_e_3 = states[(k + 3) * n_state_cols + 1];
             const double x0 = 4*T2;
             const double x1 = T1*T3;
@@ -145,18 +146,15 @@ int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
             const double x80 = x23 + 12*x42;
             const double x81 = 6*x13 + 12*x76;
             const double x82 = T3*x40 + x45 + x66;
-            (void)T1; (void)h1;
-            (void)T2; (void)h2;
-            (void)T3; (void)h3;
-            coeffs[(k) * N_COEFFS + 0] = P_s_1;
-            coeffs[(k) * N_COEFFS + 1] = T1*V_s_1*h1;
-            coeffs[(k) * N_COEFFS + 2] = (h1*h1)*(x19 - x21 + x27*x28 - x27*x38 + x31*x39 + x32*x37 + x41*(-T1*x26 - x1*x24 - 6*x29 - x40*x7) - x9);
-            coeffs[(k) * N_COEFFS + 3] = (h1*h1*h1)*(-x19 + x21 - x28*x46 + x31*x37 + x32*x39 + x38*x46 + x41*(T1*x44 + x47 + x48) + x9);
-            coeffs[(k + 1) * N_COEFFS + 0] = P_s_2;
+            coeffs[k * N_COEFFS] = P_s_1;
+            coeffs[k * N_COEFFS + 1] = T1*V_s_1*h1;
+            coeffs[k * N_COEFFS + 2] = (h1*h1)*(x19 - x21 + x27*x28 - x27*x38 + x31*x39 + x32*x37 + x41*(-T1*x26 - x1*x24 - 6*x29 - x40*x7) - x9);
+            coeffs[k * N_COEFFS + 3] = (h1*h1*h1)*(-x19 + x21 - x28*x46 + x31*x37 + x32*x39 + x38*x46 + x41*(T1*x44 + x47 + x48) + x9);
+            coeffs[(k + 1) * N_COEFFS] = P_s_2;
             coeffs[(k + 1) * N_COEFFS + 1] = h2*(-x17*x54 + x20*x54 + x41*(-x55 - x56) + x49*x6 + x51*x52 - x51*x53 + x58*x60 - x58*x61);
             coeffs[(k + 1) * N_COEFFS + 2] = (h2*h2)*(-x17*x57 + x20*x57 + x41*(x34 + x64) + x52*x62 - x53*x62 + x55*x6 - x60*x65 + x61*x65);
             coeffs[(k + 1) * N_COEFFS + 3] = (h2*h2*h2)*(x17*x69 - x20*x69 + x41*(-x55 - x63) - x52*x67 + x53*x67 + x6*(-x49 - x55) + x60*x68 - x61*x68);
-            coeffs[(k + 2) * N_COEFFS + 0] = P_s_3;
+            coeffs[(k + 2) * N_COEFFS] = P_s_3;
             coeffs[(k + 2) * N_COEFFS + 1] = h3*(-x6*x73 + x70*x71 - x70*x72 + x79);
             coeffs[(k + 2) * N_COEFFS + 2] = (h3*h3)*(-x15*x6 - x37*x81 + x39*x81 + x60*x74 - x61*x74 + x71*x80 - x72*x80 - 2*x77);
             coeffs[(k + 2) * N_COEFFS + 3] = (h3*h3*h3)*(x6*(x15 + x73) - x71*x82 + x72*x82 + x79);
@@ -181,7 +179,7 @@ static size_t find_segment(const double *knots, size_t n_knots, double x, size_t
 }
 
 int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out)
+                           const double *t, size_t n_t, double *out)
 {
     size_t n_phases, j, i = 0;
     int status = check_knots(knots, n_knots, &n_phases);

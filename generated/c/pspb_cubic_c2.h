@@ -2,7 +2,8 @@
  * `python -m pspb_codegen build --target c`.
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 2ca39c2acd940f8f016091b3f9771d0d3c4fc728e150198272c5a9c3b6ae6cfb
+ * sympy: 1.14.0
+ * content-sha256: 9c34802d82d795dd87538065a86c94cb9d2be51d50bb9292a910d7a95ce39e6f
  */
 /* PSPB constraint table cubic-c2: Clamped cubic spline: P at every knot, V at the phase ends, V and A continuous at the via points
  *
@@ -47,15 +48,15 @@
  *   coefficients of (t - knots[i])**j, zero-padded.
  * Returns PSPB_OK or a negative PSPB_ERR_* code (coeffs then untouched). */
 int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
-                          const double *states, size_t n_state_cols,
-                          const double *interior, size_t n_interior,
-                          double *coeffs);
+                               const double *states, size_t n_state_cols,
+                               const double *interior, size_t n_interior,
+                               double *coeffs);
 
 /* P, V, A, J at each of the n_t times: out is row-major n_t x 4.  A time on
  * an interior knot belongs to the segment on its right; times outside the
  * knots extrapolate the first or last segment.  Returns PSPB_OK or a negative
  * PSPB_ERR_* code (out then untouched). */
 int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
-                      const double *t, size_t n_t, double *out);
+                           const double *t, size_t n_t, double *out);
 
 #endif /* PSPB_CUBIC_C2_H */
