@@ -12,7 +12,7 @@ import pytest
 from scipy.interpolate import BPoly
 
 import pspb_codegen
-from pspb_codegen.emit import plan_build
+from pspb_codegen.compiler import plan_build
 from pspb_codegen.toml_tables import presets
 
 # The paper's gait cycle: stance 0-0.6 s, swing 0.6-1.0 s, via points at 20 %

@@ -45,11 +45,11 @@ def test_peers_one_gait_cycle(benchmark, name, peer):
 @pytest.mark.benchmark(group="build of one table (SymPy + render, no JIT)")
 @pytest.mark.parametrize("name", pspb_codegen.tables())
 def test_peers_build_one_table(benchmark, name):
-    from pspb_codegen.emit import emit_module
+    from pspb_codegen.compiler import compile_table
 
-    text = benchmark.pedantic(emit_module, args=(pspb_codegen.table(name),), rounds=3,
-                              iterations=1)
-    assert "def coefficients(" in text
+    table = pspb_codegen.table(name)
+    files = benchmark.pedantic(compile_table, args=(table,), rounds=3, iterations=1)
+    assert "def coefficients(" in files["python"][f"{table.module_name}.py"]
 
 
 @pytest.mark.benchmark(group="process start + first 656-1 call (wall time)")

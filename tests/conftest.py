@@ -54,6 +54,18 @@ end = ["P"]
 interior = [{ at = "1/3", order = "V" }]
 
 [[table]]
+name = "t_only"
+description = "start V, end P: a_0 = P_e - T V_s reads T and no h; then a segment that reads h only"
+[[table.segment]]
+degree = 1
+start = ["V"]
+end = ["P"]
+[[table.segment]]
+degree = 2
+start = ["P", "V"]
+end = ["V"]
+
+[[table]]
 name = "snap8"
 description = "one segment with snap and order-5 constraints, degree 9"
 [[table.segment]]

@@ -112,7 +112,10 @@ def test_check_reports_stale_and_missing_files(tmp_path):
     ok = run_cli("build", str(toml), "--out", str(out), "--check")
     assert ok.returncode == 0, ok.stderr
     module = out / "pspb_good.py"
-    module.write_text(module.read_text().replace("h = 1.0 / T", "h = 2.0 / T"))
+    original = module.read_text()
+    planted = original.replace("h = 1.0 /", "h = 2.0 /")
+    assert planted != original
+    module.write_text(planted)
     stale = run_cli("build", str(toml), "--out", str(out), "--check")
     assert stale.returncode == 1
     assert f"{module}: stale" in stale.stderr
@@ -120,6 +123,34 @@ def test_check_reports_stale_and_missing_files(tmp_path):
     missing = run_cli("build", str(toml), "--out", str(out), "--check")
     assert missing.returncode == 1 and f"{module}: missing" in missing.stderr
     assert not module.exists(), "--check must not write"
+
+
+def test_check_says_when_another_sympy_wrote_the_files(tmp_path):
+    """The header records SymPy's version; --check names it when it differs."""
+    import sympy
+
+    toml = write(tmp_path, "tables.toml", GOOD)
+    out = tmp_path / "out"
+    run_cli("build", str(toml), "--out", str(out), check=True)
+    module = out / "pspb_good.py"
+    original = module.read_text()
+    recorded = f"# sympy: {sympy.__version__}\n"
+    assert recorded in original
+    module.write_text(original.replace(recorded, "# sympy: 0.0.1\n"))
+    header_only = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert header_only.returncode == 1
+    versions = f"generated with SymPy 0.0.1, this is SymPy {sympy.__version__}"
+    assert f"{module}: stale: only the recorded SymPy version differs ({versions})" \
+        in header_only.stderr
+    module.write_text(original.replace(recorded, "# sympy: 0.0.1\n").replace("h = 1.0 /",
+                                                                              "h = 2.0 /"))
+    code_too = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert code_too.returncode == 1
+    assert f"{module}: stale: {versions}; SymPy's common subexpressions" in code_too.stderr
+    assert "the code is the same" not in code_too.stderr
+    module.write_text(original.replace("h = 1.0 /", "h = 2.0 /"))
+    same_sympy = run_cli("build", str(toml), "--out", str(out), "--check")
+    assert f"{module}: stale\n" in same_sympy.stderr
 
 
 def test_repository_generated_folder_is_up_to_date():
@@ -280,9 +311,10 @@ def test_non_editable_install_finds_templates_and_kernels(tmp_path):
                     str(target), str(wheel)], check=True, capture_output=True)
     probe = textwrap.dedent("""
         import numpy as np, pspb_codegen, sys
-        from pspb_codegen.emit import emit_module
+        from pspb_codegen.compiler import compile_table
         assert pspb_codegen.__file__.startswith(sys.argv[1]), pspb_codegen.__file__
-        assert "def coefficients(" in emit_module(pspb_codegen.table("434-2"))
+        files = compile_table(pspb_codegen.table("434-2"))["python"]
+        assert "def coefficients(" in files["pspb_434_2.py"]
         k = pspb_codegen.load("434-1")
         assert k.__file__.startswith(sys.argv[1]), k.__file__
         print(k.TABLE_NAME)

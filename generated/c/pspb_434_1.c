@@ -3,7 +3,7 @@
  * table: 434-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: d6e3ac70077a61bb103119e081b1385487b01776da7c23fc12e7d3bf01e0e52e
+ * content-sha256: 085dd4ae85fc28355e9c08c621696c3d885f0814ca2f4f171911a18b723d85d4
  */
 #include "pspb_434_1.h"
 
@@ -150,7 +150,7 @@ int pspb_434_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c4 = c[4];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + 4*c4*tau));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + 12*c4*tau);
             out[4 * j + 3] = 6*c3 + 24*c4*tau;

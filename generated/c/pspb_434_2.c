@@ -3,7 +3,7 @@
  * table: 434-2
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 358aa174ddae976b5a22efdee8d6879a6b020a0a35dacf23481a28e745340933
+ * content-sha256: 77aad2fa3cb8fa9193da9982ec7a325187dadb63d1091f06f78c83fa9ecd2ecb
  */
 #include "pspb_434_2.h"
 
@@ -150,7 +150,7 @@ int pspb_434_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c4 = c[4];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + 4*c4*tau));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + 12*c4*tau);
             out[4 * j + 3] = 6*c3 + 24*c4*tau;

@@ -3,7 +3,7 @@
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 0826264aec68ea599031814a7f8f4bf74d012a823ecd0b3d76183da2d085404d
+ * content-sha256: bee08f960daebd721805c25a04b01e760881a9ccabe6e10aa1e11a2b4fec869b
  */
 #include "pspb_434_c.h"
 
@@ -239,7 +239,7 @@ int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c4 = c[4];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + c4*tau)));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + 4*c4*tau));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + 12*c4*tau);
             out[4 * j + 3] = 6*c3 + 24*c4*tau;

@@ -3,7 +3,7 @@
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 672967b24b2cd888d0ad2f99ce5304526e95d3cab5a5bf4cd956079a56aaeda4
+ * content-sha256: 1e8564f2e6966814f0f83db01a2fb72c2414b00b9a877a298e5ebde16e1308b0
  */
 #include "pspb_545_1.h"
 
@@ -163,7 +163,7 @@ int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c5 = c[5];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);

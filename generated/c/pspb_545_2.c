@@ -3,7 +3,7 @@
  * table: 545-2
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 6dc7583ed9ca8ec305e744cf957fc5c9ac8c4f6698f022259b56c6bd438f2115
+ * content-sha256: 27f6c5b0dfc87c57533a7390c5e07af94d4634b346c816e22b4ce08f791a26bc
  */
 #include "pspb_545_2.h"
 
@@ -166,7 +166,7 @@ int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c5 = c[5];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);

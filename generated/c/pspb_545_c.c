@@ -3,7 +3,7 @@
  * table: 545-c
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 0831c13adee0213416677abd47395c90f27e900df60bd54da99b2c5e852fc5b6
+ * content-sha256: 847510204fd7e349a8d319ff9bfe104d1eb30ae39d887fa480a1838a5de0f5f3
  */
 #include "pspb_545_c.h"
 
@@ -360,7 +360,7 @@ int pspb_545_c_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c5 = c[5];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);

@@ -3,7 +3,7 @@
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: eadafc5000c1fd79e54970b2e88297bd3c6d7352e1c3788885c3377b03445354
+ * content-sha256: e6dc000f2f148dc70f27a3a8323fdbe5c19296ae0a78b239b7dda921e3ffebcd
  */
 #include "pspb_656_1.h"
 
@@ -178,7 +178,7 @@ int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c6 = c[6];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));

@@ -3,7 +3,7 @@
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: f8af9de97f24ce9c4b957bf13998bba784b826286232bcb7947627f0078e9983
+ * content-sha256: 9e8e1be149f344fed09c9fd17e8f91538af2a093508e022689d6a4821f8f86c4
  */
 #include "pspb_656_2.h"
 
@@ -177,7 +177,7 @@ int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c6 = c[6];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));

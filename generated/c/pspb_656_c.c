@@ -3,7 +3,7 @@
  * table: 656-c
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: f62710570f1e0edc961f059c1e372a24bd5ebac7b27129350f477a32b9cfcbc9
+ * content-sha256: a7b968cc56c107d55936253199ffc37d519943253a7233fd9c876e3fabae324d
  */
 #include "pspb_656_c.h"
 
@@ -856,7 +856,7 @@ int pspb_656_c_evaluate(const double *coeffs, const double *knots, size_t n_knot
         c6 = c[6];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + tau*(c5 + c6*tau)))));
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + tau*(5*c5 + 6*c6*tau))));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau));

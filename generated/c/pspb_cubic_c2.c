@@ -3,7 +3,7 @@
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 1ca51487c6280b72175374a2a60b706cc953b5f3e9499c02153ce26363fc4b0d
+ * content-sha256: 99a9289b1c6c657f5b2d5258a59a92f78cf01ea1108ed83b5ce76d51af5b527e
  */
 #include "pspb_cubic_c2.h"
 
@@ -210,7 +210,7 @@ int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_k
         c3 = c[3];
         for (; j < end; ++j) {
             const double tau = t[j] - lo;
-            out[4 * j + 0] = c0 + tau*(c1 + tau*(c2 + c3*tau));
+            out[4 * j] = c0 + tau*(c1 + tau*(c2 + c3*tau));
             out[4 * j + 1] = c1 + tau*(2*c2 + 3*c3*tau);
             out[4 * j + 2] = 2*c2 + 6*c3*tau;
             out[4 * j + 3] = 6*c3;
