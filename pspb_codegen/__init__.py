@@ -5,9 +5,11 @@ Pipeline, one module per stage, data flowing one way:
 1. :mod:`pspb_codegen.spec` / :mod:`pspb_codegen.toml_tables` -- constraint tables
    (frozen, validated; presets and TOML);
 2. :mod:`pspb_codegen.derive` -- SymPy derives each segment's closed form (IR);
-3. :mod:`pspb_codegen.emit` -- CSE, code printing and Jinja2 templates emit a
-   numba kernel module per table;
-4. :mod:`pspb_codegen.runtime` -- :func:`load` imports a generated module.
+3. :mod:`pspb_codegen.cse` -- common subexpressions, once per table;
+4. :mod:`pspb_codegen.render` -- a target object (numba, C99) prints them and
+   Jinja2 templates lay out its files; :mod:`pspb_codegen.compiler` drives
+   stages 2-4 and writes the files;
+5. :mod:`pspb_codegen.runtime` -- :func:`load` imports a generated module.
 
 Importing this package is cheap: SymPy and numba are imported only by the
 stages that need them.

@@ -14,7 +14,7 @@ from reference import evaluation_scale
 import pspb_codegen
 from pspb_codegen import to_ppoly
 
-TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8"]
+TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8", "t_only"]
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")

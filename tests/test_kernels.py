@@ -27,7 +27,7 @@ from scipy.interpolate import BPoly
 
 import pspb_codegen
 
-TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8"]
+TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8", "t_only"]
 #: Tables whose segments are solved one at a time (the coupled ones have
 #: their own dense reference in test_coupled.py).
 UNCOUPLED = [name for name in TABLES
