@@ -12,7 +12,7 @@ import pytest
 from scipy.interpolate import BPoly
 
 import pspb_codegen
-from pspb_codegen.emit import plan_build
+from pspb_codegen.compiler import plan_build
 from pspb_codegen.gait import paper_knots
 from pspb_codegen.toml_tables import presets
 

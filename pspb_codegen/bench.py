@@ -230,10 +230,10 @@ def process_start(name: str = "656-1") -> dict[str, float]:
 
 def build_time(table: ConstraintTable) -> float:
     """Seconds to derive and render one table (SymPy + Jinja2, no JIT)."""
-    from .emit import emit_module
+    from .compiler import compile_table
 
     started = time.perf_counter()
-    emit_module(table)
+    compile_table(table)
     return time.perf_counter() - started
 
 

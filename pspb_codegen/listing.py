@@ -38,6 +38,7 @@ def list_command(args: argparse.Namespace) -> int:
 
 def show_command(args: argparse.Namespace) -> int:
     """``show``: closed forms of every segment and the continuity at each knot."""
+    from .cse import reduce_table
     from .derive import derive_coefficients
 
     candidates = tables_from([args.file] if args.file else [])
@@ -60,7 +61,7 @@ def show_command(args: argparse.Namespace) -> int:
             print(f"  a{j} = {expr}")
         print()
     if derived.phase is not None:
-        _show_phase(table, derived.phase)
+        _show_phase(table, reduce_table(derived).blocks[0])
     print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
     for k in knot_continuity(table):
         where = "phase boundary" if k.knot == len(table.segments) else "via point"
@@ -75,16 +76,13 @@ def show_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _show_phase(table: ConstraintTable, phase) -> None:
-    import sympy as sp
-
+def _show_phase(table: ConstraintTable, block) -> None:
     print("The segments of a phase are solved jointly (continuity couples them):")
     for coupling in table.couplings:
         print(f"  knot {coupling.knot}: {_names(coupling.orders)} continuous")
     print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i.")
     print("Common subexpressions first (sympy.cse):\n")
-    flat = [e for coefficients in phase.coefficients for e in coefficients]
-    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("x"), order="canonical")
+    replacements, reduced = block.subexpressions, [e for _, _, e in block.coefficients]
     for lhs, rhs in replacements:
         print(f"  {lhs} = {rhs}")
     position = 0

@@ -44,7 +44,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Build (or, with --check, compare) every table; return the exit status."""
     # Imported here: SymPy and Jinja2 are only needed to build.
-    from ..emit import plan_build, stale_files, write_files
+    from ..compiler import plan_build, stale_files, write_files
     from ..runtime import default_directory
 
     tables = tables_from(args.files)
