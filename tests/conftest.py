@@ -7,6 +7,7 @@ once per machine, not once per test.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 import sys
@@ -103,3 +104,19 @@ def run_cli(*args: str, check: bool = False, env: dict | None = None,
     if check and result.returncode != 0:
         raise AssertionError(f"pspb_codegen {' '.join(args)} failed:\n{result.stderr}")
     return result
+
+
+def numba_index_files(folder: Path, stem: str) -> list[Path]:
+    """numba's cache index files (``*.nbi``) of the functions of ``folder/stem.py``.
+
+    numba keeps them in ``folder/__pycache__``, or, when ``NUMBA_CACHE_DIR``
+    is set, in ``$NUMBA_CACHE_DIR/<folder name>_<sha1 of the folder's absolute
+    path>`` (numba's ``UserProvidedCacheLocator``).
+    """
+    places = [folder / "__pycache__"]
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if cache_dir:
+        for path in {os.path.abspath(folder), str(Path(folder).resolve())}:
+            digest = hashlib.sha1(path.encode()).hexdigest()
+            places.append(Path(cache_dir) / f"{os.path.basename(path)}_{digest}")
+    return sorted(p for place in places for p in place.glob(f"{stem}.*.nbi"))

@@ -195,3 +195,12 @@ def solve_coupled_dense(table: ConstraintTable, knots, states, interior) -> np.n
             size = segment.degree + 1
             out[base + i, :size] = solution[offsets[i]:offsets[i] + size]
     return out
+
+
+def random_inputs(table, rng, n_phases=2):
+    """Knots (durations 1e-3 .. 1e3 s), states and interior values of ``n_phases`` phases."""
+    n = n_phases * len(table.segments)
+    knots = rng.uniform(-5, 5) + np.concatenate([[0.0], np.cumsum(10 ** rng.uniform(-3, 3, n))])
+    states = np.ascontiguousarray(rng.normal(size=(n + 1, table.state_columns + 1)) * 5)
+    interior = rng.normal(size=n_phases * table.interior_per_phase)
+    return knots, states, interior

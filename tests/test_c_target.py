@@ -1,23 +1,24 @@
-"""The C99 target against the numba kernels, its error codes, and to_ppoly."""
+"""The C99 target against the numba kernels and its error codes (to_ppoly: test_interop.py)."""
 
 from __future__ import annotations
 
 import ctypes
 import shutil
 import subprocess
+import zlib
 
 import numpy as np
 import pytest
 from conftest import REPO, USER_TABLES_TOML, run_cli
-from reference import evaluation_scale
+from reference import evaluation_scale, random_inputs
 
 import pspb_codegen
-from pspb_codegen import to_ppoly
 
 TABLES = [*pspb_codegen.tables(), "767-s", "odd_interior", "snap8"]
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+#: Only the tests that compile C need gcc; the others run everywhere.
+needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 
 @pytest.fixture(scope="module")
@@ -74,18 +75,12 @@ def c_evaluate(lib, name, coeffs, knots, t):
     return status, out
 
 
-def random_inputs(table, rng, n_phases=2):
-    n = n_phases * len(table.segments)
-    knots = rng.uniform(-5, 5) + np.concatenate([[0.0], np.cumsum(10 ** rng.uniform(-3, 3, n))])
-    states = np.ascontiguousarray(rng.normal(size=(n + 1, table.state_columns + 1)) * 5)
-    interior = rng.normal(size=n_phases * table.interior_per_phase)
-    return knots, states, interior
-
-
+@needs_gcc
 @pytest.mark.parametrize("name", TABLES)
 def test_c_agrees_with_numba(name, c_library, kernels, all_tables):
     table, kernel = all_tables[name], kernels[name]
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    # crc32, not hash(): str hashes change with PYTHONHASHSEED, so would the cases
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
     for _ in range(25):
         knots, states, interior = random_inputs(table, rng, n_phases=int(rng.integers(1, 3)))
         status, coeffs = c_coefficients(c_library, name, knots, states, interior,
@@ -107,6 +102,7 @@ def test_c_agrees_with_numba(name, c_library, kernels, all_tables):
 GOOD = np.array([0.0, 0.12, 0.48, 0.6])
 
 
+@needs_gcc
 @pytest.mark.parametrize(("knots", "states", "interior", "code"), [
     (np.array([0.0, 0.2, 0.1, 0.6]), np.zeros((4, 3)), np.zeros(1), -3),
     (np.array([0.0, 0.2, 0.2, 0.6]), np.zeros((4, 3)), np.zeros(1), -3),
@@ -126,6 +122,7 @@ def test_c_error_codes(knots, states, interior, code, c_library):
     assert (coeffs == -7.0).all(), "nothing may be written on error"
 
 
+@needs_gcc
 def test_c_evaluate_error_codes_and_null(c_library):
     status, coeffs = c_coefficients(c_library, "545-2", GOOD, np.zeros((4, 3)), np.zeros(1), 5)
     assert status == 0
@@ -145,6 +142,7 @@ def test_c_sources_use_no_libm_and_no_allocation():
     # The fixture checks the compiled objects: no undefined symbols at all.
 
 
+@needs_gcc
 def test_embedded_example_builds_with_its_makefile(tmp_path, kernels):
     if shutil.which("make") is None:
         pytest.skip("needs make")
@@ -165,29 +163,7 @@ def test_embedded_example_builds_with_its_makefile(tmp_path, kernels):
     np.testing.assert_allclose(rows[:, 1:], expected, rtol=1e-12, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", TABLES)
-def test_to_ppoly_round_trip(name, kernels, all_tables):
-    table, kernel = all_tables[name], kernels[name]
-    knots, states, interior = random_inputs(table, np.random.default_rng(11))
-    coeffs = kernel.coefficients(knots, states, interior)
-    poly = to_ppoly(coeffs, knots)
-    t = np.concatenate([knots, np.random.default_rng(12).uniform(knots[0] - 1, knots[-1] + 1,
-                                                                 50)])
-    expected = kernel.evaluate(coeffs, knots, t)
-    scale = evaluation_scale(coeffs, knots, t)
-    for r in range(4):
-        assert (np.abs(poly(t, nu=r) - expected[:, r]) <= 1e-12 * scale[:, r]).all(), r
-    assert (np.abs(poly.derivative(2)(t) - expected[:, 2]) <= 1e-12 * scale[:, 2]).all()
-    np.testing.assert_array_equal(poly.x, knots)
-    # Back from SciPy's layout to the kernels' layout, exactly.
-    np.testing.assert_array_equal(poly.c[::-1].T, coeffs)
-
-
-def test_to_ppoly_rejects_mismatched_shapes():
-    with pytest.raises(ValueError, match="coeffs must have shape"):
-        to_ppoly(np.zeros((3, 4)), np.array([0.0, 1.0, 2.0]))
-
-
+@needs_gcc
 def test_descriptions_and_sources_reach_c_inert(tmp_path):
     hostile = ('[[table]]\nname = "hostile"\n'
                'description = "*/ int evil(void) { return 1; } /* \\u00e9\\n#include <stdio.h>"\n'

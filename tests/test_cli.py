@@ -9,7 +9,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from conftest import REPO, run_cli
+from conftest import REPO, numba_index_files, run_cli
 
 GOOD = """
 [[table]]
@@ -254,7 +254,7 @@ def test_rebuilding_a_table_changes_what_a_fresh_process_computes(tmp_path):
     run_cli("build", str(toml), "--out", str(out), check=True)
     assert compute() == "[1.0, 2.0]"
     assert compute() == "[1.0, 2.0]"  # from numba's cache this time
-    assert list((out / "__pycache__").glob("pspb_swap*.nbi")), "the kernel was not cached"
+    assert numba_index_files(out, "pspb_swap"), "the kernel was not cached"
     write(tmp_path, "swap.toml", table.format('start = ["P", "V"]'))
     run_cli("build", str(toml), "--out", str(out), check=True)
     assert compute() == "[1.0, 5.0]"
@@ -315,7 +315,7 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
         k.evaluate_batch_sum(*b)
     """)
     subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
-    cached = {p.name.split(".")[1].split("-")[0] for p in (out / "__pycache__").glob("*.nbi")}
+    cached = {p.name.split(".")[1].split("-")[0] for p in numba_index_files(out, "pspb_good")}
     for name in ("coefficients", "coefficients_into", "evaluate", "evaluate_into", "trajectory",
                  "trajectory_into", "evaluate_batch", "evaluate_batch_into",
                  "evaluate_batch_sum"):

@@ -20,7 +20,13 @@ from pspb_codegen.gait import (
     parse_stride_csv,
     read_stride_csv,
 )
-from pspb_codegen.report import PAPER_RESULTS, ReportSettings, analyse, write_report
+from pspb_codegen.report import (
+    PAPER_RESULTS,
+    ReportSettings,
+    analyse,
+    render_markdown,
+    write_report,
+)
 
 OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
 
@@ -35,9 +41,17 @@ def test_error_metrics_by_hand():
     assert metrics.max_error(e) == 4.0
 
 
-def test_ade_is_rmse_over_sqrt_n_as_in_the_papers_tables():
+def test_ade_is_rmse_over_sqrt_n():
     e = np.random.default_rng(0).normal(size=101)
     assert metrics.rmse(e) / metrics.ade(e) == pytest.approx(math.sqrt(101))
+
+
+def test_documentation_papers_tables_have_rmse_over_ade_sqrt_101():
+    """Documentation check only: a ratio of the paper's hard-coded numbers.
+
+    It pins nothing we compute; it records why ADE is defined as RMSE/√N
+    (every RMSE/ADE pair of the paper's Tables VIII-X has the ratio √101).
+    """
     for quantities in PAPER_RESULTS.values():
         for rmse, ade in quantities.values():
             assert rmse / ade == pytest.approx(math.sqrt(101), rel=0.01)
@@ -181,8 +195,15 @@ def test_report_metrics_json_structure(winter_report, tmp_path):
             assert set(result[q]) == {"rmse", "ade", "mae", "max"}
             assert len(result["knot_jumps"][q]) == 5
         assert len(result["via_points"]) == 5
-    text = (tmp_path / "report.md").read_text()
-    assert "10.909" in text and "What differs from the paper" in text
+    assert "What differs from the paper" in (tmp_path / "report.md").read_text()
+
+
+def test_documentation_report_prints_the_papers_545_1_figure(winter_report):
+    """Documentation check only: the paper's 10.909° (a constant the report prints).
+
+    Our own figures are pinned in test_pinned_report.py.
+    """
+    assert "10.909" in render_markdown(winter_report)
 
 
 def test_continuity_findings(winter_report):
