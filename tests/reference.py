@@ -107,10 +107,13 @@ def reference_solution(plan, model, controller, x0, w0, method="DOP853", rtol=1e
     from scipy.integrate import solve_ivp
 
     coeffs, knots = plan["coeffs"], plan["knots"]
-    kp, kd = controller.gains(model)
     believed = controller.believed or model
     inertia = model.thigh_mass * ((model.thigh_gyration_ratio * model.thigh_length) ** 2
                                   + model.thigh_com**2)
+    # Default gains as docs/dynamics.md gives them, not read from the product.
+    default = (400 * inertia, 40 * inertia) if controller.mode == "pd" else (400.0, 40.0)
+    kp = controller.kp if controller.kp is not None else default[0]
+    kd = controller.kd if controller.kd is not None else default[1]
     mgc = model.thigh_mass * model.gravity * model.thigh_com
     b_inertia = believed.thigh_mass * ((believed.thigh_gyration_ratio * believed.thigh_length)
                                        ** 2 + believed.thigh_com**2)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from fractions import Fraction
 from itertools import pairwise
 
+import independent
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -182,6 +183,37 @@ def test_times_on_knots_belong_to_the_right_segment(kernels):
         assert list(out[i]) == [coeffs[i, 0], coeffs[i, 1], 2 * coeffs[i, 2], 6 * coeffs[i, 3]]
     # The last knot belongs to the last segment: its end values.
     np.testing.assert_allclose(out[-1], states[-1], rtol=1e-9, atol=1e-9)
+
+
+def test_knots_belong_to_the_right_segment_where_derivatives_jump(kernels):
+    """Right-continuity, a second route: 545-1 on Winter's stride, where A and J jump.
+
+    The expected one-sided limits come from an independent dense solve
+    (``independent.py``); every entry point is evaluated on the knots and one
+    ulp before them.
+    """
+    trajectory, reference, knots = independent.plan("545-1")
+    kernel = kernels["545-1"]
+    states = np.stack([reference(knots, r) for r in range(4)], axis=1)
+    coeffs = trajectory.padded(kernel.MAX_DEGREE + 1)
+    inner = knots[1:-1]
+    right, left = trajectory.pvaj(inner), np.stack(
+        [trajectory(inner, r, "left") for r in range(4)], axis=1)
+    # The sides really differ at every knot: A or J jumps by > 100 deg/s², deg/s³.
+    assert (np.abs(right - left)[:, 2:].max(axis=1) > 100).all()
+    before = np.nextafter(inner, -np.inf)
+    routes = {
+        "evaluate": lambda t: kernel.evaluate(coeffs, knots, t),
+        "trajectory": lambda t: kernel.trajectory(knots, states, np.empty(0), t),
+        "evaluate_batch": lambda t: kernel.evaluate_batch(knots[None], states[None],
+                                                          np.empty((1, 0)), t)[0],
+    }
+    scale = np.abs(right).max(axis=0)
+    for name, route in routes.items():
+        np.testing.assert_allclose(route(inner), right, rtol=0, atol=1e-9 * scale.max(),
+                                   err_msg=name)
+        np.testing.assert_allclose(route(before), left, rtol=0, atol=1e-9 * scale.max(),
+                                   err_msg=name)
 
 
 def test_times_outside_the_knots_extrapolate_the_end_segments(kernels):

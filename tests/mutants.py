@@ -1,0 +1,158 @@
+"""Plant small bugs in the product one at a time and see which tests catch them.
+
+    python tests/mutants.py                 # every plant
+    python tests/mutants.py pitch-sign ade  # some of them
+    python tests/mutants.py --list
+
+Each plant is an exact text replacement in one product file.  The script
+applies it, runs the tests named for it (``pytest -q``, no ``-x``, so that
+every catching test is listed), prints the failing tests, and restores the
+file with ``git checkout -- FILE`` whatever happens.  A plant whose target
+text is gone (the code moved) is reported as such, not as caught.  See
+docs/testing.md, section Mutation.  Not collected by pytest (no ``test_``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+REPORT = ["tests/test_pinned_report.py"]
+SIMULATE = ["tests/test_pinned_dynamics.py", "tests/test_pinned_report.py::"
+            "test_winter_dynamics_match_an_independent_integration"]
+BOTH = [*REPORT, "tests/test_pinned_dynamics.py"]
+
+#: name -> (file, old text, new text, tests to run, what the bug is)
+PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
+    # ---- the six of issue 15 ----
+    "pitch-sign": ("pspb_codegen/dynamics.py", "gravity = math.sin(x + pitch)",
+                   "gravity = math.sin(x - pitch)", SIMULATE,
+                   "sign of the trunk pitch in the RK4's gravity term"),
+    "work-abs": ("pspb_codegen/dynamics.py", "positive = np.maximum(power, 0.0)",
+                 "positive = np.abs(power)", SIMULATE,
+                 "positive work counts negative power"),
+    "hermite-slope": ("pspb_codegen/dynamics.py", "h10 * h * dy[i]", "h10 * dy[i]", SIMULATE,
+                      "unscaled slope in the Hermite interpolation of the grid"),
+    "pd-rate-gains": ("pspb_codegen/dynamics.py",
+                      "return ctrl[0] * (desired[:, 1] - w) + ctrl[1] * (desired[:, 2] - acc)",
+                      "return ctrl[1] * (desired[:, 1] - w) + ctrl[0] * (desired[:, 2] - acc)",
+                      SIMULATE, "PD torque-rate gains swapped"),
+    "kd-halved": ("pspb_codegen/dynamics.py", "scale * 2.0 * DEFAULT_OMEGA",
+                  "scale * DEFAULT_OMEGA", SIMULATE, "default derivative gain halved"),
+    "report-stretch": ("pspb_codegen/report.py",
+                       "metrics.error_summary(samples, reference.pvaj(grid))",
+                       "metrics.error_summary(samples, reference.pvaj(grid * 1.001))", REPORT,
+                       "report scores against the reference at 0.1 % stretched times"),
+    # ---- metrics ----
+    "ade-n-1": ("pspb_codegen/metrics.py", "np.sqrt(np.sum(e**2)) / e.size",
+                "np.sqrt(np.sum(e**2)) / (e.size - 1)", BOTH, "ADE divides by N − 1"),
+    "mae-n+1": ("pspb_codegen/metrics.py", "float(np.mean(np.abs(np.asarray(error, dtype=float))))",
+                "float(np.sum(np.abs(np.asarray(error, dtype=float)))"
+                " / (np.asarray(error).size + 1))", BOTH, "MAE divides by N + 1"),
+    "jump-sign": ("pspb_codegen/metrics.py", "jumps[k - 1, r] = right - left",
+                  "jumps[k - 1, r] = left - right", REPORT, "knot jumps left minus right"),
+    "isj-short": ("pspb_codegen/metrics.py",
+                  "total += float(npoly.polyval(knots[i + 1] - knots[i], squared))",
+                  "total += float(npoly.polyval(0.999 * (knots[i + 1] - knots[i]), squared))",
+                  REPORT, "∫J² stops 0.1 % short of each segment's end"),
+    "peak-jerk-ends": ("pspb_codegen/metrics.py", "        if snap.any():",
+                       "        if False:", REPORT,
+                       "peak jerk ignores interior extremes"),
+    "window-20": ("pspb_codegen/metrics.py", "WINDOW_SAMPLES = 21", "WINDOW_SAMPLES = 20",
+                  REPORT, "via-point windows of 20 samples"),
+    # ---- report ----
+    "share-left": ("pspb_codegen/report.py",
+                   'segment_of = np.clip(np.searchsorted(knots, grid, side="right") - 1',
+                   'segment_of = np.clip(np.searchsorted(knots, grid, side="left") - 1', REPORT,
+                   "error shares assign knot samples to the left segment"),
+    "window-reversed": ("pspb_codegen/report.py", "reference.pvaj(window))",
+                        "reference.pvaj(window[::-1]))", REPORT,
+                        "via-point windows scored against the reversed reference"),
+    "end-minus-start": ("pspb_codegen/report.py",
+                        '"end_minus_start_deg": float(stride.angle[-1] - stride.angle[0])',
+                        '"end_minus_start_deg": float(stride.angle[0] - stride.angle[-1])',
+                        REPORT, "end − start of the stride with the wrong sign"),
+    "data-toe-off": ("pspb_codegen/report.py",
+                     "toe_off = settings.toe_off if settings.toe_off is not None else "
+                     "PAPER_TOE_OFF",
+                     "toe_off = settings.toe_off if settings.toe_off is not None else "
+                     "stride.toe_off", REPORT, "paper timing keeps the data's toe-off"),
+    "pd-vs-desired": ("pspb_codegen/report.py", "error = np.degrees(tracked.grid_angle)",
+                      "error = np.degrees(tracked.grid_desired[:, 0])", SIMULATE,
+                      "PD motion vs reference uses the desired angle"),
+    "sim-velocity": ("pspb_codegen/report.py",
+                     "np.stack([sim.grid_angle, sim.grid_velocity, sim.grid_acceleration], 1)",
+                     "np.stack([sim.grid_angle, sim.grid_desired[:, 1], sim.grid_acceleration],"
+                     " 1)", SIMULATE, "simulation.json scores the desired velocity"),
+    # ---- dynamics ----
+    "rms-mean": ("pspb_codegen/dynamics.py",
+                 "rms = math.sqrt(float(np.trapezoid(self.torque**2, self.t)) / (self.t[-1] - "
+                 "self.t[0]))", "rms = math.sqrt(float(np.mean(self.torque**2)))", SIMULATE,
+                 "RMS torque as a plain mean over the step ends"),
+    "peak-no-left": ("pspb_codegen/dynamics.py",
+                     "np.abs(np.r_[self.torque, self.knot_left_torque]).max()",
+                     "np.abs(self.torque).max()", SIMULATE,
+                     "peak torque without the left limits at knots"),
+    "ct-rate-sin": ("pspb_codegen/dynamics.py", "ctrl[3] * np.cos(x + ctrl[5]) * w",
+                    "ctrl[3] * np.sin(x + ctrl[5]) * w", SIMULATE,
+                    "computed-torque rate: sin for cos"),
+    "motion-damping": ("pspb_codegen/dynamics.py", "+ model.damping * v\n",
+                       "+ model.damping * a\n", SIMULATE,
+                       "motion-mode damping torque b·A instead of b·V"),
+    "rk4-stage": ("pspb_codegen/dynamics.py", "x4 = xk + h * w3", "x4 = xk + h * w2", SIMULATE,
+                  "RK4's fourth stage from the second stage's velocity"),
+    "gravity": ("pspb_codegen/dynamics.py", "GRAVITY = 9.81", "GRAVITY = 9.80665", SIMULATE,
+                "standard gravity instead of the documented 9.81"),
+    "mismatch-sign": ("pspb_codegen/cli.py", "believed=model.scaled(1.0 + args.mismatch)",
+                      "believed=model.scaled(1.0 - args.mismatch)", SIMULATE,
+                      "--mismatch believes a lighter thigh"),
+}
+
+
+def run(name: str) -> tuple[str, list[str]]:
+    """Apply one plant, run its tests, restore the file; (status, failing tests)."""
+    path, old, new, tests, _ = PLANTS[name]
+    file = REPO / path
+    text = file.read_text("utf-8")
+    if text.count(old) != 1:
+        return "target not found (the code moved?)", []
+    file.write_text(text.replace(old, new), "utf-8")
+    try:
+        result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                                 *tests], cwd=REPO, capture_output=True, text=True)
+    finally:
+        subprocess.run(["git", "checkout", "--", path], cwd=REPO, check=True)
+    failed = sorted(set(re.findall(r"^FAILED (\S+)", result.stdout, re.MULTILINE)))
+    errors = re.findall(r"^ERROR (\S+)", result.stdout, re.MULTILINE)
+    if errors:
+        return "errors: " + ", ".join(errors), failed
+    return ("caught" if failed else "NOT CAUGHT"), failed
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("names", nargs="*", help="plants to try (default: all)")
+    parser.add_argument("--list", action="store_true", help="list the plants")
+    args = parser.parse_args()
+    if args.list:
+        for name, plant in PLANTS.items():
+            print(f"{name:16s} {plant[0]}: {plant[4]}")
+        return 0
+    if subprocess.run(["git", "diff", "--quiet", "--", "pspb_codegen"], cwd=REPO).returncode:
+        print("pspb_codegen/ has local changes: commit or stash them first", file=sys.stderr)
+        return 2
+    missed = 0
+    for name in args.names or PLANTS:
+        status, failed = run(name)
+        missed += status != "caught"
+        short = sorted({f.split("::")[-1].split("[")[0] for f in failed})
+        print(f"{name}: {status}: {', '.join(short)}", flush=True)
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
