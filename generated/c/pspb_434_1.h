@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 33afe4dab68a23105108de95ecc8918a07a5448b95ec1e7b0831d1fc0a17f1cb
+ * content-sha256: 19f359f1bfff7a648612d6e08454a45be88e834380462fe3cbda3b20688b89dd
  */
 /* PSPB constraint table 434-1: Paper Table I, 4-3-4 PSPB-1: acceleration pinned at the phase start and end
  *
@@ -55,5 +55,21 @@ int pspb_434_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_434_1_H */

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 14533f428ef5ff93c2e5860b13ccf108c8566bdea588f4c88dbba0442a86fa23
+ * content-sha256: 23d2faa51df8da37512e7ac572d618fd7615bfd19271eb757b605d4a0ef64a7c
  */
 /* PSPB constraint table 434-2: Paper Table II, 4-3-4 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -55,5 +55,21 @@ int pspb_434_2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_434_2_H */

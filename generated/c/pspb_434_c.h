@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: b2bcb79a1fa1d89462b35a0f8f948a7ac5deddfbac46dfed702e70867ad9c69d
+ * content-sha256: 60ca41e97aad292c847937eb20fda8813e9df979b4d24c8705a057383e0f530f
  */
 /* PSPB constraint table 434-c: Classical 4-3-4: P, V, A at the phase ends, P at the via points, V and A continuous there
  *
@@ -57,5 +57,21 @@ int pspb_434_c_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_c_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_434_C_H */

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: f6c2afa20bb9002776547dfecd9e04ceb5835494d598eb0606719367f0db8c1c
+ * content-sha256: a4afac2fd219062d77005d298ec9c32ef360fc2bb09e981fb7e32b66b2c061b8
  */
 #include "pspb_545_1.h"
 
@@ -172,6 +172,179 @@ int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knot
             out[4 * j + 1] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)));
             out[4 * j + 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau));
             out[4 * j + 3] = 6*c3 + tau*(24*c4 + 60*c5*tau);
+        }
+    }
+    return PSPB_OK;
+}
+
+/* Exact peaks (docs/kernels.md, "Peaks").  Each segment is worked in
+ * normalised time s = tau / T on [0, 1].  Its derivatives q_k (k = d-1 .. 1)
+ * get their real roots in (0, 1) from the top down: the roots of q_(k+1)
+ * split [0, 1] into pieces on which q_k is monotone, and a piece whose ends
+ * differ in sign holds exactly one root of q_k, refined by Newton's method
+ * safeguarded with bisection.  The extrema of derivative r are then among
+ * the segment's two ends (both one-sided limits at every knot) and the
+ * roots of q_(r+1).  Scratch: two PEAKS_ROWS^2 tables on the stack. */
+
+/* Every derivative up to the table's degree, and at least q_0 .. q_4 (the
+ * extrema of J need the roots of q_4). */
+#define PEAKS_ROWS 6
+/* Enough for full precision: a bisection step at least every second step. */
+#define PEAKS_MAX_STEPS 200
+
+/* Value of sum_{i <= m} a[i] x^i. */
+static void peaks_value(const double *a, int m, double x, double *value)
+{
+    double v = a[m];
+    int i;
+    for (i = m - 1; i >= 0; --i) v = v * x + a[i];
+    *value = v;
+}
+
+/* Value and slope of sum_{i <= m} a[i] x^i. */
+static void peaks_value_slope(const double *a, int m, double x, double *value, double *slope)
+{
+    double v = a[m], s = 0.0;
+    int i;
+    for (i = m - 1; i >= 0; --i) {
+        s = s * x + v;
+        v = v * x + a[i];
+    }
+    *value = v;
+    *slope = s;
+}
+
+/* The root of q (coefficients a[0 .. m]) in (lo, hi), where q is monotone
+ * and q(lo) = f_lo and q(hi) have opposite signs, to full precision. */
+static void peaks_refine(const double *a, int m, double lo, double hi, double f_lo,
+                         double *root)
+{
+    const int negative_lo = f_lo < 0.0;
+    double x = 0.5 * (lo + hi), step = hi - lo, last_step = step;
+    int n;
+    for (n = 0; n < PEAKS_MAX_STEPS; ++n) {
+        double f, slope, dx = 0.0, x_new = x;
+        int newton;
+        peaks_value_slope(a, m, x, &f, &slope);
+        if (f == 0.0) break;
+        if ((f < 0.0) == negative_lo) lo = x; else hi = x;
+        newton = slope != 0.0;
+        if (newton) {
+            dx = f / slope;
+            x_new = x - dx;
+            /* Newton only inside the bracket and when it converges at least
+             * as fast as bisection would. */
+            newton = lo < x_new && x_new < hi
+                     && (dx < 0.0 ? -dx : dx) <= 0.5 * (last_step < 0.0 ? -last_step : last_step);
+        }
+        if (newton) {
+            if (x_new == x) break;
+            last_step = step;
+            step = dx;
+        } else {
+            x_new = 0.5 * (lo + hi);
+            if (x_new <= lo || x_new >= hi) break; /* two neighbouring floats */
+            last_step = step;
+            step = hi - lo;
+        }
+        x = x_new;
+    }
+    *root = x;
+}
+
+/* out[2 * r], out[2 * r + 1]: min and max of derivative r on one segment. */
+static void peaks_one_segment(const double *c, double duration, double *out)
+{
+    double q[PEAKS_ROWS][PEAKS_ROWS], roots[PEAKS_ROWS][PEAKS_ROWS];
+    int counts[PEAKS_ROWS];
+    int d = N_COEFFS - 1, i, j, k, p, r;
+    double scale = 1.0, h, h_r = 1.0;
+    /* Normalised derivatives q[k] (coefficients of s^i in d^k/ds^k), up to
+     * the segment's effective degree d. */
+    while (d > 0 && c[d] == 0.0) --d;
+    for (j = 0; j <= d; ++j) {
+        q[0][j] = c[j] * scale;
+        scale *= duration;
+    }
+    for (k = 1; k < PEAKS_ROWS; ++k) {
+        if (k > d) q[k][0] = 0.0;
+        for (i = 0; i <= d - k; ++i) q[k][i] = (i + 1) * q[k - 1][i + 1];
+    }
+    for (k = 0; k < PEAKS_ROWS; ++k) counts[k] = 0;
+    /* Roots of q_k in (0, 1) from those of q_(k+1); q_d is constant. */
+    for (k = d - 1; k > 0; --k) {
+        const int m = d - k;
+        double a = 0.0, f_a = q[k][0];
+        int count = 0;
+        for (p = 0; p <= counts[k + 1]; ++p) {
+            const double b = p < counts[k + 1] ? roots[k + 1][p] : 1.0;
+            double f_b;
+            peaks_value(q[k], m, b, &f_b);
+            if (f_a == 0.0) {
+                if (a > 0.0) roots[k][count++] = a; /* an interior zero: a piece boundary */
+            } else if (f_b != 0.0 && (f_a < 0.0) != (f_b < 0.0)) {
+                peaks_refine(q[k], m, a, b, f_a, &roots[k][count++]);
+            }
+            a = b;
+            f_a = f_b;
+        }
+        counts[k] = count;
+    }
+    /* Extrema of derivative r: the ends and the roots of q_(r+1). */
+    h = 1.0 / duration;
+    for (r = 0; r < 4; ++r) {
+        const int m = d - r > 0 ? d - r : 0;
+        double low = q[r][0], high = low, value;
+        peaks_value(q[r], m, 1.0, &value);
+        if (value < low) low = value;
+        if (value > high) high = value;
+        for (p = 0; p < counts[r + 1]; ++p) {
+            peaks_value(q[r], m, roots[r + 1][p], &value);
+            if (value < low) low = value;
+            if (value > high) high = value;
+        }
+        out[2 * r] = low * h_r;
+        out[2 * r + 1] = high * h_r;
+        h_r *= h;
+    }
+}
+
+static int peaks_check(const double *coeffs, const double *knots, size_t n_knots,
+                       const double *out)
+{
+    size_t n_phases, i;
+    int status = check_knots(knots, n_knots, &n_phases);
+    (void)n_phases;
+    if (status != PSPB_OK) return status;
+    if (coeffs == NULL || out == NULL) return PSPB_ERR_NULL;
+    for (i = 0; i < (n_knots - 1) * N_COEFFS; ++i)
+        if (!finite(coeffs[i])) return PSPB_ERR_NOT_FINITE;
+    return PSPB_OK;
+}
+
+int pspb_545_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out)
+{
+    size_t i;
+    int status = peaks_check(coeffs, knots, n_knots, out);
+    if (status != PSPB_OK) return status;
+    for (i = 0; i + 1 < n_knots; ++i)
+        peaks_one_segment(coeffs + i * N_COEFFS, knots[i + 1] - knots[i], out + 8 * i);
+    return PSPB_OK;
+}
+
+int pspb_545_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out)
+{
+    double one[8];
+    size_t i;
+    int r, status = peaks_check(coeffs, knots, n_knots, out);
+    if (status != PSPB_OK) return status;
+    for (i = 0; i + 1 < n_knots; ++i) {
+        peaks_one_segment(coeffs + i * N_COEFFS, knots[i + 1] - knots[i], one);
+        for (r = 0; r < 4; ++r) {
+            if (i == 0 || one[2 * r] < out[2 * r]) out[2 * r] = one[2 * r];
+            if (i == 0 || one[2 * r + 1] > out[2 * r + 1]) out[2 * r + 1] = one[2 * r + 1];
         }
     }
     return PSPB_OK;

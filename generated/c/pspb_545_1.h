@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 928839b33377a6cb69bf4fc709fa4d952c06e438d2fa8ecb3fc2a1f7373b7177
+ * content-sha256: da226276827d53f89dc218678712bae5c0881b1b86bf53e755e26d96f5228d1e
  */
 /* PSPB constraint table 545-1: Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start
  *
@@ -55,5 +55,21 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_545_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_545_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_545_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_545_1_H */

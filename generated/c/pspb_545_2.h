@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: b1ef1c51dec232314c0a74fa78589583343f34dabdb7356dea341ab16092e745
+ * content-sha256: 91a8f794c19ce2586fb3d1eaaecdf7b0a9d9ee0fdef1705ab1396d83e3092c8d
  */
 /* PSPB constraint table 545-2: Paper Table IV, 5-4-5 PSPB-2: acceleration at both ends of the outer segments, Pm in the middle segment
  *
@@ -55,5 +55,21 @@ int pspb_545_2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_545_2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_545_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_545_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_545_2_H */

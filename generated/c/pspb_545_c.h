@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 545-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 87fdb492dcd81600b6fb7874d5207bfd2104d6b90eac7abff01b95c28915a7fa
+ * content-sha256: 565b817d2c7fd008b3d5344ba944d430a04fcb47d6657dfdb0d36270bda7c3dd
  */
 /* PSPB constraint table 545-c: 5-4-5: P, V, A at the phase ends, P at the via points and Pm in the middle, V, A, J continuous
  *
@@ -57,5 +57,21 @@ int pspb_545_c_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_545_c_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_545_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_545_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_545_C_H */

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 405f245646d05f55fe616cbe3a7e3a672734b5a53aef9a84f2ce6c9b328fa05f
+ * content-sha256: ada21701700118dde5d8a8b70b3549ae263d5ee3e41bb8feed0323a6b0c7ee5d
  */
 /* PSPB constraint table 656-1: Paper Table V, 6-5-6 PSPB-1: jerk pinned at the phase start and end
  *
@@ -55,5 +55,21 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_656_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_656_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_656_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_656_1_H */

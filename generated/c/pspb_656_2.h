@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 67e96e5de346c03b3c430551a8a47400a974c6b36bd87110def8a106ed2c7e48
+ * content-sha256: 97ebe682f554d5b0659cc0f022f352b8211326dfaf6817041191220bf3131949
  */
 /* PSPB constraint table 656-2: Paper Table VI, 6-5-6 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -55,5 +55,21 @@ int pspb_656_2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_656_2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_656_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_656_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_656_2_H */

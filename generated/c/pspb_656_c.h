@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-c
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: b53518e7ba22a4180309925b3b1c7e5c6cae945adfb63d6f3bdcca4f3debea86
+ * content-sha256: 6c25ab8fce9d584a44fb600f0a2f44775af7dc8da9cb076d77dd2f935c9092ef
  */
 /* PSPB constraint table 656-c: 6-5-6: P, V, A, J at the phase ends, P at the via points, V, A, J, S continuous
  *
@@ -57,5 +57,21 @@ int pspb_656_c_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_656_c_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_656_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_656_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_656_C_H */

@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
- * content-sha256: 2ca39c2acd940f8f016091b3f9771d0d3c4fc728e150198272c5a9c3b6ae6cfb
+ * content-sha256: a039fabb92d073d07e02a78d436f999900cdb230f839aa43a5cf616fe43af5ce
  */
 /* PSPB constraint table cubic-c2: Clamped cubic spline: P at every knot, V at the phase ends, V and A continuous at the via points
  *
@@ -57,5 +57,21 @@ int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                       const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_cubic_c2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_cubic_c2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                   double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_cubic_c2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                           double *out);
 
 #endif /* PSPB_CUBIC_C2_H */
