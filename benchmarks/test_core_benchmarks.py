@@ -89,3 +89,68 @@ def test_build_presets(benchmark, which):
     files = benchmark.pedantic(plan_build, args=(tables,), rounds=3, iterations=1,
                                warmup_rounds=1)
     assert len(files) == 1 + len(tables)
+
+
+PEAKS = "656-1 exact peaks of P, V, A, J over one gait cycle (6 segments)"
+
+
+@pytest.fixture(scope="module")
+def cycle_coeffs(kernel):
+    coeffs = kernel.coefficients(KNOTS, STATES, INTERIOR)
+    kernel.peaks(coeffs, KNOTS)  # compile (or load from cache) before timing
+    kernel.peaks_into(coeffs, KNOTS, np.empty((4, 2)))
+    return coeffs
+
+
+def numpy_roots_peaks(coeffs, knots):
+    """The peer: numpy's companion-matrix roots of each derivative, per segment."""
+    out = np.array([[np.inf, -np.inf]] * 4)
+    for i in range(len(knots) - 1):
+        duration = knots[i + 1] - knots[i]
+        poly = np.polynomial.Polynomial(coeffs[i] * duration ** np.arange(coeffs.shape[1]))
+        for r in range(4):
+            derivative = poly.deriv(r)
+            s = np.concatenate([[0.0, 1.0], np.clip(derivative.deriv().roots().real, 0, 1)])
+            values = derivative(s) / duration**r
+            out[r] = min(out[r, 0], values.min()), max(out[r, 1], values.max())
+    return out
+
+
+def assert_same_peaks(got, expected):
+    """Equal to 1e-9 of each derivative's range."""
+    excess = np.abs(got - expected) - 1e-9 * (expected[:, 1] - expected[:, 0])[:, None]
+    assert (excess <= 0).all(), np.argwhere(excess > 0)
+
+
+@pytest.mark.benchmark(group=PEAKS)
+def test_peaks(benchmark, kernel, cycle_coeffs):
+    assert_same_peaks(fast(benchmark, kernel.peaks, cycle_coeffs, KNOTS),
+                      numpy_roots_peaks(cycle_coeffs, KNOTS))
+
+
+@pytest.mark.benchmark(group=PEAKS)
+def test_peaks_into_preallocated(benchmark, kernel, cycle_coeffs):
+    out = np.empty((4, 2))
+    fast(benchmark, kernel.peaks_into, cycle_coeffs, KNOTS, out)
+    assert_same_peaks(out, numpy_roots_peaks(cycle_coeffs, KNOTS))
+
+
+@pytest.mark.benchmark(group=PEAKS)
+def test_peaks_by_numpy_roots(benchmark, cycle_coeffs):
+    benchmark(numpy_roots_peaks, cycle_coeffs, KNOTS)
+
+
+@pytest.mark.benchmark(group=PEAKS)
+def test_dense_samples_10001_not_exact(benchmark, kernel, cycle_coeffs):
+    """What peaks replaces: the range of 10 001 samples (evaluate_into), which
+    can only fall short of the exact peaks."""
+    t = np.linspace(KNOTS[0], KNOTS[-1], 10001)
+    out = np.empty((len(t), 4))
+
+    def sampled():
+        kernel.evaluate_into(cycle_coeffs, KNOTS, t, out)
+        return np.stack([out.min(axis=0), out.max(axis=0)], axis=1)
+
+    got = benchmark(sampled)
+    exact = kernel.peaks(cycle_coeffs, KNOTS)
+    assert (got[:, 0] >= exact[:, 0]).all() and (got[:, 1] <= exact[:, 1]).all()

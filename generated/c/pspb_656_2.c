@@ -2,7 +2,7 @@
  * `python -m pspb_codegen build --target c`.
  * table: 656-2
  * source: pspb_codegen/presets/paper.toml
- * content-sha256: 13b753459f9926bfd7bb22d022f9f8cda8fce8195b9b1ac15f5fcd2c9cc6ca5d
+ * content-sha256: b88a228d34007a840b67534230f1b24456d2c64a37e7d94eca535fbcf0c7f81a
  */
 #include "pspb_656_2.h"
 
@@ -205,6 +205,9 @@ int pspb_656_2_evaluate(const double *coeffs, const double *knots, size_t n_knot
 #define PEAKS_ROWS 7
 /* Enough for full precision: a bisection step at least every second step. */
 #define PEAKS_MAX_STEPS 200
+/* Newton has converged when its step is within 4 ulps of the root: any
+ * further step would only follow the rounding noise of the polynomial. */
+#define PEAKS_RESOLUTION 8.881784197001252e-16
 
 /* Value of sum_{i <= m} a[i] x^i. */
 static void peaks_value(const double *a, int m, double x, double *value)
@@ -229,13 +232,15 @@ static void peaks_value_slope(const double *a, int m, double x, double *value, d
 }
 
 /* The root of q (coefficients a[0 .. m]) in (lo, hi), where q is monotone
- * and q(lo) = f_lo and q(hi) have opposite signs, to full precision. */
+ * and q(lo) = f_lo, q(hi) = f_hi have opposite signs, to full precision.
+ * Start from the secant point (regula falsi). */
 static void peaks_refine(const double *a, int m, double lo, double hi, double f_lo,
-                         double *root)
+                         double f_hi, double *root)
 {
     const int negative_lo = f_lo < 0.0;
-    double x = 0.5 * (lo + hi), step = hi - lo, last_step = step;
+    double x = lo + (hi - lo) * (f_lo / (f_lo - f_hi)), step = hi - lo, last_step = step;
     int n;
+    if (!(lo < x && x < hi)) x = 0.5 * (lo + hi);
     for (n = 0; n < PEAKS_MAX_STEPS; ++n) {
         double f, slope, dx = 0.0, x_new = x;
         int newton;
@@ -246,13 +251,14 @@ static void peaks_refine(const double *a, int m, double lo, double hi, double f_
         if (newton) {
             dx = f / slope;
             x_new = x - dx;
+            /* converged (x > lo >= 0) */
+            if ((dx < 0.0 ? -dx : dx) <= PEAKS_RESOLUTION * x) break;
             /* Newton only inside the bracket and when it converges at least
              * as fast as bisection would. */
             newton = lo < x_new && x_new < hi
                      && (dx < 0.0 ? -dx : dx) <= 0.5 * (last_step < 0.0 ? -last_step : last_step);
         }
         if (newton) {
-            if (x_new == x) break;
             last_step = step;
             step = dx;
         } else {
@@ -297,7 +303,7 @@ static void peaks_one_segment(const double *c, double duration, double *out)
             if (f_a == 0.0) {
                 if (a > 0.0) roots[k][count++] = a; /* an interior zero: a piece boundary */
             } else if (f_b != 0.0 && (f_a < 0.0) != (f_b < 0.0)) {
-                peaks_refine(q[k], m, a, b, f_a, &roots[k][count++]);
+                peaks_refine(q[k], m, a, b, f_a, f_b, &roots[k][count++]);
             }
             a = b;
             f_a = f_b;
