@@ -62,8 +62,9 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     -------
     module
         With ``coefficients``, ``coefficients_into``, ``evaluate``,
-        ``evaluate_into``, ``trajectory`` and ``evaluate_batch`` (see
-        ``docs/kernels.md``) and the table's metadata constants.
+        ``evaluate_into``, ``trajectory``, ``evaluate_batch``, ``peaks`` and
+        ``segment_peaks`` (see ``docs/kernels.md``) and the table's metadata
+        constants.
 
     Raises
     ------

@@ -43,12 +43,10 @@ degree = 4
 start = ["P", "V", "A"]
 end = ["P", "V"]
 """
-#: Every preset, the highest-degree user table of conftest.py and deg12.
-#: deg12's kernels are compiled afresh in every session, so its tests draw
-#: coefficients directly (``peaks`` takes any coefficients) instead of
-#: compiling its ``coefficients`` too.
-TABLES = [*pspb_codegen.tables(), "snap8", "deg12"]
-C_TABLES = [*pspb_codegen.tables(), "deg12"]
+#: Every preset and deg12 (its kernels are compiled afresh in every session,
+#: so its tests draw coefficients directly -- ``peaks`` takes any -- instead
+#: of compiling its ``coefficients`` too).
+TABLES = [*pspb_codegen.tables(), "deg12"]
 EPS = np.finfo(float).eps
 PROPERTY = settings(max_examples=30, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -68,13 +66,15 @@ def deg12(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def tables(all_tables):
-    return {**all_tables, "deg12": parse_tables(DEGREE_12_TOML, "tests/test_peaks.py")[0]}
+def tables():
+    return {**{name: pspb_codegen.table(name) for name in pspb_codegen.tables()},
+            "deg12": parse_tables(DEGREE_12_TOML, "tests/test_peaks.py")[0]}
 
 
 @pytest.fixture(scope="module")
-def modules(kernels, deg12):
-    return {**kernels, "deg12": pspb_codegen.load("deg12", deg12 / "py")}
+def modules(deg12):
+    return {**{name: pspb_codegen.load(name) for name in pspb_codegen.tables()},
+            "deg12": pspb_codegen.load("deg12", deg12 / "py")}
 
 
 # --- independent references -------------------------------------------------
@@ -231,7 +231,7 @@ def test_peaks_match_exact_real_roots(name, modules, tables):
                         tolerance(coeffs, knots, exact))
 
 
-@pytest.mark.parametrize("name", TABLES[:-1])
+@pytest.mark.parametrize("name", pspb_codegen.tables())
 def test_no_dense_sample_exceeds_the_peaks(name, modules, tables):
     """evaluate() at 2000 times per segment, and just left of every knot, stays
     within the peaks, and comes close to them."""
@@ -377,7 +377,7 @@ def c_library(tmp_path_factory, deg12):
                     "-fPIC", "-shared", "-o", str(library), *map(str, sources)],
                    check=True, capture_output=True, text=True)
     lib = ctypes.CDLL(str(library))
-    for name in C_TABLES:
+    for name in TABLES:
         for function in ("peaks", "segment_peaks"):
             getattr(lib, f"pspb_{name.replace('-', '_')}_{function}").argtypes = [
                 DOUBLE_P, DOUBLE_P, ctypes.c_size_t, DOUBLE_P]
@@ -392,7 +392,7 @@ def c_call(lib, name, function, coeffs, knots, shape):
     return status, out
 
 
-@pytest.mark.parametrize("name", C_TABLES)
+@pytest.mark.parametrize("name", TABLES)
 def test_c_peaks_equal_numba(name, c_library, modules, tables):
     """The same peaks to 1e-12 of the range (FMA contraction may differ)."""
     module = modules[name]
