@@ -13,6 +13,7 @@ from fractions import Fraction
 from math import factorial
 
 import numpy as np
+from numpy.polynomial import Polynomial
 
 from pspb_codegen import ConstraintTable, Segment
 
@@ -195,3 +196,64 @@ def solve_coupled_dense(table: ConstraintTable, knots, states, interior) -> np.n
             size = segment.degree + 1
             out[base + i, :size] = solution[offsets[i]:offsets[i] + size]
     return out
+
+
+# Peaks: the extrema of P, V, A, J per segment, two routes sharing no code
+# with the kernels' root isolation (tests/test_peaks.py).
+
+def normalised(row, duration: float):
+    """The segment's polynomial in s = tau / T (numpy's Polynomial)."""
+    return Polynomial(np.asarray(row) * duration ** np.arange(len(row)))
+
+
+def reference_segment_peaks(coeffs, knots):
+    """(n, 4, 2) from numpy's roots of derivative r + 1, plus both segment ends."""
+    out = np.empty((len(knots) - 1, 4, 2))
+    for i in range(len(knots) - 1):
+        duration = knots[i + 1] - knots[i]
+        poly = normalised(coeffs[i], duration)
+        for r in range(4):
+            derivative = poly.deriv(r)
+            candidates = np.concatenate([[0.0, 1.0],
+                                         np.clip(derivative.deriv().roots().real, 0.0, 1.0)])
+            values = derivative(candidates) / duration**r
+            out[i, r] = values.min(), values.max()
+    return out
+
+
+def exact_segment_peaks(coeffs, knots):
+    """(n, 4, 2) by exact real-root isolation (SymPy) on the rationals of the inputs."""
+    import sympy as sp  # slow to import; only this reference needs it
+
+    tau = sp.Symbol("tau")
+    out = np.empty((len(knots) - 1, 4, 2))
+    for i in range(len(knots) - 1):
+        duration = sp.Rational(Fraction(knots[i + 1]) - Fraction(knots[i]))
+        poly = sp.Poly(sum(sp.Rational(Fraction(c)) * tau**j for j, c in enumerate(coeffs[i])),
+                       tau, domain=sp.QQ)
+        for r in range(4):
+            derivative = poly.diff((tau, r)) if r else poly
+            points = [sp.S.Zero, duration]
+            slope = derivative.diff(tau)
+            if slope.degree() > 0:
+                for (a, b), _ in slope.intervals(inf=0, sup=duration,
+                                                 eps=duration / sp.Integer(10) ** 25):
+                    points.append((a + b) / 2)
+            values = [float(derivative.eval(x)) for x in points]
+            out[i, r] = min(values), max(values)
+    return out
+
+
+def peak_evaluation_scale(coeffs, knots):
+    """(4,): the largest sum of |terms| of each derivative on any segment.
+
+    Any floating-point evaluation of a polynomial in the monomial basis may
+    be off by a few ulps of this sum (not of the value): the rounding floor
+    of every comparison of peaks.
+    """
+    scale = np.zeros(4)
+    for i in range(len(knots) - 1):
+        terms = Polynomial(np.abs(normalised(coeffs[i], knots[i + 1] - knots[i]).coef))
+        for r in range(4):
+            scale[r] = max(scale[r], terms.deriv(r)(1.0) / (knots[i + 1] - knots[i]) ** r)
+    return scale

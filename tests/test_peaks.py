@@ -13,17 +13,21 @@ from __future__ import annotations
 import ctypes
 import shutil
 import subprocess
-from fractions import Fraction
 from itertools import pairwise
 
 import numpy as np
 import pytest
-import sympy as sp
 from conftest import REPO, run_cli
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from numpy.polynomial import Polynomial
+from reference import (
+    exact_segment_peaks,
+    normalised,
+    peak_evaluation_scale,
+    reference_segment_peaks,
+)
 
 import pspb_codegen
 from pspb_codegen.toml_tables import parse_tables
@@ -47,6 +51,8 @@ end = ["P", "V"]
 #: so its tests draw coefficients directly -- ``peaks`` takes any -- instead
 #: of compiling its ``coefficients`` too).
 TABLES = [*pspb_codegen.tables(), "deg12"]
+SPECS = {**{name: pspb_codegen.table(name) for name in pspb_codegen.tables()},
+         "deg12": parse_tables(DEGREE_12_TOML, "tests/test_peaks.py")[0]}
 EPS = np.finfo(float).eps
 PROPERTY = settings(max_examples=30, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -66,58 +72,9 @@ def deg12(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return {**{name: pspb_codegen.table(name) for name in pspb_codegen.tables()},
-            "deg12": parse_tables(DEGREE_12_TOML, "tests/test_peaks.py")[0]}
-
-
-@pytest.fixture(scope="module")
 def modules(deg12):
     return {**{name: pspb_codegen.load(name) for name in pspb_codegen.tables()},
             "deg12": pspb_codegen.load("deg12", deg12 / "py")}
-
-
-# --- independent references -------------------------------------------------
-
-def normalised(row, duration):
-    """The segment's polynomial in s = tau / T (numpy's Polynomial)."""
-    return Polynomial(np.asarray(row) * duration ** np.arange(len(row)))
-
-
-def reference_segment_peaks(coeffs, knots):
-    """(n, 4, 2) from numpy's roots of derivative r + 1, plus both segment ends."""
-    out = np.empty((len(knots) - 1, 4, 2))
-    for i in range(len(knots) - 1):
-        duration = knots[i + 1] - knots[i]
-        poly = normalised(coeffs[i], duration)
-        for r in range(4):
-            derivative = poly.deriv(r)
-            candidates = np.concatenate([[0.0, 1.0],
-                                         np.clip(derivative.deriv().roots().real, 0.0, 1.0)])
-            values = derivative(candidates) / duration**r
-            out[i, r] = values.min(), values.max()
-    return out
-
-
-def exact_segment_peaks(coeffs, knots):
-    """(n, 4, 2) by exact real-root isolation (SymPy) on the rationals of the inputs."""
-    tau = sp.Symbol("tau")
-    out = np.empty((len(knots) - 1, 4, 2))
-    for i in range(len(knots) - 1):
-        duration = sp.Rational(Fraction(knots[i + 1]) - Fraction(knots[i]))
-        poly = sp.Poly(sum(sp.Rational(Fraction(c)) * tau**j for j, c in enumerate(coeffs[i])),
-                       tau, domain=sp.QQ)
-        for r in range(4):
-            derivative = poly.diff((tau, r)) if r else poly
-            points = [sp.S.Zero, duration]
-            slope = derivative.diff(tau)
-            if slope.degree() > 0:
-                for (a, b), _ in slope.intervals(inf=0, sup=duration,
-                                                 eps=duration / sp.Integer(10) ** 25):
-                    points.append((a + b) / 2)
-            values = [float(derivative.eval(x)) for x in points]
-            out[i, r] = min(values), max(values)
-    return out
 
 
 def whole(segment_values):
@@ -126,26 +83,11 @@ def whole(segment_values):
                     axis=1)
 
 
-def evaluation_scale(coeffs, knots):
-    """(4,): the largest sum of |terms| of each derivative on any segment.
-
-    Any floating-point evaluation of a polynomial in the monomial basis may
-    be off by a few ulps of this sum (not of the value): the rounding floor
-    of every comparison below.
-    """
-    scale = np.zeros(4)
-    for i in range(len(knots) - 1):
-        terms = Polynomial(np.abs(normalised(coeffs[i], knots[i + 1] - knots[i]).coef))
-        for r in range(4):
-            scale[r] = max(scale[r], terms.deriv(r)(1.0) / (knots[i + 1] - knots[i]) ** r)
-    return scale
-
-
 def tolerance(coeffs, knots, reference, factor=1e-9):
     """(4,): ``factor`` times each derivative's range over the trajectory,
     plus 16 ulps of its evaluation scale."""
     peak = whole(reference)
-    return factor * (peak[:, 1] - peak[:, 0]) + 16 * EPS * evaluation_scale(coeffs, knots)
+    return factor * (peak[:, 1] - peak[:, 0]) + 16 * EPS * peak_evaluation_scale(coeffs, knots)
 
 
 def assert_close_to(got, expected, tol):
@@ -207,10 +149,10 @@ def random_case(name, table, module, rng):
 @pytest.mark.parametrize("name", TABLES)
 @PROPERTY
 @given(data=st.data())
-def test_peaks_match_numpy_roots(name, data, modules, tables):
+def test_peaks_match_numpy_roots(name, data, modules):
     """Random values and durations 1e-3 .. 1e3 s: every peak to 1e-9 of the range."""
     module = modules[name]
-    coeffs, knots = data.draw(cases(name, tables[name], module))
+    coeffs, knots = data.draw(cases(name, SPECS[name], module))
     reference = reference_segment_peaks(coeffs, knots)
     per_segment = module.segment_peaks(coeffs, knots)
     assert per_segment.shape == (len(knots) - 1, 4, 2)
@@ -221,24 +163,24 @@ def test_peaks_match_numpy_roots(name, data, modules, tables):
 
 
 @pytest.mark.parametrize("name", TABLES)
-def test_peaks_match_exact_real_roots(name, modules, tables):
+def test_peaks_match_exact_real_roots(name, modules):
     """Seeded cases against SymPy's exact root isolation on the same rationals."""
     rng = np.random.default_rng(sum(map(ord, name)))
     for _ in range(2):
-        coeffs, knots = random_case(name, tables[name], modules[name], rng)
+        coeffs, knots = random_case(name, SPECS[name], modules[name], rng)
         exact = exact_segment_peaks(coeffs, knots)
         assert_close_to(modules[name].segment_peaks(coeffs, knots), exact,
                         tolerance(coeffs, knots, exact))
 
 
 @pytest.mark.parametrize("name", pspb_codegen.tables())
-def test_no_dense_sample_exceeds_the_peaks(name, modules, tables):
+def test_no_dense_sample_exceeds_the_peaks(name, modules):
     """evaluate() at 2000 times per segment, and just left of every knot, stays
     within the peaks, and comes close to them."""
     module = modules[name]
     rng = np.random.default_rng(7 + sum(map(ord, name)))
     for _ in range(3):
-        coeffs, knots = random_case(name, tables[name], module, rng)
+        coeffs, knots = random_case(name, SPECS[name], module, rng)
         peaks = module.peaks(coeffs, knots)
         t = np.concatenate([*(np.linspace(a, b, 2000) for a, b in pairwise(knots)),
                             np.nextafter(knots[1:], -np.inf)])
@@ -269,10 +211,10 @@ def test_one_sided_limits_at_knots_count(modules):
     assert on_knots[:, 2].max() == 0.0 and on_knots[:, 3].min() == 0.0
 
 
-def test_real_434_1_jumps_are_counted_on_both_sides(modules, tables):
+def test_real_434_1_jumps_are_counted_on_both_sides(modules):
     """A 434-1 trajectory: A and J jump at inner knots; peaks bound both sides."""
     module = modules["434-1"]
-    coeffs, knots = random_case("434-1", tables["434-1"], module, np.random.default_rng(434))
+    coeffs, knots = random_case("434-1", SPECS["434-1"], module, np.random.default_rng(434))
     durations = np.diff(knots)
     left = np.array([[normalised(coeffs[i], durations[i]).deriv(r)(1.0) / durations[i] ** r
                       for r in range(4)] for i in range(len(durations))])
@@ -284,8 +226,9 @@ def test_real_434_1_jumps_are_counted_on_both_sides(modules, tables):
     for side in (left, right):
         assert (side.max(axis=0) <= peaks[:, 1] + tol).all()
         assert (side.min(axis=0) >= peaks[:, 0] - tol).all()
-    assert np.isin(peaks[2:], np.concatenate([left[:, 2:], right[:, 2:]])).any(), \
-        "some peak of A or J is a knot's one-sided limit in this case"
+    limits = np.concatenate([left, right])
+    assert any((np.abs(limits[:, r] - peaks[r, side]) <= tol[r]).any()
+               for r in (2, 3) for side in (0, 1)), "a peak of A or J must be on a knot here"
 
 
 def chebyshev_with_tilt(k):
@@ -331,9 +274,9 @@ def test_multiple_roots_and_constant_derivatives(modules):
     np.testing.assert_array_equal(got[2], [[2.5, 2.5], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
 
 
-def test_into_variants_fill_and_return_out(modules, tables):
+def test_into_variants_fill_and_return_out(modules):
     module = modules["545-2"]
-    coeffs, knots = random_case("545-2", tables["545-2"], module, np.random.default_rng(5))
+    coeffs, knots = random_case("545-2", SPECS["545-2"], module, np.random.default_rng(5))
     out = np.full((4, 2), np.nan)
     assert module.peaks_into(coeffs, knots, out) is out
     np.testing.assert_array_equal(out, module.peaks(coeffs, knots))
@@ -350,18 +293,17 @@ def test_into_variants_fill_and_return_out(modules, tables):
      r"coeffs: entry \[0, 0\] is not finite"),
 ])
 def test_bad_inputs_raise_value_error(args, message, modules):
-    with pytest.raises(ValueError, match=message):
-        modules["656-1"].peaks(*args)
-    with pytest.raises(ValueError, match=message):
-        modules["656-1"].segment_peaks(*args)
+    for function in (modules["656-1"].peaks, modules["656-1"].segment_peaks):
+        with pytest.raises(ValueError, match=message):
+            function(*args)
 
 
 def test_bad_out_shapes_raise_value_error(modules):
-    knots, coeffs = np.array([0.0, 1.0, 2.0, 3.0]), np.zeros((3, 7))
+    knots, coeffs, module = np.array([0.0, 1.0, 2.0, 3.0]), np.zeros((3, 7)), modules["656-1"]
     with pytest.raises(ValueError, match=r"out: expected shape \(4, 2\)"):
-        modules["656-1"].peaks_into(coeffs, knots, np.empty((4, 3)))
+        module.peaks_into(coeffs, knots, np.empty((4, 3)))
     with pytest.raises(ValueError, match=r"out: expected shape \(3, 4, 2\)"):
-        modules["656-1"].segment_peaks_into(coeffs, knots, np.empty((2, 4, 2)))
+        module.segment_peaks_into(coeffs, knots, np.empty((2, 4, 2)))
 
 
 # --- the C target -----------------------------------------------------------
@@ -393,12 +335,12 @@ def c_call(lib, name, function, coeffs, knots, shape):
 
 
 @pytest.mark.parametrize("name", TABLES)
-def test_c_peaks_equal_numba(name, c_library, modules, tables):
+def test_c_peaks_equal_numba(name, c_library, modules):
     """The same peaks to 1e-12 of the range (FMA contraction may differ)."""
     module = modules[name]
     rng = np.random.default_rng(99 + sum(map(ord, name)))
     for _ in range(20):
-        coeffs, knots = random_case(name, tables[name], module, rng)
+        coeffs, knots = random_case(name, SPECS[name], module, rng)
         expected = module.segment_peaks(coeffs, knots)
         tol = tolerance(coeffs, knots, expected, factor=1e-12)
         status, got = c_call(c_library, name, "segment_peaks", coeffs, knots, expected.shape)
