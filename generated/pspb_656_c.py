@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 9e4db593e5f5e881d036ff28620a4dd68e3a66150d2f5e456c0ecef5b8bdfc33
+# content-sha256: 017c6b1378eb900242191c4bcc4c2b8a9b824282bdaf62fea6bed8eec51fd2b6
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -23,6 +23,10 @@ and from other njit code):
     evaluate_batch(knots_b, states_b, interior_b, t) -> (n_traj, len(t), 4)
     evaluate_batch_into(knots_b, states_b, interior_b, t, out) -> out
     evaluate_batch_sum(knots_b, states_b, interior_b, t) -> (n_traj, 4)
+    peaks(coeffs, knots) -> (4, 2)   exact min, max of P, V, A, J
+    peaks_into(coeffs, knots, out) -> out
+    segment_peaks(coeffs, knots) -> (n_segments, 4, 2)
+    segment_peaks_into(coeffs, knots, out) -> out
 
 knots: 1-D, strictly increasing, N_SEGMENTS * k + 1 entries.
 states[i, r]: derivative r at knot i; at least STATE_COLUMNS columns, extra
@@ -1126,3 +1130,222 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
                 for r in range(4):
                     sums[b, r] += samples[j, r]
     return sums
+
+
+# Exact peaks (docs/kernels.md, "Peaks"):
+#
+#     peaks(coeffs, knots) -> (4, 2)   [r, 0] min, [r, 1] max of P, V, A, J
+#     peaks_into(coeffs, knots, out) -> out
+#     segment_peaks(coeffs, knots) -> (n_segments, 4, 2)
+#     segment_peaks_into(coeffs, knots, out) -> out
+#
+# Each segment is worked in normalised time s = tau / T on [0, 1].  Its
+# derivatives q_k (k = d-1 .. 1) get their real roots in (0, 1) from the top
+# down: the roots of q_(k+1) split [0, 1] into pieces on which q_k is
+# monotone, and a piece whose ends differ in sign holds exactly one root of
+# q_k, refined by Newton's method safeguarded with bisection.  The extrema
+# of derivative r are then among the segment's two ends (both one-sided
+# limits at every knot) and the roots of q_(r+1).
+
+# Rows of the scratch tables: every derivative up to the table's degree,
+# and at least q_0 .. q_4 (the extrema of J need the roots of q_4).
+_PEAK_ROWS = 7
+# Enough for full precision: a bisection step at least every second step.
+_MAX_ROOT_STEPS = 200
+# Newton has converged when its step is within 4 ulps of the root: any
+# further step would only follow the rounding noise of the polynomial.
+_RESOLUTION = 8.881784197001252e-16
+
+
+@njit(cache=True)
+def _check_coefficient_values(coeffs):
+    for i in range(coeffs.shape[0]):
+        if not _all_finite(coeffs[i]):
+            for j in range(coeffs.shape[1]):
+                if not np.isfinite(coeffs[i, j]):
+                    raise ValueError(
+                        "coeffs: entry [" + str(i) + ", " + str(j) + "] is not finite"
+                    )
+
+
+@njit(cache=True, fastmath={"contract"})
+def _horner(a, m, x):
+    # Value of sum_{i <= m} a[i] x**i.
+    value = a[m]
+    for i in range(m - 1, -1, -1):
+        value = value * x + a[i]
+    return value
+
+
+@njit(cache=True, fastmath={"contract"})
+def _horner_slope(a, m, x):
+    # Value and slope of sum_{i <= m} a[i] x**i.
+    value = a[m]
+    slope = 0.0
+    for i in range(m - 1, -1, -1):
+        slope = slope * x + value
+        value = value * x + a[i]
+    return value, slope
+
+
+@njit(cache=True)
+def _refine_root(a, m, lo, hi, f_lo, f_hi):
+    # The root of q (coefficients a[:m + 1]) in (lo, hi), where q is
+    # monotone and q(lo) = f_lo, q(hi) = f_hi have opposite signs, to full
+    # precision.  Start from the secant point (regula falsi).
+    negative_lo = f_lo < 0.0
+    x = lo + (hi - lo) * (f_lo / (f_lo - f_hi))
+    if not lo < x < hi:
+        x = 0.5 * (lo + hi)
+    step = hi - lo
+    last_step = step
+    for _ in range(_MAX_ROOT_STEPS):
+        f, slope = _horner_slope(a, m, x)
+        if f == 0.0:
+            return x
+        if (f < 0.0) == negative_lo:
+            lo = x
+        else:
+            hi = x
+        newton = slope != 0.0
+        if newton:
+            dx = f / slope
+            x_new = x - dx
+            if abs(dx) <= _RESOLUTION * x:  # converged (x > lo >= 0)
+                return x
+            # Accept Newton only inside the bracket and when it converges
+            # at least as fast as bisection would.
+            newton = lo < x_new < hi and abs(dx) <= 0.5 * abs(last_step)
+        if newton:
+            last_step = step
+            step = dx
+        else:
+            x_new = 0.5 * (lo + hi)
+            if x_new <= lo or x_new >= hi:  # the bracket is two neighbouring floats
+                return x
+            last_step = step
+            step = hi - lo
+        x = x_new
+    return x
+
+
+@njit(cache=True, fastmath={"contract"})
+def _one_segment_peaks(c, duration, q, roots, counts, out):
+    # Normalised derivatives q[k, :] (coefficients of s**i in d^k/ds^k),
+    # up to the segment's effective degree d.
+    d = c.shape[0] - 1
+    while d > 0 and c[d] == 0.0:
+        d -= 1
+    scale = 1.0
+    for j in range(d + 1):
+        q[0, j] = c[j] * scale
+        scale *= duration
+    for k in range(1, _PEAK_ROWS):
+        if k > d:
+            q[k, 0] = 0.0
+        for i in range(d - k + 1):
+            q[k, i] = (i + 1) * q[k - 1, i + 1]
+    for k in range(_PEAK_ROWS):
+        counts[k] = 0
+    # Roots of q_k in (0, 1) from those of q_(k+1); q_d is constant.
+    for k in range(d - 1, 0, -1):
+        m = d - k
+        a = 0.0
+        f_a = q[k, 0]
+        count = 0
+        for p in range(counts[k + 1] + 1):
+            b = roots[k + 1, p] if p < counts[k + 1] else 1.0
+            f_b = _horner(q[k], m, b)
+            if f_a == 0.0:
+                if a > 0.0:  # an interior zero: keep it as a piece boundary
+                    roots[k, count] = a
+                    count += 1
+            elif f_b != 0.0 and (f_a < 0.0) != (f_b < 0.0):
+                roots[k, count] = _refine_root(q[k], m, a, b, f_a, f_b)
+                count += 1
+            a = b
+            f_a = f_b
+        counts[k] = count
+    # Extrema of derivative r: the ends and the roots of q_(r+1).
+    h = 1.0 / duration
+    h_r = 1.0
+    for r in range(4):
+        m = max(d - r, 0)
+        low = q[r, 0]
+        high = low
+        end = _horner(q[r], m, 1.0)
+        low = min(low, end)
+        high = max(high, end)
+        for p in range(counts[r + 1]):
+            value = _horner(q[r], m, roots[r + 1, p])
+            low = min(low, value)
+            high = max(high, value)
+        out[r, 0] = low * h_r
+        out[r, 1] = high * h_r
+        h_r *= h
+
+
+@njit(cache=True)
+def _check_peaks_arguments(coeffs, knots):
+    _check_knots(knots)
+    _check_coefficients(coeffs, knots)
+    _check_coefficient_values(coeffs)
+
+
+@njit(cache=True)
+def segment_peaks_into(coeffs, knots, out):
+    """Like ``segment_peaks``, into ``out`` of shape (n_segments, 4, 2)."""
+    _check_peaks_arguments(coeffs, knots)
+    n = knots.shape[0] - 1
+    if out.shape[0] != n or out.shape[1] != 4 or out.shape[2] != 2:
+        raise ValueError("out: expected shape (" + str(n) + ", 4, 2)")
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    for i in range(n):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
+    return out
+
+
+@njit(cache=True)
+def segment_peaks(coeffs, knots):
+    """Exact minimum and maximum of P, V, A, J on each segment.
+
+    Returns (n_segments, 4, 2): ``[i, r, 0]`` and ``[i, r, 1]`` are the
+    minimum and maximum of derivative r over the closed segment i, its
+    one-sided limits at both knots included.  Computed from the real roots
+    of derivative r + 1, not from samples; exact up to rounding.
+    """
+    return segment_peaks_into(coeffs, knots, np.empty((knots.shape[0] - 1, 4, 2)))
+
+
+@njit(cache=True)
+def peaks_into(coeffs, knots, out):
+    """Like ``peaks``, into ``out`` of shape (4, 2)."""
+    _check_peaks_arguments(coeffs, knots)
+    if out.shape[0] != 4 or out.shape[1] != 2:
+        raise ValueError("out: expected shape (4, 2)")
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    one = np.empty((4, 2))
+    for i in range(knots.shape[0] - 1):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, one)
+        for r in range(4):
+            if i == 0 or one[r, 0] < out[r, 0]:
+                out[r, 0] = one[r, 0]
+            if i == 0 or one[r, 1] > out[r, 1]:
+                out[r, 1] = one[r, 1]
+    return out
+
+
+@njit(cache=True)
+def peaks(coeffs, knots):
+    """Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]].
+
+    Returns (4, 2): row r is (min, max) of derivative r (P, V, A, J), over
+    every segment and both one-sided limits at every knot (a jump at a knot
+    counts on both sides).  Computed from the real roots of derivative r + 1
+    in each segment, not from samples; exact up to rounding.
+    """
+    return peaks_into(coeffs, knots, np.empty((4, 2)))

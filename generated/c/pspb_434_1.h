@@ -3,7 +3,7 @@
  * table: 434-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 645af043b5a89b757704fd9f151dbff90fca8ebda6f7f2782db223d12e44389d
+ * content-sha256: 1df58e1bef296990830e07e68bad847df16742f1d8072a7ba4866bfcaf35be1a
  */
 /* PSPB constraint table 434-1: Paper Table I, 4-3-4 PSPB-1: acceleration pinned at the phase start and end
  *
@@ -56,5 +56,21 @@ int pspb_434_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_434_1_H */

@@ -3,7 +3,7 @@
  * table: 434-2
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 841010fa6a4c0b915c03056882b46f649472328ee84182c223718e26fda56bcd
+ * content-sha256: 98264090be96b3865805cef2580c4b40a7d6676275b4014f0a774fda5be6da11
  */
 /* PSPB constraint table 434-2: Paper Table II, 4-3-4 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -56,5 +56,21 @@ int pspb_434_2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_434_2_H */

@@ -3,7 +3,7 @@
  * table: 434-c
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: fbe3b92cccc5a482e3d9d0a89dfdc6459a580c294795a6e35b59c0bbb535beb7
+ * content-sha256: 354f8cc802ffb7c9243cafe1137b5e9705f8af9a6f99cc360e502758879f1226
  */
 /* PSPB constraint table 434-c: Classical 4-3-4: P, V, A at the phase ends, P at the via points, V and A continuous there
  *
@@ -58,5 +58,21 @@ int pspb_434_c_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_434_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_434_c_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_434_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_434_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_434_C_H */

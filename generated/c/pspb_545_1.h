@@ -3,7 +3,7 @@
  * table: 545-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 0fd664157143e6b5ec63e0a242a74820a9b5882cb58baf6dd2ecda4d7391c57b
+ * content-sha256: ed055436049c3968d868874fd52df930024f0a04adfd9b55cf3cb99b40248381
  */
 /* PSPB constraint table 545-1: Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start
  *
@@ -56,5 +56,21 @@ int pspb_545_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_545_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_545_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_545_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_545_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_545_1_H */

@@ -3,7 +3,7 @@
  * table: 656-1
  * source: pspb_codegen/presets/paper.toml
  * sympy: 1.14.0
- * content-sha256: 0d63e9720a281154b4969708a80fc23b31b909a20663d8e7b53fb6a9f58c0407
+ * content-sha256: 3f1e42e9a531d7982004d04847a0e17e69b9fa34517b36c8201372ee933f1f47
  */
 /* PSPB constraint table 656-1: Paper Table V, 6-5-6 PSPB-1: jerk pinned at the phase start and end
  *
@@ -56,5 +56,21 @@ int pspb_656_1_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_1_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_656_1_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_656_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_656_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_656_1_H */

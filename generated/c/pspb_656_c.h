@@ -3,7 +3,7 @@
  * table: 656-c
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 1be6eacf153864373a62bbf101e350116f46a9af1bafaa9fc830cb18906b3987
+ * content-sha256: 42c6e232a6edbb9cfa0117546711571a5cce740df04b02c5853887c0c9d6df30
  */
 /* PSPB constraint table 656-c: 6-5-6: P, V, A, J at the phase ends, P at the via points, V, A, J, S continuous
  *
@@ -58,5 +58,21 @@ int pspb_656_c_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_656_c_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                         const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_656_c_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_656_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                     double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_656_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                             double *out);
 
 #endif /* PSPB_656_C_H */

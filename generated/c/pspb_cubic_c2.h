@@ -3,7 +3,7 @@
  * table: cubic-c2
  * source: pspb_codegen/presets/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 9c34802d82d795dd87538065a86c94cb9d2be51d50bb9292a910d7a95ce39e6f
+ * content-sha256: 43cb1b20e3b327d7c71fbf3ff604010bcb70bcff84be8b0642b9d44d1cd2f04f
  */
 /* PSPB constraint table cubic-c2: Clamped cubic spline: P at every knot, V at the phase ends, V and A continuous at the via points
  *
@@ -58,5 +58,21 @@ int pspb_cubic_c2_coefficients(const double *knots, size_t n_knots,
  * PSPB_ERR_* code (out then untouched). */
 int pspb_cubic_c2_evaluate(const double *coeffs, const double *knots, size_t n_knots,
                            const double *t, size_t n_t, double *out);
+
+/* Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]]: out
+ * is row-major 4 x 2, out[2 * r] the minimum and out[2 * r + 1] the maximum
+ * of derivative r, over every segment and both one-sided limits at every
+ * knot.  Computed from the real roots of derivative r + 1 in each segment,
+ * not from samples; exact up to rounding.  coeffs as returned by
+ * pspb_cubic_c2_coefficients.  Returns PSPB_OK or a negative PSPB_ERR_*
+ * code (out then untouched). */
+int pspb_cubic_c2_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                        double *out);
+
+/* The same per segment: out is row-major (n_knots - 1) x 4 x 2,
+ * out[8 * i + 2 * r] and out[8 * i + 2 * r + 1] the minimum and maximum of
+ * derivative r over the closed segment i. */
+int pspb_cubic_c2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
+                                double *out);
 
 #endif /* PSPB_CUBIC_C2_H */
