@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from .errors import SettingError
+from .stability import check_run
 
 GRAVITY = 9.81
 MODES = ("computed-torque", "pd", "motion")
@@ -63,6 +64,16 @@ class HipModel:
     gravity: float = GRAVITY
     trunk_pitch_deg: float = 0.0
 
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not math.isfinite(value):
+                raise SettingError(f"hip model: {name} must be finite, got {value}")
+        if self.damping < 0:
+            raise SettingError(f"--damping must not be negative, got {self.damping:g}")
+        if min(self.thigh_mass, self.thigh_length, self.thigh_com, self.gravity) <= 0:
+            raise SettingError("hip model: thigh mass, length, centre of mass and gravity "
+                               "must be positive")
+
     @property
     def inertia(self) -> float:
         """Thigh inertia about the hip joint, kg·m² (parallel-axis theorem)."""
@@ -91,13 +102,31 @@ class Controller:
     ``kp``/``kd`` are in 1/s² and 1/s for computed torque (acceleration
     feedback, scaled by the believed inertia) and in N·m/rad and N·m·s/rad for
     pure PD.  ``believed`` is the model the controller uses (computed torque
-    and motion mode); by default the true one.
+    mode); by default the true one.  Refused on construction, naming the
+    option: an unknown mode, a gain that is not finite and positive, and a
+    gain or a believed model the mode does not use (motion mode has no
+    feedback, PD no model).
     """
 
     mode: str = "computed-torque"
     kp: float | None = None
     kd: float | None = None
     believed: HipModel | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise SettingError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        for option, value in (("--kp", self.kp), ("--kd", self.kd)):
+            if value is None:
+                continue
+            if self.mode == "motion":
+                raise SettingError(f"{option} is not used by --mode motion (the motion is "
+                                   "prescribed, there is no feedback)")
+            if not (math.isfinite(value) and value > 0):
+                raise SettingError(f"{option} must be a positive number, got {value:g}")
+        if self.believed is not None and self.mode != "computed-torque":
+            raise SettingError(f"--mismatch is not used by --mode {self.mode} (only computed "
+                               "torque uses a believed model)")
 
     def gains(self, model: HipModel) -> tuple[float, float]:
         """The gains in force, with the documented defaults."""
@@ -305,17 +334,16 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
     """
     model = model or HipModel()
     controller = controller or Controller()
-    if controller.mode not in MODES:
-        raise SettingError(f"mode must be one of {', '.join(MODES)}, got {controller.mode!r}")
     kp, kd = controller.gains(model)
-    if kp < 0 or kd < 0:
-        raise SettingError(f"gains must not be negative (kp = {kp}, kd = {kd})")
-    t, mids = step_times(np.asarray(knots, dtype=float), dt)
+    believed = controller.believed or model
+    knots = np.asarray(knots, dtype=float)
+    check_run(knots, dt, controller.mode, kp, kd, model.vector(), believed.vector(),
+              initial_error_deg)
+    t, mids = step_times(knots, dt)
     rad = math.pi / 180.0
     nodes = kernel.evaluate(coeffs, knots, t) * rad
     grid_t = np.linspace(knots[0], knots[-1], grid_samples)
     grid_desired = kernel.evaluate(coeffs, knots, grid_t) * rad
-    believed = controller.believed or model
     # A time on a knot belongs to the segment on its right; one ulp earlier it
     # belongs to the left one, whose end the step that ends there has to see.
     ends = t[1:].copy()

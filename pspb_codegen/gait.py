@@ -28,6 +28,15 @@ TIME_COLUMNS = ("time_s", "time")
 PERCENT_COLUMNS = ("percent_cycle", "percent")
 DEFAULT_ANGLE_COLUMN = "hip_flexion_deg"
 MIN_SAMPLES = 20
+#: Durations of one walking stride, heel strike to heel strike, s (with a wide margin).
+STRIDE_DURATION = (0.4, 3.0)
+#: One stride ends within this many degrees of where it started.
+STRIDE_CLOSURE_DEG = 5.0
+#: A hip swings tens of degrees over a stride; a range below this (in the file's
+#: units) means the values are radians, above ``RADIAN_RANGE_MAX`` they are not radians.
+DEGREE_RANGE_MIN = 3.0
+RADIAN_RANGE_MAX = 3.0
+UNITS = ("deg", "rad")
 #: Via points at 20 % and 80 % of each phase (the paper's 0.12 s and 0.48 s of a 0.6 s stance).
 VIA_FRACTIONS = (0.2, 0.8)
 DEFAULT_TOE_OFF = 0.6
@@ -91,20 +100,23 @@ def builtin_stride(name: str) -> Stride:
 
 
 def read_stride_csv(path: str | Path, *, column: str | None = None,
-                    cycle_duration: float | None = None) -> Stride:
+                    cycle_duration: float | None = None, units: str = "deg") -> Stride:
     """Read a user's stride from CSV.
 
     The file needs a header row, a time column in seconds (``time_s`` or
     ``time``) or a percent-of-cycle column (``percent_cycle`` or
     ``percent``, then ``cycle_duration`` is required), and one angle column:
-    ``column``, else the only other column, else ``hip_flexion_deg``.  It
-    must cover exactly one stride, heel strike to heel strike.
+    ``column``, else the only other column, else ``hip_flexion_deg``, in
+    degrees (``units="rad"``: radians, converted).  It must cover exactly one
+    stride, heel strike to heel strike (:func:`check_stride`).
 
     Raises
     ------
     GaitDataError
-        For an unreadable file, a missing or ambiguous column, non-numeric
-        or non-finite values, non-increasing time, or fewer than 20 samples.
+        For an unreadable file, a row of another width than the header, a
+        missing or ambiguous column, non-numeric or non-finite values,
+        non-increasing time, fewer than 20 samples, or data that is not one
+        stride in the given units.
     """
     source = Path(path).as_posix()
     try:
@@ -112,12 +124,15 @@ def read_stride_csv(path: str | Path, *, column: str | None = None,
     except (OSError, UnicodeDecodeError) as exc:
         raise GaitDataError(f"{source}: cannot read the file ({exc})") from None
     return parse_stride_csv(text, source, column=column, cycle_duration=cycle_duration,
-                            name=Path(path).stem)
+                            name=Path(path).stem, units=units)
 
 
 def parse_stride_csv(text: str, source: str, *, column: str | None = None,
-                     cycle_duration: float | None = None, name: str = "stride") -> Stride:
+                     cycle_duration: float | None = None, name: str = "stride",
+                     units: str = "deg") -> Stride:
     """Parse the text of a stride CSV (see :func:`read_stride_csv`)."""
+    if units not in UNITS:
+        raise SettingError(f"--units must be 'deg' or 'rad', got {units!r}")
     rows = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
     if not rows:
         raise GaitDataError(f"{source}: the file is empty")
@@ -126,6 +141,10 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
 
     def fail(problem: str) -> GaitDataError:
         return GaitDataError(f"{source}: {problem}")
+
+    for line, row in enumerate(rows[1:], 2):
+        if len(row) != len(header):
+            raise fail(f"line {line}: {len(row)} field(s), the header has {len(header)}")
 
     time_name = next((c for c in TIME_COLUMNS if c in header), None)
     percent_name = next((c for c in PERCENT_COLUMNS if c in header), None)
@@ -176,6 +195,9 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
         time = numbers(time_name)
     else:
         percent = numbers(percent_name)
+        if not (-0.5 <= percent[0] <= 5 and 95 <= percent[-1] <= 100.5):
+            raise fail(f"column {percent_name!r} runs from {percent[0]:g} to {percent[-1]:g}; "
+                       "one stride runs from 0 to 100 % of the cycle")
         time = (percent - percent[0]) / (percent[-1] - percent[0]) * cycle_duration \
             if percent[-1] != percent[0] else percent
     angle = numbers(angle_name)
@@ -183,7 +205,49 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
     if (steps <= 0).any():
         line = int(np.flatnonzero(steps <= 0)[0]) + 3
         raise fail(f"line {line}: time is not strictly increasing")
-    return Stride(name, time - time[0], angle, None, source)
+    stride = Stride(name, time - time[0], _degrees(angle, units, angle_name, fail), None, source)
+    check_stride(stride)
+    return stride
+
+
+def _degrees(angle: np.ndarray, units: str, name: str, fail) -> np.ndarray:
+    """The angle column in degrees; refuse values that cannot be in ``units``."""
+    low, high = float(angle.min()), float(angle.max())
+    span = high - low
+    if units == "deg" and span < DEGREE_RANGE_MIN:
+        raise fail(f"column {name!r} spans only {span:.3g} (from {low:.3g} to {high:.3g}), "
+                   "too little for a hip in degrees: if the values are radians, pass "
+                   "--units rad")
+    if units == "rad" and span > RADIAN_RANGE_MAX:
+        raise fail(f"column {name!r} spans {span:.3g} (from {low:.3g} to {high:.3g}), more "
+                   "than a hip moves in radians: if the values are degrees, drop --units rad")
+    return np.degrees(angle) if units == "rad" else angle
+
+
+def check_stride(stride: Stride) -> None:
+    """Refuse a recording that is not one walking stride, heel strike to heel strike.
+
+    Raises
+    ------
+    GaitDataError
+        If the duration is outside :data:`STRIDE_DURATION` or the last angle
+        is more than :data:`STRIDE_CLOSURE_DEG` from the first; the message
+        says what was found.
+    """
+    low, high = STRIDE_DURATION
+    if not low <= stride.duration <= high:
+        hint = " (is time in seconds?)" if stride.duration > high else ""
+        raise GaitDataError(
+            f"{stride.source}: the recording lasts {stride.duration:.3g} s{hint}; one walking "
+            f"stride, heel strike to heel strike, lasts {low:g}–{high:g} s: give exactly one "
+            "stride")
+    start, end = float(stride.angle[0]), float(stride.angle[-1])
+    if abs(end - start) > STRIDE_CLOSURE_DEG:
+        raise GaitDataError(
+            f"{stride.source}: the recording ends {end - start:+.1f}° from where it starts "
+            f"({start:.1f}° at 0 s, {end:.1f}° at {stride.duration:.3g} s); one stride, heel "
+            f"strike to heel strike, returns within {STRIDE_CLOSURE_DEG:g}° of its start: "
+            "give exactly one stride")
 
 
 #: What :class:`FourierReference` is, as the report and its records name it.

@@ -182,8 +182,9 @@ def _wirtinger_lines(checks: dict, t_max: float, paper_results: PaperResults,
         "reference at its knots, the position error e vanishes at both ends of every segment, "
         "so on a segment of length T, ∫e² ≤ (T/π)²∫e′² (Wirtinger); summed over the cycle, "
         f"RMSE(P) ≤ (T_max/π)·RMSE(V). Here T_max = {t_max:.3f} s, so the bound is "
-        f"{bound:.4f} s (docs/reference.md: derivation, and the slack of the {samples}-sample "
-        "grid).",
+        f"{bound:.4f} s (the derivation, and the slack of the {samples}-sample grid: project "
+        "documentation, *Gait references, metrics and the report*, docs/reference.md in the "
+        "source repository).",
         "",
         "| paper table | RMSE P (°) | RMSE V (deg/s) | ratio P/V (s) | bound (s) | verdict |",
         "| --- | ---: | ---: | ---: | ---: | --- |",

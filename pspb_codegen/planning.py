@@ -28,18 +28,22 @@ Units: degrees and seconds.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from numbers import Integral
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
-from .errors import SettingError
+from .errors import PathError, SettingError, TableError
 from .gait import (
     DEFAULT_HARMONICS,
     DEFAULT_TOE_OFF,
     PAPER_CYCLE,
     PAPER_TOE_OFF,
+    STRIDE_DURATION,
+    UNITS,
     FourierReference,
     Stride,
     builtin_stride,
@@ -48,8 +52,9 @@ from .gait import (
     plan_inputs,
     read_stride_csv,
 )
-from .runtime import load
+from .runtime import load, load_table
 from .spec import ConstraintTable
+from .toml_tables import check_unique, presets, read_table_file
 from .toml_tables import table as builtin_table
 
 TIMINGS = ("paper", "data")
@@ -76,6 +81,8 @@ class PlanSettings:
         Angle column of a CSV reference.
     cycle_duration : float or None
         Stride duration of a CSV that gives time as percent of the cycle.
+    units : str or None
+        Units of a CSV's angle column: ``"deg"`` (the default) or ``"rad"``.
 
     Raises
     ------
@@ -90,6 +97,7 @@ class PlanSettings:
     harmonics: int = DEFAULT_HARMONICS
     column: str | None = None
     cycle_duration: float | None = None
+    units: str | None = None
 
     def __post_init__(self) -> None:
         if self.timing not in TIMINGS:
@@ -99,9 +107,16 @@ class PlanSettings:
         if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, Integral) \
                 or self.harmonics < 1:
             raise SettingError(f"--harmonics must be at least 1, got {self.harmonics}")
+        if self.units not in (None, *UNITS):
+            raise SettingError(f"--units must be 'deg' or 'rad', got {self.units!r}")
+        low, high = STRIDE_DURATION
+        if self.cycle_duration is not None and not low <= self.cycle_duration <= high:
+            raise SettingError(f"--cycle-duration must be {low:g}–{high:g} s (one walking "
+                               f"stride), got {self.cycle_duration:g}")
         if self.reference in builtin_strides():
             for option, value in (("--column", self.column),
-                                  ("--cycle-duration", self.cycle_duration)):
+                                  ("--cycle-duration", self.cycle_duration),
+                                  ("--units", self.units)):
                 if value is not None:
                     raise SettingError(f"{option} is for a CSV reference; the built-in stride "
                                        f"{self.reference!r} does not take it")
@@ -112,7 +127,8 @@ def load_stride(settings: PlanSettings) -> Stride:
     if settings.reference in builtin_strides():
         return builtin_stride(settings.reference)
     return read_stride_csv(settings.reference, column=settings.column,
-                           cycle_duration=settings.cycle_duration)
+                           cycle_duration=settings.cycle_duration,
+                           units=settings.units or "deg")
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,6 +315,83 @@ def make_plan(reference: Reference, table: ConstraintTable, kernel: ModuleType,
 def plan_builtin(reference: Reference, name: str) -> Plan:
     """:func:`make_plan` for a built-in table and its kernel in ``generated/``."""
     return make_plan(reference, builtin_table(name), load(name))
+
+
+@dataclass(frozen=True, eq=False)
+class TableChoice:
+    """A table to plan and its loaded, checked kernel (from :func:`resolve_tables`)."""
+
+    table: ConstraintTable
+    kernel: ModuleType
+
+    @property
+    def name(self) -> str:
+        return self.table.name
+
+    def plan(self, reference: Reference) -> Plan:
+        """:func:`make_plan` of this table on ``reference``."""
+        return make_plan(reference, self.table, self.kernel)
+
+
+def resolve_tables(names: Sequence[str] = (), files: Sequence[str | Path] = (),
+                   kernels: str | Path | None = None) -> tuple[TableChoice, ...]:
+    """The tables a command plans: built-in ones and those of ``--file``, with their kernels.
+
+    What ``--tables``/``--table``, ``--file`` and ``--kernels`` mean for every
+    command that plans tables (``report``, ``simulate``, the coming ``fit``
+    and ``limits``); all checked before any work.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Tables to plan, in order; empty means every built-in table and every
+        table of ``files``.
+    files : sequence of path
+        TOML files of user tables (``--file``).
+    kernels : path, optional
+        Folder their kernels were built into (``build FILE --out DIR``);
+        by default the package's ``generated/``.  Built-in tables always use
+        the package's kernels.
+
+    Raises
+    ------
+    TableError
+        For a bad file, or a user table named like a built-in one.
+    SettingError
+        For an unknown or repeated name, or ``kernels`` without ``files``.
+    PathError
+        If ``kernels`` is not a folder.
+    KernelNotBuiltError
+        If a kernel is missing (the message gives the ``build`` command that
+        makes it) or was built from another version of its table.
+    """
+    if kernels is not None:
+        if not files:
+            raise SettingError("--kernels names the folder of the kernels of --file tables; "
+                               "give their TOML with --file")
+        if not Path(kernels).is_dir():
+            raise PathError(f"--kernels {kernels}: no such folder")
+    builtin = {t.name: t for t in presets()}
+    user: dict[str, ConstraintTable] = {}
+    found = [t for path in files for t in read_table_file(path)]
+    check_unique(found)
+    for t in found:
+        if t.name in builtin or t.module_name in {b.module_name for b in builtin.values()}:
+            raise TableError("has the name of a built-in table; rename it",
+                             source=t.source, table=t.name)
+        user[t.name] = t
+    names = tuple(names) or (*builtin, *user)
+    unknown = [n for n in names if n not in builtin and n not in user]
+    if unknown:
+        mine = f"; from --file: {', '.join(user)}" if user else ""
+        raise SettingError(f"unknown table(s) {', '.join(unknown)}; known: "
+                           f"{', '.join(builtin)} (built-in){mine}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise SettingError(f"table(s) named twice: {', '.join(repeated)}")
+    return tuple(TableChoice(builtin[n], load(n)) if n in builtin
+                 else TableChoice(user[n], load_table(user[n], kernels)) for n in names)
+
 
 
 def _float_array(values) -> np.ndarray:

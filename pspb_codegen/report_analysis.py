@@ -8,7 +8,7 @@ draws, :mod:`pspb_codegen.records` makes ``metrics.json``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,29 +18,35 @@ from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
 from .paper import PAPER_RESULTS
-from .planning import Plan, PlanSettings, Reference, load_reference, plan_builtin
+from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from .toml_tables import tables as builtin_names
 
 
 @dataclass(frozen=True)
 class ReportSettings(PlanSettings):
-    """What the report compares: the plan settings, and which built-in tables.
+    """What the report compares: the plan settings, and which tables.
 
-    ``tables`` empty means every built-in table.
+    ``tables`` empty means every built-in table and every table of
+    ``files``; ``files`` and ``kernels`` are ``--file`` and ``--kernels``
+    (:func:`~.planning.resolve_tables`).
 
     Raises
     ------
     SettingError
-        As :class:`~.planning.PlanSettings`, and for an unknown table name.
+        As :class:`~.planning.PlanSettings`, and for an unknown table name
+        (without ``files``; with them, :func:`~.planning.resolve_tables`
+        checks the names).
     """
 
     tables: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()
+    kernels: str | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         known = builtin_names()
         unknown = [name for name in self.tables if name not in known]
-        if unknown:
+        if unknown and not self.files:
             raise SettingError(f"unknown table(s) {', '.join(unknown)}; "
                                f"known: {', '.join(known)}")
 
@@ -121,16 +127,24 @@ class Analysis:
     paper_checks: Mapping[str, Mapping]
 
 
-def analyse(settings: ReportSettings,
-            progress: Callable[[str], None] | None = None) -> Analysis:
-    """Plan and score every table of the settings (default: all built-in ones)."""
-    reference = load_reference(settings)
+def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = None, *,
+            choices: Sequence[TableChoice] | None = None,
+            reference: Reference | None = None) -> Analysis:
+    """Plan and score every table of the settings (default: all built-in ones).
+
+    ``choices`` and ``reference`` are :func:`~.planning.resolve_tables` and
+    :func:`~.planning.load_reference` of the settings, when the caller has
+    already made them (the CLI does, to check everything before any work).
+    """
+    if choices is None:
+        choices = resolve_tables(settings.tables, settings.files, settings.kernels)
+    reference = reference or load_reference(settings)
     grid = reference.grid()
     tables = {}
-    for name in settings.tables or tuple(builtin_names()):
+    for choice in choices:
         if progress:
-            progress(name)
-        tables[name] = analyse_table(plan_builtin(reference, name), grid)
+            progress(choice.name)
+        tables[choice.name] = analyse_table(choice.plan(reference), grid)
     checks = paper_checks.paper_checks(
         reference.knots, reference.model.pvaj(grid),
         {name: t.plan.evaluate(grid) for name, t in tables.items()},

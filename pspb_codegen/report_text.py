@@ -24,8 +24,10 @@ COUPLED_COUNTERPARTS = {"434-c": "434-1", "545-c": "545-2", "656-c": "656-1"}
 
 def fmt(value: float) -> str:
     """A number at a precision that suits its magnitude (thousands separated)."""
-    if value == 0 or not math.isfinite(value):
-        return f"{value:g}"
+    if not math.isfinite(value):
+        return "—"  # never "nan" or "inf" in prose
+    if value == 0:
+        return "0"
     magnitude = abs(value)
     if magnitude >= 1000:
         return f"{value:,.0f}"
@@ -97,7 +99,9 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
         lines.append(f"| {name} | {fmt(result.integrated_squared_jerk)} | "
                      f"{fmt(result.peak_jerk)} | {via_classes} | "
                      f"C{classes[-1].continuity_class} |")
-    lines += ["", "## Dynamics (docs/dynamics.md)", "",
+    lines += ["", "## Dynamics", "",
+              "The model, its parameters and the integrator are described in the project "
+              "documentation, *Hip dynamics* (docs/dynamics.md in the source repository).", "",
               "Hip model of the paper's Table VII (trunk fixed, thigh a physical pendulum), "
               "RK4 at dt ≤ 1e-4 s. *Motion mode*: the torque the trajectory demands (inverse "
               "dynamics). *PD*: default gains (critically damped at 20 rad/s), no feedforward.",
@@ -229,6 +233,14 @@ def _continuity_finding(tables: Mapping[str, TableAnalysis]) -> list[str]:
         "fidelity to the recording for continuity."]
 
 
+def _data_toe_off(stride) -> str:
+    """What the stride says about its own toe-off, as a sentence."""
+    if stride.toe_off is None:
+        return (f"the stride file records no toe-off (a CSV carries none; give it with "
+                f"`--toe-off`), its duration is {stride.duration:.3f} s.")
+    return f"the stride's own toe-off is {stride.toe_off:.3f} of its {stride.duration:.3f} s."
+
+
 def differences(analysis: Analysis) -> list[str]:
     """What cannot match the paper, with the reason for each."""
     tables = analysis.tables
@@ -240,8 +252,7 @@ def differences(analysis: Analysis) -> list[str]:
         "to ~18° in level (angle definitions) but errors against a reference depend on its "
         "shape, not its level.",
         f"- **Timing.** `--timing {ref.timing}`: cycle {ref.cycle_duration:.3f} s, split "
-        f"at {ref.toe_off:.3f} of the cycle; the stride's own toe-off is "
-        f"{stride.toe_off} of its {stride.duration:.3f} s. The paper "
+        f"at {ref.toe_off:.3f} of the cycle; {_data_toe_off(stride)} The paper "
         "states a 1.0 s cycle with stance 0–0.6 s.",
         "- **Smaller errors in the paper.** The paper's velocity RMSEs (0.0022–3.1 deg/s) are "
         "far below ours. It does not say how its reference was obtained, filtered or sampled, "

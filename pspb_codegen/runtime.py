@@ -21,7 +21,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .errors import UserError
-from .spec import check_name, module_name
+from .spec import ConstraintTable, check_name, module_name
 
 GENERATED_PACKAGE = "pspb_codegen.generated"
 
@@ -38,6 +38,20 @@ def default_directory() -> Path:
             f"the package {GENERATED_PACKAGE} is missing: is pspb_codegen installed?"
         )
     return Path(next(iter(spec.submodule_search_locations)))
+
+
+def installed_directory() -> bool:
+    """Whether the default kernel folder lies inside an installed (non-editable) package.
+
+    In a source checkout (editable install) the folder is the repository's
+    ``generated/``, beside the package; a wheel puts it inside the package,
+    ``site-packages/pspb_codegen/generated``.  ``build`` does not write there
+    by default: a reinstall would delete the kernels, and the folder may
+    belong to another user or to the system.
+    """
+    folder = default_directory().resolve()
+    package = Path(__file__).resolve().parent
+    return folder.is_relative_to(package)
 
 
 def module_name_for(name: str) -> str:
@@ -87,6 +101,39 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
             f"{path} holds table {getattr(module, 'TABLE_NAME', None)!r}, not {name!r}"
         )
     return module
+
+
+def load_table(table: ConstraintTable, directory: str | Path | None = None) -> ModuleType:
+    """:func:`load` the kernel of a user table, checked against the table.
+
+    Raises
+    ------
+    KernelNotBuiltError
+        If ``directory`` (default: the package's ``generated/``) holds no
+        kernel of the table, or one built from another version of it (other
+        degrees or constraints); the message gives the ``build`` command that
+        makes it.
+    """
+    if directory is not None:
+        build = f"`python -m pspb_codegen build {table.source} --out {Path(directory).as_posix()}`"
+    elif installed_directory():
+        build = f"`python -m pspb_codegen build {table.source} --out DIR` with --kernels DIR"
+    else:
+        build = f"`python -m pspb_codegen build {table.source}`"
+    folder = default_directory() if directory is None else Path(directory)
+    if not (folder / f"{table.module_name}.py").is_file():
+        where = (f"--kernels {Path(directory).as_posix()}" if directory is not None
+                 else f"the package's kernel folder {folder} (no --kernels given)")
+        raise KernelNotBuiltError(f"{table.source}: table {table.name}: no kernel in {where}; "
+                                  f"{build} makes it")
+    kernel = load(table.name, directory)
+    layout = (tuple(s.degree for s in table.segments),
+              tuple(tuple(c.label() for c in s.constraints) for s in table.segments))
+    if (getattr(kernel, "SEGMENT_DEGREES", None), getattr(kernel, "CONSTRAINTS", None)) != layout:
+        raise KernelNotBuiltError(f"{kernel.__file__}: built from another version of table "
+                                  f"{table.name} than the one in {table.source}; rebuild it "
+                                  f"with {build}")
+    return kernel
 
 
 def _stable_name(folder: Path, module_name: str) -> str:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK, EXIT_STALE, TableError
+from ..errors import EXIT_OK, EXIT_STALE, PathError, TableError
 from ..listing import tables_from
 from ..spec import ConstraintTable
 from ..toml_tables import presets
@@ -30,7 +30,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                        help="TOML files of constraint tables (see docs/tables.md)")
     build.add_argument("--out", metavar="DIR", type=Path,
                        help="output folder (default: the package's generated/ folder, "
-                       "generated/c/ for --target c)")
+                       "generated/c/ for --target c, in a source checkout; an installed "
+                       "package is not written into: give --out)")
     build.add_argument("--target", choices=("python", "c"), default="python",
                        help="python: numba kernel modules (default); c: a C99 header and "
                        "source per table, for firmware (docs/embedded.md)")
@@ -45,11 +46,18 @@ def run(args: argparse.Namespace) -> int:
     """Build (or, with --check, compare) every table; return the exit status."""
     # Imported here: SymPy and Jinja2 are only needed to build.
     from ..emit import plan_build, stale_files, write_files
-    from ..runtime import default_directory
+    from ..runtime import default_directory, installed_directory
 
     tables = tables_from(args.files)
     default = default_directory() / ("c" if args.target == "c" else "")
     out = args.out if args.out is not None else default
+    if args.out is None and not args.check and installed_directory():
+        what = "your tables' kernels" if args.files else "rebuilt kernels"
+        load_hint = " then load(name, DIR) in Python or --kernels DIR" if args.files else ""
+        raise PathError(
+            f"pspb_codegen is installed (not a source checkout): {what} do not go into the "
+            f"package ({default}), which a reinstall replaces; choose a folder with --out DIR,"
+            f"{load_hint} (docs/kernels.md, 'Where kernels go')")
     if args.files and out.resolve() == default.resolve():
         builtin = {t.module_name: t for t in presets()}
         for t in tables:

@@ -1,13 +1,16 @@
-"""Options that several commands share: the stride and its timing."""
+"""Options that several commands share: user tables and their kernels, the stride and its timing."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 STRIDE_HELP = """\
 A CSV stride needs a header, a time column in seconds (time_s or time) or a
 percent-of-cycle column (percent_cycle or percent, with --cycle-duration), and
-one angle column in degrees covering one stride, heel strike to heel strike."""
+one angle column in degrees (--units rad for radians) covering one stride,
+heel strike to heel strike: 0.4-3 s long, ending within 5 degrees of where it
+starts; every row as wide as the header."""
 
 
 def add_stride_options(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +27,10 @@ def add_stride_options(parser: argparse.ArgumentParser) -> None:
                        "when known, else 0.6)")
     group.add_argument("--column", metavar="NAME", help="angle column of a CSV reference")
     group.add_argument("--cycle-duration", type=float, metavar="SECONDS",
-                       help="stride duration, for a CSV with a percent-of-cycle column")
+                       help="stride duration, 0.4-3 s, for a CSV whose only time column is "
+                       "percent of the cycle (refused when the CSV has a time column)")
+    group.add_argument("--units", choices=("deg", "rad"),
+                       help="units of a CSV's angle column (default: deg)")
     group.add_argument("--harmonics", type=int, default=8, metavar="H",
                        help="harmonics of the reference's Fourier model (default: 8)")
 
@@ -33,4 +39,34 @@ def stride_settings(args: argparse.Namespace) -> dict:
     """The keyword arguments of :class:`~pspb_codegen.planning.PlanSettings` from ``args``."""
     return {"reference": args.reference, "timing": args.timing, "toe_off": args.toe_off,
             "harmonics": args.harmonics, "column": args.column,
-            "cycle_duration": args.cycle_duration}
+            "cycle_duration": args.cycle_duration, "units": args.units}
+
+
+TABLES_HELP = """\
+Your own tables: --file TABLE.toml (repeatable) adds its tables to the
+built-in ones; build their kernels first with
+`python -m pspb_codegen build TABLE.toml --out DIR` and pass --kernels DIR
+(without --kernels, the package's kernel folder, where `build TABLE.toml`
+writes in a source checkout). Built-in tables always use the package's kernels."""
+
+
+def add_table_options(parser: argparse.ArgumentParser) -> None:
+    """``--file`` and ``--kernels``: user tables beside the built-in ones.
+
+    Read them with :func:`table_choices`, which checks the files, the names
+    and the kernels before any work.
+    """
+    group = parser.add_argument_group("your own tables")
+    group.add_argument("--file", action="append", type=Path, default=[], metavar="TABLE.toml",
+                       help="TOML file of your tables (repeatable); they can be named "
+                       "wherever a built-in table can")
+    group.add_argument("--kernels", type=Path, metavar="DIR",
+                       help="folder the --file tables were built into (`build TABLE.toml "
+                       "--out DIR`)")
+
+
+def table_choices(args: argparse.Namespace, names) -> tuple:
+    """:func:`~pspb_codegen.planning.resolve_tables` of ``names`` and the table options."""
+    from ..planning import resolve_tables
+
+    return resolve_tables(names, args.file, args.kernels)

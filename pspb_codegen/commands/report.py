@@ -7,7 +7,14 @@ import sys
 from pathlib import Path
 
 from ..errors import EXIT_OK
-from .options import STRIDE_HELP, add_stride_options, stride_settings
+from .options import (
+    STRIDE_HELP,
+    TABLES_HELP,
+    add_stride_options,
+    add_table_options,
+    stride_settings,
+    table_choices,
+)
 
 EPILOG = f"""\
 examples:
@@ -15,8 +22,13 @@ examples:
   python -m pspb_codegen report --reference csu --timing data
   python -m pspb_codegen report --reference my.csv --column hip_deg --toe-off 0.62
   python -m pspb_codegen report --reference pct.csv --cycle-duration 1.1
+  python -m pspb_codegen report --reference rad.csv --units rad
+  python -m pspb_codegen build my.toml --out k/
+  python -m pspb_codegen report --tables 565-u 656-1 --file my.toml --kernels k/
 
-{STRIDE_HELP}"""
+{STRIDE_HELP}
+
+{TABLES_HELP}"""
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -32,10 +44,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
     )
     report.add_argument("--tables", nargs="+", metavar="NAME",
-                        help="tables to score (default: all built-in ones, the paper's six "
-                        "and the four coupled)")
+                        help="tables to score, built-in or from --file (default: all built-in "
+                        "ones, the paper's six and the four coupled, and every --file table)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
+    add_table_options(report)
     add_stride_options(report)
     report.set_defaults(handler=run)
 
@@ -43,12 +56,19 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Plan, score and write the report; return the exit status."""
     from ..files import check_output_dir
+    from ..planning import load_reference
     from ..report import write_report
     from ..report_analysis import ReportSettings, analyse
 
-    settings = ReportSettings(tables=tuple(args.tables or ()), **stride_settings(args))
+    settings = ReportSettings(tables=tuple(args.tables or ()),
+                              files=tuple(str(f) for f in args.file),
+                              kernels=None if args.kernels is None else str(args.kernels),
+                              **stride_settings(args))
     check_output_dir(args.out)
-    result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
+    choices = table_choices(args, settings.tables)
+    reference = load_reference(settings)
+    result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr),
+                     choices=choices, reference=reference)
     for path in write_report(result, args.out):
         print(f"{path}: written", file=sys.stderr)
     return EXIT_OK

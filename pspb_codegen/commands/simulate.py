@@ -3,11 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 from ..errors import EXIT_OK, SettingError
-from .options import add_stride_options, stride_settings
+from .options import (
+    STRIDE_HELP,
+    TABLES_HELP,
+    add_stride_options,
+    add_table_options,
+    stride_settings,
+    table_choices,
+)
+
+#: Options each mode does not use (refused, never ignored), and why.
+UNUSED = {"motion": (("kp", "kd", "mismatch", "initial_error"),
+                     "the motion is prescribed: no feedback, no believed model"),
+          "pd": (("mismatch",), "PD control uses no model of the thigh"),
+          "computed-torque": ((), "")}
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -21,16 +35,25 @@ def register(commands: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="modes:\n"
         "  computed-torque  feedforward through the believed model + PD feedback;\n"
-        "                   --kp [1/s²], --kd [1/s] (default 400, 40: critically damped)\n"
-        "  pd               pure PD; --kp [N·m/rad], --kd [N·m·s/rad] (default I·400, I·40)\n"
+        "                   --kp [1/s²], --kd [1/s] (default 400, 40: critically damped);\n"
+        "                   --mismatch, --initial-error\n"
+        "  pd               pure PD; --kp [N·m/rad], --kd [N·m·s/rad] (default I·400, I·40);\n"
+        "                   --initial-error\n"
         "  motion           prescribed motion, torque by inverse dynamics (the paper's\n"
-        "                   motion mode)\n\n"
+        "                   motion mode); takes none of --kp, --kd, --mismatch,\n"
+        "                   --initial-error\n"
+        "An option a mode does not use is refused. Gains must be positive. --dt must keep\n"
+        "RK4 stable for the gains (the largest stable --dt is in the message when it\n"
+        "does not; docs/dynamics.md derives the bound) and take at most 1,000,000 steps.\n\n"
         "examples:\n"
         "  python -m pspb_codegen simulate --table 656-1\n"
         "  python -m pspb_codegen simulate --table 545-1 --mode pd --initial-error 2\n"
-        "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5",
+        "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5\n"
+        "  python -m pspb_codegen simulate --table 767-s --file my.toml --kernels k/\n\n"
+        f"{STRIDE_HELP}\n\n{TABLES_HELP}",
     )
-    simulate.add_argument("--table", required=True, metavar="NAME", help="built-in table")
+    simulate.add_argument("--table", required=True, metavar="NAME",
+                          help="table: built-in, or from --file")
     simulate.add_argument("--mode", choices=("computed-torque", "pd", "motion"),
                           default="computed-torque")
     simulate.add_argument("--dt", type=float, default=1e-4, metavar="SECONDS",
@@ -39,13 +62,14 @@ def register(commands: argparse._SubParsersAction) -> None:
     simulate.add_argument("--kd", type=float, help="derivative gain (units: see modes)")
     simulate.add_argument("--damping", type=float, default=0.0, metavar="N·m·s/rad",
                           help="viscous joint damping of the model (default 0)")
-    simulate.add_argument("--mismatch", type=float, default=0.0, metavar="FRACTION",
+    simulate.add_argument("--mismatch", type=float, metavar="FRACTION",
                           help="the controller believes a thigh mass (1 + FRACTION) times "
                           "the true one (default 0)")
-    simulate.add_argument("--initial-error", type=float, default=0.0, metavar="DEG",
+    simulate.add_argument("--initial-error", type=float, metavar="DEG",
                           help="initial angle error in degrees (default 0)")
     simulate.add_argument("--out", type=Path, default=Path("simulation"), metavar="DIR",
                           help="output folder (default: simulation/)")
+    add_table_options(simulate)
     add_stride_options(simulate)
     simulate.set_defaults(handler=run)
 
@@ -55,25 +79,33 @@ def run(args: argparse.Namespace) -> int:
     from ..dynamics import Controller, HipModel, simulate
     from ..figures import draw_simulation
     from ..files import check_output_dir, ensure_dir, write_json
-    from ..planning import PlanSettings, load_reference, plan_builtin
+    from ..planning import PlanSettings, load_reference
     from ..records import simulation_record
-    from ..toml_tables import tables as builtin_names
+    from ..stability import check_run
 
-    if args.table not in builtin_names():
-        raise SettingError(f"unknown table {args.table!r}; known: {', '.join(builtin_names())}")
-    for name in ("kp", "kd", "damping"):
-        value = getattr(args, name)
-        if value is not None and not value >= 0:
-            raise SettingError(f"--{name} must not be negative, got {value}")
-    if not args.mismatch > -1:
-        raise SettingError(f"--mismatch must be above -1, got {args.mismatch}")
-    check_output_dir(args.out)
-    plan = plan_builtin(load_reference(PlanSettings(**stride_settings(args))), args.table)
+    # Everything is checked before any work: settings, paths, table and kernel, stride, step.
+    unused, why = UNUSED[args.mode]
+    for name in unused:
+        if getattr(args, name) is not None:
+            raise SettingError(f"--{name.replace('_', '-')} is not used by --mode {args.mode} "
+                               f"({why}); leave it out")
+    mismatch = 0.0 if args.mismatch is None else args.mismatch
+    if not (math.isfinite(mismatch) and mismatch > -1):
+        raise SettingError(f"--mismatch must be a fraction above -1, got {mismatch:g}")
     model = HipModel(damping=args.damping)
     controller = Controller(mode=args.mode, kp=args.kp, kd=args.kd,
-                            believed=model.scaled(1.0 + args.mismatch))
+                            believed=model.scaled(1.0 + mismatch)
+                            if args.mode == "computed-torque" else None)
+    error = (0.0 if args.initial_error is None else args.initial_error, 0.0)
+    settings = PlanSettings(**stride_settings(args))
+    check_output_dir(args.out)
+    (choice,) = table_choices(args, [args.table])
+    reference = load_reference(settings)
+    check_run(reference.knots, args.dt, args.mode, *controller.gains(model), model.vector(),
+              (controller.believed or model).vector(), error)
+    plan = choice.plan(reference)
     sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
-                   controller=controller, dt=args.dt, initial_error_deg=(args.initial_error, 0))
+                   controller=controller, dt=args.dt, initial_error_deg=error)
     ensure_dir(args.out)
     write_json(args.out / "simulation.json", simulation_record(sim, plan))
     figure = draw_simulation(sim, args.table, args.out / "simulation.png")
