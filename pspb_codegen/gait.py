@@ -236,11 +236,11 @@ def check_stride(stride: Stride) -> None:
     """
     low, high = STRIDE_DURATION
     if not low <= stride.duration <= high:
-        hint = " (is time in seconds?)" if stride.duration > high else ""
+        found = ("shorter than one walking stride" if stride.duration < low
+                 else "longer than one walking stride (is time in seconds?)")
         raise GaitDataError(
-            f"{stride.source}: the recording lasts {stride.duration:.3g} s{hint}; one walking "
-            f"stride, heel strike to heel strike, lasts {low:g}–{high:g} s: give exactly one "
-            "stride")
+            f"{stride.source}: the recording lasts {stride.duration:.3g} s, {found}; a stride, "
+            f"heel strike to heel strike, lasts {low:g}–{high:g} s: give exactly one stride")
     start, end = float(stride.angle[0]), float(stride.angle[-1])
     if abs(end - start) > STRIDE_CLOSURE_DEG:
         raise GaitDataError(

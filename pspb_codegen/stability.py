@@ -62,8 +62,11 @@ def rk4_step_bound(eigenvalue: complex) -> float:
     squared = np.convolve(a, np.conj(a)).real  # |R(s u)|^2, ascending powers of s
     squared[0] -= 1.0
     roots = np.roots(squared[1:][::-1])  # the constant term is 0: divide by s
-    real = [r.real for r in roots if abs(r.imag) <= 1e-7 * max(1.0, abs(r)) and r.real > 1e-9]
-    return min(real) / size if real else math.inf
+    for s in sorted(r.real for r in roots if abs(r.imag) <= 1e-7 * abs(r) and r.real > 0):
+        # The first root beyond which |R| exceeds 1 (double roots at 0 only touch 1).
+        if abs(np.polyval(a[::-1], s * (1 + 1e-6))) > 1:
+            return s / size
+    return math.inf
 
 
 def closed_loop(mode: str, kp: float, kd: float, model: Sequence[float],

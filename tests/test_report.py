@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from pspb_codegen.paper import PAPER_RESULTS
 from pspb_codegen.records import metrics_record
 from pspb_codegen.report import write_report
 from pspb_codegen.report_analysis import ReportSettings, analyse
+from pspb_codegen.report_text import fmt, render_markdown
 
 OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
 
@@ -116,7 +118,13 @@ def test_gait_plan_puts_via_points_at_20_and_80_percent_of_each_phase():
 
 # ---- the CSV loader -----------------------------------------------------------
 
-def csv_text(rows=30, header="time_s,hip_flexion_deg", make=lambda i: f"{i * 0.01},{i}"):
+def hip(i: int, rows: int = 101) -> float:
+    """A stride-like hip angle in degrees: back where it started after ``rows`` samples."""
+    return 10 + 20 * math.sin(2 * math.pi * i / (rows - 1))
+
+
+def csv_text(rows=101, header="time_s,hip_flexion_deg",
+             make=lambda i: f"{i * 0.01},{hip(i):.4f}"):
     return header + "\n" + "\n".join(make(i) for i in range(rows)) + "\n"
 
 
@@ -132,8 +140,30 @@ def csv_text(rows=30, header="time_s,hip_flexion_deg", make=lambda i: f"{i * 0.0
     (csv_text(rows=10), {}, "only 10 samples; at least 20"),
     (csv_text(make=lambda i: f"{i * 0.01},x{i}"), {}, "'x0' is not a number"),
     (csv_text(header="percent_cycle,hip_flexion_deg"), {}, "--cycle-duration"),
-    (csv_text(header="time_s"), {}, "no angle column"),
+    (csv_text(header="time_s", make=lambda i: f"{i * 0.01}"), {}, "no angle column"),
     (csv_text(), {"cycle_duration": 1.0}, "--cycle-duration is only for files"),
+    # issue 14: one stride, in degrees, every row the header's width
+    (csv_text(make=lambda i: f"{i * 0.01},{hip(i)}" + (",3" if i == 7 else "")), {},
+     "line 9: 3 field.s., the header has 2"),
+    (csv_text(make=lambda i: f"{i * 0.01}" if i == 50 else f"{i * 0.01},{hip(i)}"), {},
+     "line 52: 1 field.s., the header has 2"),
+    (csv_text(rows=30, make=lambda i: f"{i * 0.01},{hip(i)}"), {},
+     "the recording lasts 0.29 s, shorter than one walking stride; a stride, heel strike to "
+     "heel strike, lasts 0.4–3 s: give exactly one stride"),
+    (csv_text(make=lambda i: f"{i * 0.05},{hip(i)}"), {},
+     r"the recording lasts 5 s, longer than one walking stride \(is time in seconds\?\)"),
+    (csv_text(make=lambda i: f"{i * 0.01},{hip(i) + 0.15 * i}"), {},
+     r"the recording ends \+15.0° from where it starts \(10.0° at 0 s, 25.0° at 1 s\); one "
+     "stride, heel strike to heel strike, returns within 5° of its start"),
+    (csv_text(make=lambda i: f"{i * 0.01},{math.radians(hip(i))}"), {},
+     r"column 'hip_flexion_deg' spans only 0.698 \(from -0.175 to 0.524\), too little for a "
+     "hip in degrees: if the values are radians, pass --units rad"),
+    (csv_text(), {"units": "rad"},
+     r"spans 40 \(from -10 to 30\), more than a hip moves in radians: if the values are "
+     "degrees, drop --units rad"),
+    (csv_text(header="percent_cycle,hip_flexion_deg", make=lambda i: f"{i / 2},{hip(i)}"),
+     {"cycle_duration": 1.0}, "column 'percent_cycle' runs from 0 to 50; one stride runs "
+     "from 0 to 100 % of the cycle"),
 ])
 def test_bad_csv_gives_its_error(text, kwargs, message):
     with pytest.raises(GaitDataError, match=message) as info:
@@ -143,8 +173,33 @@ def test_bad_csv_gives_its_error(text, kwargs, message):
 
 def test_percent_column_with_cycle_duration():
     stride = parse_stride_csv(csv_text(header="percent_cycle,hip_flexion_deg",
-                                       make=lambda i: f"{i},{i}"), "p.csv", cycle_duration=1.45)
+                                       make=lambda i: f"{i},{hip(i)}"), "p.csv",
+                              cycle_duration=1.45)
     assert stride.duration == pytest.approx(1.45)
+
+
+def test_radians_with_units_rad_are_the_same_stride_in_degrees():
+    degrees = parse_stride_csv(csv_text(make=lambda i: f"{i * 0.01},{hip(i)!r}"), "d.csv")
+    radians = parse_stride_csv(csv_text(make=lambda i: f"{i * 0.01},{math.radians(hip(i))!r}"),
+                               "r.csv", units="rad")
+    np.testing.assert_allclose(radians.angle, degrees.angle, rtol=1e-13)
+    np.testing.assert_allclose([hip(i) for i in range(101)], degrees.angle, rtol=0)
+
+
+def test_prose_never_says_none_or_nan(kernels, tmp_path):
+    """A CSV stride has no recorded toe-off: the report says so in words."""
+    stride = tmp_path / "walk.csv"
+    stride.write_text(csv_text(make=lambda i: f"{i * 0.011},{hip(i)}"))
+    analysis = analyse(ReportSettings(reference=str(stride), timing="data", tables=("656-1",)))
+    text = render_markdown(analysis)
+    assert "records no toe-off" in text and "`--toe-off`" in text
+    for word in ("None", "nan", "NaN", "inf"):
+        assert not re.search(rf"\b{word}\b", text), word
+    # docs/ is not installed: no links to it, and every mention says where it is.
+    assert "](docs/" not in text
+    assert text.count("docs/") == len(re.findall(r"docs/\w+\.md in the source repository", text))
+    assert "project documentation, *Hip dynamics*" in text
+    assert fmt(math.nan) == "—" and fmt(math.inf) == "—" and fmt(0.0) == "0"
 
 
 def test_unreadable_file(tmp_path):
