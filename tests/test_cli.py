@@ -270,14 +270,26 @@ def test_load_explains_a_missing_kernel(tmp_path):
 
 
 def test_non_editable_install_finds_templates_and_kernels(tmp_path):
-    """A wheel (not the editable checkout) ships templates/ and generated/."""
+    """A wheel in a venv's site-packages: templates/, generated/ and generated/c/ ship; build
+    does not write into the installed package; --check passes for both targets."""
+    import sysconfig
+
     wheel_dir = tmp_path / "wheel"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
                     "-q", "-w", str(wheel_dir), str(REPO)], check=True, capture_output=True)
     (wheel,) = wheel_dir.glob("pspb_codegen-*.whl")
-    target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
-                    str(target), str(wheel)], check=True, capture_output=True)
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", "--system-site-packages",
+                    str(venv)], check=True, capture_output=True)
+    python = venv / "bin" / "python"
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                                "['purelib'])"], capture_output=True, text=True,
+                               check=True).stdout.strip())
+    # The dependencies come from this test's environment (a plain path entry: its editable
+    # pspb_codegen finder is a .pth hook there and is not run), the project from the wheel.
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
+                    "-q", "--target", str(site), str(wheel)], check=True, capture_output=True)
     probe = textwrap.dedent("""
         import numpy as np, pspb_codegen, sys
         from pspb_codegen.emit import emit_module
@@ -287,11 +299,34 @@ def test_non_editable_install_finds_templates_and_kernels(tmp_path):
         assert k.__file__.startswith(sys.argv[1]), k.__file__
         print(k.TABLE_NAME)
     """)
-    env = {**os.environ, "PYTHONPATH": str(target)}
-    result = subprocess.run([sys.executable, "-c", probe, str(target)], capture_output=True,
-                            text=True, env=env, cwd=tmp_path)
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+
+    def run(*args):
+        return subprocess.run([str(python), *args], capture_output=True, text=True, env=env,
+                              cwd=tmp_path, timeout=600)
+
+    result = run("-c", probe, str(site))
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "434-1"
+    installed = site / "pspb_codegen" / "generated"
+    assert sorted(p.name for p in (installed / "c").iterdir()) == sorted(
+        p.name for p in (REPO / "generated" / "c").iterdir())
+    before = {p: p.stat().st_mtime_ns for p in installed.rglob("*")}
+    toml = write(tmp_path, "t.toml", GOOD)
+    for args, what in (([], "rebuilt kernels"), ([str(toml)], "your tables' kernels")):
+        refused = run("-m", "pspb_codegen", "build", *args)
+        assert refused.returncode == 2, refused.stderr
+        hint = " then load(name, DIR) in Python or --kernels DIR" if args else ""
+        assert refused.stderr == (
+            f"error: pspb_codegen is installed (not a source checkout): {what} do not go into "
+            f"the package ({installed}), which a reinstall replaces; choose a folder with "
+            f"--out DIR,{hint} (docs/kernels.md, 'Where kernels go')\n")
+    assert {p: p.stat().st_mtime_ns for p in installed.rglob("*")} == before
+    for target in ("python", "c"):
+        check = run("-m", "pspb_codegen", "build", "--check", "--target", target)
+        assert check.returncode == 0, check.stderr
+    built = run("-m", "pspb_codegen", "build", str(toml), "--out", str(tmp_path / "k"), "-q")
+    assert built.returncode == 0 and (tmp_path / "k" / "pspb_good.py").is_file(), built.stderr
 
 
 def test_every_entry_point_is_cached_on_disk(tmp_path):
