@@ -103,7 +103,7 @@ class Controller:
     feedback, scaled by the believed inertia) and in N·m/rad and N·m·s/rad for
     pure PD.  ``believed`` is the model the controller uses (computed torque
     mode); by default the true one.  Refused on construction, naming the
-    option: an unknown mode, a gain that is not finite and positive, and a
+    option: an unknown mode, a gain that is not finite or negative, and a
     gain or a believed model the mode does not use (motion mode has no
     feedback, PD no model).
     """
@@ -122,8 +122,8 @@ class Controller:
             if self.mode == "motion":
                 raise SettingError(f"{option} is not used by --mode motion (the motion is "
                                    "prescribed, there is no feedback)")
-            if not (math.isfinite(value) and value > 0):
-                raise SettingError(f"{option} must be a positive number, got {value:g}")
+            if not (math.isfinite(value) and value >= 0):  # 0: no feedback (an experiment)
+                raise SettingError(f"{option} must be finite and not negative, got {value:g}")
         if self.believed is not None and self.mode != "computed-torque":
             raise SettingError(f"--mismatch is not used by --mode {self.mode} (only computed "
                                "torque uses a believed model)")

@@ -39,8 +39,8 @@ import numpy as np
 
 from .errors import SettingError
 
-#: Most RK4 steps one simulated cycle may take (1e-6 s steps over a 1 s cycle;
-#: about 2 s and 200 MB of samples).
+#: Most RK4 steps one simulated cycle may take (1e-6 s steps over a 1 s cycle: the
+#: ``simulate`` command then takes ~4 s and ~470 MB; docs/dynamics.md).
 MAX_STEPS = 1_000_000
 #: Stiffness values sampled across the range that gravity spans.
 _STIFFNESS_SAMPLES = 65

@@ -121,16 +121,18 @@ def test_model_mismatch_and_initial_error_show_up_as_tracking_error(plans):
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"dt": 0.0}, "dt must be positive"),
-    ({"dt": -1e-3}, "dt must be positive"),
+    ({"dt": 0.0}, "--dt must be a positive number of seconds"),
+    ({"dt": -1e-3}, "--dt must be a positive number of seconds"),
     ({"dt": 0.1}, "larger than the shortest segment"),
-    ({"controller": Controller(mode="pd", kp=-1.0)}, "must not be negative"),
-    ({"controller": Controller(mode="bang-bang")}, "mode must be one of"),
 ])
 def test_bad_simulation_inputs(plans, kwargs, message):
     plan = plans["656-1"]
     with pytest.raises(ValueError, match=message):
         simulate(plan.kernel, plan.coefficients, plan.knots, **kwargs)
+    with pytest.raises(ValueError, match="--kp must be finite and not negative, got -1"):
+        Controller(mode="pd", kp=-1.0)
+    with pytest.raises(ValueError, match="mode must be one of"):
+        Controller(mode="bang-bang")
 
 
 def test_steps_end_on_every_knot():
@@ -154,13 +156,10 @@ def test_simulate_cli_writes_json_and_png(tmp_path):
     assert params["model"]["thigh_mass"] == 15.961 and params["controller"]["mode"] == "pd"
     assert params["integrator"]["dt_max_s"] == 1e-4
     assert (out / "simulation.png").read_bytes()[:4] == b"\x89PNG"
-    for args, message in ((["--dt", "0"], "dt must be positive"),
-                          (["--dt", "0.2"], "larger than the shortest segment"),
-                          (["--kd", "-2"], "--kd must not be negative")):
-        bad = run_cli("simulate", "--table", "545-1", *args, "--out", str(tmp_path / "bad"))
-        assert bad.returncode == 2 and message in bad.stderr and "Traceback" not in bad.stderr
+    # Each refusal, its exact line and "nothing written": tests/test_inputs.py.
     unknown = run_cli("simulate", "--table", "nope", "--out", str(tmp_path / "bad"))
-    assert unknown.returncode == 2 and "unknown table 'nope'" in unknown.stderr
+    assert unknown.returncode == 2 and "unknown table(s) nope; known: 434-1" in unknown.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 def test_simulation_uses_the_rebuilt_kernel(tmp_path):

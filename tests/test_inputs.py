@@ -89,7 +89,7 @@ def test_the_library_refuses_what_the_command_line_refuses(kernels):
         Controller(mode="motion", kp=5.0)
     with pytest.raises(SettingError, match="--mismatch is not used by --mode pd"):
         Controller(mode="pd", believed=HipModel())
-    with pytest.raises(SettingError, match="--kd must be a positive number, got nan"):
+    with pytest.raises(SettingError, match="--kd must be finite and not negative, got nan"):
         Controller(kd=math.nan)
     with pytest.raises(SettingError, match="hip model: thigh_mass must be finite"):
         HipModel(thigh_mass=math.inf)

@@ -89,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
         if getattr(args, name) is not None:
             raise SettingError(f"--{name.replace('_', '-')} is not used by --mode {args.mode} "
                                f"({why}); leave it out")
+    for option, value in (("--kp", args.kp), ("--kd", args.kd)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SettingError(f"{option} must be a positive number, got {value:g}")
     mismatch = 0.0 if args.mismatch is None else args.mismatch
     if not (math.isfinite(mismatch) and mismatch > -1):
         raise SettingError(f"--mismatch must be a fraction above -1, got {mismatch:g}")
