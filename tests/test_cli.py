@@ -201,6 +201,15 @@ def test_help_teaches_each_command():
         assert word in top.stdout
     build = run_cli("build", "--help")
     assert "--check" in build.stdout and "--out" in build.stdout and "exit status" in build.stdout
+    for command in ("report", "simulate"):
+        text = run_cli(command, "--help").stdout
+        for word in ("--file TABLE.toml", "--kernels DIR", "--units", "build TABLE.toml --out",
+                     "heel strike to heel strike"):
+            assert word in text, (command, word)
+    simulate_help = run_cli("simulate", "--help").stdout
+    assert "An option a mode does not use is refused" in simulate_help
+    assert "largest stable --dt" in simulate_help
+    assert "installed" in build.stdout
     assert "closed-form" in run_cli("show", "--help").stdout
     assert "constraints" in run_cli("list", "--help").stdout
 

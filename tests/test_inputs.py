@@ -194,3 +194,18 @@ def test_a_stable_run_writes_strict_json_without_warnings(tmp_path):
     text = (out / "simulation.json").read_text()
     json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in simulation.json"))
     assert json.loads(text)["parameters"]["integrator"]["dt_used_max_s"] <= 0.00416
+
+
+def test_every_json_writer_is_strict():
+    """JSON is made in one place, files.json_text (allow_nan=False); nothing else dumps it."""
+    from pathlib import Path
+
+    import pspb_codegen
+    from pspb_codegen.files import json_text
+
+    package = Path(pspb_codegen.__file__).parent
+    dumping = sorted(p.relative_to(package).as_posix() for p in package.rglob("*.py")
+                     if "json.dump" in p.read_text(encoding="utf-8"))
+    assert dumping == ["files.py"]
+    with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
+        json_text({"x": [1.0, math.nan]})
