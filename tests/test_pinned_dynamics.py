@@ -114,8 +114,9 @@ API_CASES = {
 def run_api(name: str, case: dyn.Case, trajectory: ind.Piecewise):
     kernel = pspb_codegen.load(name)
     model = HipModel(damping=case.damping, trunk_pitch_deg=case.pitch_deg)
-    controller = Controller(mode=case.mode, kp=case.kp, kd=case.kd,
-                            believed=model.scaled(1 + case.mismatch))
+    # Only computed torque has a believed model; the others refuse one.
+    believed = model.scaled(1 + case.mismatch) if case.mode == "computed-torque" else None
+    controller = Controller(mode=case.mode, kp=case.kp, kd=case.kd, believed=believed)
     return simulate(kernel, trajectory.padded(kernel.MAX_DEGREE + 1), trajectory.knots,
                     model=model, controller=controller, dt=case.dt,
                     initial_error_deg=(case.angle_error_deg, case.velocity_error_deg))

@@ -32,7 +32,7 @@ def test_user_and_builtin_tables_mix(user_toml, user_kernel_dir):
     everything = [c.name for c in resolve_tables((), [user_toml], user_kernel_dir)]
     assert everything[:10] == ["434-1", "434-2", "545-1", "545-2", "656-1", "656-2", "434-c",
                                "545-c", "656-c", "cubic-c2"]
-    assert everything[10:] == ["767-s", "odd_interior", "snap8"]
+    assert everything[10:] == ["767-s", "odd_interior", "t_only", "snap8"]
 
 
 def test_user_table_plans_like_a_builtin(user_toml, user_kernel_dir):
@@ -64,7 +64,7 @@ def test_resolver_refusals(user_toml, user_kernel_dir, tmp_path):
                        "built-in table; rename it"):
         resolve_tables((), [clash], user_kernel_dir)
     with pytest.raises(SettingError, match=r"unknown table\(s\) nope; known: 434-1, .*cubic-c2 "
-                       r"\(built-in\); from --file: 767-s, odd_interior, snap8"):
+                       r"\(built-in\); from --file: 767-s, odd_interior, t_only, snap8"):
         resolve_tables(("nope",), [user_toml], user_kernel_dir)
     with pytest.raises(SettingError, match=r"table\(s\) named twice: 656-1"):
         resolve_tables(("656-1", "656-1"))
