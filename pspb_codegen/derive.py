@@ -20,10 +20,11 @@ here (see :mod:`pspb_codegen.compiler` for the whole chain).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from fractions import Fraction
+from math import factorial
 
 import sympy as sp
 
+from .coupled import PhaseSolution, derive_phase, grouped_coefficient
 from .spec import Constraint, ConstraintTable, Segment, order_name
 
 #: Symbol of the segment duration and of its reciprocal in the closed forms.
@@ -130,26 +131,6 @@ class SegmentSolution:
 
 
 @dataclass(frozen=True)
-class PhaseSolution:
-    """Closed-form coefficients of a continuity-coupled phase, solved jointly.
-
-    Attributes
-    ----------
-    durations, reciprocals : tuple of sympy.Symbol
-        ``T1 .. Tn`` and ``h1 .. hn`` of the phase's segments.
-    values : tuple of tuple of sympy.Symbol
-        Per segment, one symbol per *given* constraint (``P_s_1``, ...).
-    coefficients : tuple of tuple of sympy.Expr
-        Per segment, ``a_0 .. a_degree`` in physical local time.
-    """
-
-    durations: tuple[sp.Symbol, ...]
-    reciprocals: tuple[sp.Symbol, ...]
-    values: tuple[tuple[sp.Symbol, ...], ...]
-    coefficients: tuple[tuple[sp.Expr, ...], ...]
-
-
-@dataclass(frozen=True)
 class DerivedTable:
     """The IR handed to emission.
 
@@ -194,21 +175,9 @@ def _coefficient(
     constraints: tuple[Constraint, ...],
     values: tuple[sp.Symbol, ...],
 ) -> sp.Expr:
-    """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``.
-
-    Writing ``T**(r - j)`` as ``T**p`` or ``h**-p`` (never ``T * h``) keeps
-    exact cancellations exact in floating point: ``a_1`` of a segment with a
-    start velocity is that velocity, bit for bit.
-    """
-    groups: dict[int, list[sp.Expr]] = {}
-    for weight, c, v in zip(inverse_row, constraints, values, strict=True):
-        if weight:
-            groups.setdefault(c.order - j, []).append(weight * v)
-    return sp.Add(*(_power(p) * sp.Add(*terms) for p, terms in sorted(groups.items())))
-
-
-def _power(p: int) -> sp.Expr:
-    return DURATION**p if p >= 0 else RECIPROCAL ** (-p)
+    """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``."""
+    return grouped_coefficient(j, inverse_row, [c.order for c in constraints], values,
+                               DURATION, RECIPROCAL)
 
 
 def derive_coefficients(table: ConstraintTable) -> DerivedTable:
@@ -223,93 +192,24 @@ def derive_coefficients(table: ConstraintTable) -> DerivedTable:
     return DerivedTable(table, bindings, segments, None, evaluator)
 
 
-def _rational(x) -> sp.Rational:
-    return sp.Rational(x.numerator, x.denominator)
-
-
-def derive_phase(table: ConstraintTable,
-                 values: tuple[tuple[sp.Symbol, ...], ...]) -> PhaseSolution:
-    """Solve a coupled phase jointly, in closed form in the segment durations.
-
-    Each segment's given constraints fix its normalised coefficients up to a
-    null space: ``c_i = Q_i w_i + N_i z_i`` (exact rational ``Q_i``, ``N_i``;
-    ``w_i`` the given values scaled by ``T_i**r``; ``values[i]`` holds the
-    input symbols of segment ``i``).  The continuity conditions
-    are then a small system ``C(T) z = E(T) y``, which SymPy solves exactly
-    over the field of rational functions of the durations (``DomainMatrix``:
-    far faster than simplifying ``Matrix`` expressions).
-    """
-    from sympy.polys.matrices import DomainMatrix
-
-    count = len(table.segments)
-    durations = sp.symbols(f"T1:{count + 1}", positive=True)
-    reciprocals = sp.symbols(f"h1:{count + 1}", positive=True)
-    particular, nullspaces = [], []
-    for i, (segment, symbols) in enumerate(zip(table.segments, values, strict=True)):
-        given = sp.Matrix([[_rational(x) for x in c.row(segment.degree)]
-                           for c in segment.constraints]).reshape(
-            len(segment.constraints), segment.degree + 1)
-        scaled = sp.Matrix([durations[i] ** c.order * v
-                            for c, v in zip(segment.constraints, symbols, strict=True)])
-        right_inverse = given.T * (given * given.T).inv()
-        particular.append(right_inverse * scaled)
-        basis = given.nullspace()
-        nullspaces.append(sp.Matrix.hstack(*basis) if basis else
-                          sp.zeros(segment.degree + 1, 0))
-    sizes = [n.cols for n in nullspaces]
-    offsets = [sum(sizes[:i]) for i in range(count)]
-    inputs = [v for vs in values for v in vs]
-    rows, rhs = [], []
-    for coupling in table.couplings:
-        i = coupling.knot - 1
-        for r in coupling.orders:
-            end = sp.Matrix([[_rational(x) for x in Constraint(Fraction(1), r).row(
-                table.segments[i].degree)]]) * durations[i + 1] ** r
-            start = sp.Matrix([[_rational(x) for x in Constraint(Fraction(0), r).row(
-                table.segments[i + 1].degree)]]) * durations[i] ** r
-            row = [sp.S.Zero] * sum(sizes)
-            for j, value in enumerate(end * nullspaces[i]):
-                row[offsets[i] + j] += value
-            for j, value in enumerate(start * nullspaces[i + 1]):
-                row[offsets[i + 1] + j] -= value
-            rows.append(row)
-            residual = sp.expand((start * particular[i + 1])[0] - (end * particular[i])[0])
-            rhs.append([residual.coeff(v) for v in inputs])
-    # Everything from here on in the field of rational functions of the
-    # durations: each coefficient becomes sum_k (p_k / q_k) y_k with p, q
-    # canonical polynomials (no nested fractions left for the printer).
-    field = sp.QQ.frac_field(*durations)
-
-    def to_field(matrix: sp.Matrix) -> DomainMatrix:
-        return DomainMatrix.from_Matrix(matrix).convert_to(field)
-
-    free = to_field(sp.Matrix(rows)).inv() * to_field(sp.Matrix(rhs))
-    coefficients = []
-    for i, segment in enumerate(table.segments):
-        weights = sp.Matrix([[particular[i][j].coeff(v) for v in inputs]
-                             for j in range(segment.degree + 1)])
-        total = to_field(weights)
-        if sizes[i]:
-            rows_i = free.extract(list(range(offsets[i], offsets[i] + sizes[i])),
-                                  list(range(len(inputs))))
-            total = total + to_field(nullspaces[i]) * rows_i
-        matrix = total.to_Matrix()
-        coefficients.append(tuple(
-            reciprocals[i] ** j * sp.Add(*(matrix[j, k] * v for k, v in enumerate(inputs)))
-            for j in range(segment.degree + 1)))
-    return PhaseSolution(tuple(durations), tuple(reciprocals), values, tuple(coefficients))
-
-
 def coefficient_symbols(max_degree: int) -> tuple[sp.Symbol, ...]:
     """Symbols ``c0 .. c<max_degree>`` of the evaluator."""
     return tuple(sp.Symbol(f"c{j}", real=True) for j in range(max_degree + 1))
 
 
 def derive_evaluator(max_degree: int) -> tuple[sp.Expr, ...]:
-    """Horner forms of P, V, A, J of ``sum_j c_j tau**j`` (degree ``max_degree``)."""
-    poly = sp.Add(*(c * LOCAL_TIME**j for j, c in enumerate(coefficient_symbols(max_degree))))
-    return tuple(
-        sp.horner(sp.diff(poly, LOCAL_TIME, r), wrt=LOCAL_TIME) if r <= max_degree else sp.S.Zero
-        for r in range(EVALUATED_ORDERS)
-    )
+    """Horner forms of P, V, A, J of ``sum_j c_j tau**j`` (degree ``max_degree``).
 
+    Built directly, ``k_r + tau*(k_(r+1) + tau*(...))`` with ``k_j = j!/(j-r)! c_j``:
+    the same expressions as ``sympy.horner`` of the derivatives (tested), at a
+    hundredth of its cost.
+    """
+    symbols = coefficient_symbols(max_degree)
+    forms = []
+    for r in range(EVALUATED_ORDERS):
+        form = sp.S.Zero
+        for j in range(max_degree, r - 1, -1):
+            term = factorial(j) // factorial(j - r) * symbols[j]
+            form = term if j == max_degree else term + LOCAL_TIME * form
+        forms.append(form)
+    return tuple(forms)
