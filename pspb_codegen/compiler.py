@@ -27,9 +27,10 @@ Stage 4: rendering (``render``, one ``Target`` object per backend in
             its templates lay them out, its header records the generator
             and SymPy versions and the body's SHA-256.
 
-Stage 5: writing (``compiler.write_files``, ``files``)
+Stage 5: writing (``build_files``, ``files``; re-exported here)
     Input:  ``{file name: text}`` of a whole build, an output folder.
-    Output: files, each written atomically and only if its bytes change.
+    Output: files, each written atomically and only if its bytes change;
+            or, for ``build --check``, the stale ones.
 
 Stage 6: runtime (``runtime``)
     Input:  table name, folder.
@@ -38,7 +39,8 @@ Stage 6: runtime (``runtime``)
 :func:`compile_table` runs stages 2-4 for one table and any number of
 targets (derivation and CSE once, shared by the targets); :func:`plan_build`
 runs them for a list of tables and one target, all in memory, so that a
-failure writes nothing; :func:`stale_files` compares the plan with a folder
+failure writes nothing, taking what it can from the build cache
+(:mod:`~pspb_codegen.build_cache`); :func:`stale_files` compares the plan with a folder
 (``build --check``) and :func:`write_files` writes it.  A new target is one
 more :class:`~pspb_codegen.render.Target` in :data:`TARGETS`; a new consumer
 of the IR (``show``, a report) calls
@@ -48,25 +50,24 @@ of the IR (``show``, a report) calls
 
 from __future__ import annotations
 
-import re
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from pathlib import Path
+from collections.abc import Callable, Iterable, Sequence
 
+from .build_cache import BuildCache
+from .build_files import recorded_sympy_version, stale_files, write_files
 from .cse import reduce_table
 from .derive import derive_coefficients
 from .errors import SettingError
-from .files import write_atomically
-from .render import SYMPY_VERSION, Target, render_package_files, render_table
+from .render import Target, render_package_files, render_table
 from .spec import ConstraintTable
 from .target_c import C99
 from .target_numba import NUMBA
 
+__all__ = ["TARGETS", "compile_table", "plan_build", "recorded_sympy_version", "resolve_target",
+           "stale_files", "write_files"]
+
 #: Every target the compiler knows, by ``build --target`` name.
 TARGETS: tuple[Target, ...] = (NUMBA, C99)
-
-#: ``sympy: 1.14.0`` in the header of a generated file (``#`` or `` *`` comment).
-_RECORDED_SYMPY = re.compile(r"^(?:#| \*) sympy: (\S+)$", re.MULTILINE)
 
 
 def resolve_target(name: str | Target) -> Target:
@@ -90,82 +91,40 @@ def compile_table(table: ConstraintTable,
 
 
 def plan_build(tables: Iterable[ConstraintTable],
-               progress: Callable[[int, int, ConstraintTable, float], None] | None = None,
-               target: str | Target = "python") -> dict[str, str]:
+               progress: Callable[[int, int, ConstraintTable, float, bool], None] | None = None,
+               target: str | Target = "python",
+               cache: BuildCache | None = None) -> dict[str, str]:
     """Render every file of a build in memory: ``{file name: text}``.
 
     ``target`` is ``"python"`` (numba kernel modules and the package's
     ``__init__.py``) or ``"c"`` (a C99 header and source per table), or a
-    :class:`Target`.  ``progress(index, total, table, seconds)`` is called
-    after each table.  Nothing is written; a failure here leaves the output
-    folder untouched.
+    :class:`Target`.  ``progress(index, total, table, seconds, cached)`` is
+    called after each table.  With a ``cache``
+    (:class:`~pspb_codegen.build_cache.BuildCache`), a table whose files are
+    in it is not derived again, and the others are stored in it.  Nothing is
+    written to the output folder; a failure here leaves it untouched.
     """
     chosen = resolve_target(target)
     tables = list(tables)
-    files = render_package_files(chosen)
+    files = _cached(cache, cache.key(chosen.name) if cache else "",
+                    lambda: render_package_files(chosen))[0]
     for index, table in enumerate(tables, 1):
         started = time.perf_counter()
-        files.update(compile_table(table, (chosen,))[chosen.name])
+        rendered, hit = _cached(cache, cache.key(chosen.name, table) if cache else "",
+                                lambda t=table: compile_table(t, (chosen,))[chosen.name])
+        files.update(rendered)
         if progress is not None:
-            progress(index, len(tables), table, time.perf_counter() - started)
+            progress(index, len(tables), table, time.perf_counter() - started, hit)
     return files
 
 
-def recorded_sympy_version(text: str) -> str | None:
-    """The SymPy version a generated file's header records (``None`` if it records none)."""
-    header = text[:1000]  # the banner; a body cannot fake it
-    match = _RECORDED_SYMPY.search(header)
-    return match.group(1) if match else None
-
-
-def stale_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, str]]:
-    """``(name, problem)`` for each planned file that differs on disk.
-
-    ``problem`` is ``"missing"`` or starts with ``"stale"``; when the file on
-    disk was generated with another SymPy (the version its header records),
-    it says so, and whether that is the only difference.
-    """
-    problems = []
-    for name, text in sorted(files.items()):
-        path = directory / name
-        if not path.is_file():
-            problems.append((name, "missing"))
-            continue
-        on_disk = path.read_bytes().decode("utf-8", errors="replace")
-        if on_disk != text:
-            problems.append((name, _staleness(on_disk, text)))
-    return problems
-
-
-def _staleness(on_disk: str, planned: str) -> str:
-    recorded = recorded_sympy_version(on_disk)
-    if recorded is None or recorded == SYMPY_VERSION:
-        return "stale"
-    versions = f"generated with SymPy {recorded}, this is SymPy {SYMPY_VERSION}"
-    if _without_sympy_line(on_disk) == _without_sympy_line(planned):
-        return f"stale: only the recorded SymPy version differs ({versions}); the code is the same"
-    return (f"stale: {versions}; SymPy's common subexpressions can differ between versions, "
-            f"so install sympy=={recorded} to check against the same SymPy, or rebuild")
-
-
-def _without_sympy_line(text: str) -> str:
-    return _RECORDED_SYMPY.sub("", text, count=1)
-
-
-def write_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, str]]:
-    """Write each file atomically, and only if its bytes change.
-
-    An unchanged file keeps its mtime, which keeps numba's on-disk cache of
-    its kernels valid.  Returns ``(name, "written" | "unchanged")``.
-    """
-    directory.mkdir(parents=True, exist_ok=True)
-    results = []
-    for name, text in sorted(files.items()):
-        data = text.encode("utf-8")
-        path = directory / name
-        if path.is_file() and path.read_bytes() == data:
-            results.append((name, "unchanged"))
-            continue
-        write_atomically(path, data)
-        results.append((name, "written"))
-    return results
+def _cached(cache: BuildCache | None, key: str,
+            make: Callable[[], dict[str, str]]) -> tuple[dict[str, str], bool]:
+    """``(files, hit)``: from the cache if there, else made (and stored)."""
+    found = cache.load(key) if cache is not None else None
+    if found is not None:
+        return dict(found), True
+    files = make()
+    if cache is not None:
+        cache.store(key, files)
+    return files, False

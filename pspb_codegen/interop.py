@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def to_ppoly(coeffs, knots, extrapolate: bool = True):
     """The trajectory as a :class:`scipy.interpolate.PPoly` in physical time.
@@ -23,6 +21,7 @@ def to_ppoly(coeffs, knots, extrapolate: bool = True):
         Evaluates and differentiates like the kernels; it takes a time on an
         interior knot from the right-hand segment, as they do.
     """
+    import numpy as np  # here, so that importing the package (and the CLI) stays cheap
     from scipy.interpolate import PPoly
 
     coeffs = np.asarray(coeffs, dtype=float)

@@ -7,9 +7,12 @@ once per machine, not once per test.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -19,6 +22,13 @@ from pspb_codegen.toml_tables import parse_tables
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
+
+# The build cache of the tests and of every process they start: a fresh
+# folder per session, never the user's ~/.cache/pspb_codegen.
+TEST_CACHE_HOME = tempfile.mkdtemp(prefix="pspb-tests-cache-")
+os.environ["XDG_CACHE_HOME"] = TEST_CACHE_HOME
+os.environ.pop("PSPB_CODEGEN_CACHE", None)
+atexit.register(shutil.rmtree, TEST_CACHE_HOME, ignore_errors=True)
 
 #: User tables (not presets) exercised like the presets.
 USER_TABLES_TOML = """

@@ -163,9 +163,9 @@ def test_builds_are_byte_identical_across_hash_seeds(tmp_path, user_kernel_dir):
     outputs = []
     for seed in ("0", "4242"):
         out = tmp_path / f"seed{seed}"
-        run_cli("build", "--out", str(out), "-q", env={"PYTHONHASHSEED": seed}, check=True)
-        run_cli("build", str(toml), "--out", str(out), "-q", env={"PYTHONHASHSEED": seed},
-                check=True)
+        env = {"PYTHONHASHSEED": seed, "PSPB_CODEGEN_CACHE": "off"}  # derive, don't reuse
+        run_cli("build", "--out", str(out), "-q", env=env, check=True)
+        run_cli("build", str(toml), "--out", str(out), "-q", env=env, check=True)
         outputs.append({p.name: p.read_bytes() for p in out.glob("*.py")})
     assert outputs[0] == outputs[1]
     assert len(outputs[0]) == 1 + 10 + 4  # __init__, presets, user tables

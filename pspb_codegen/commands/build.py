@@ -37,14 +37,18 @@ def register(commands: argparse._SubParsersAction) -> None:
     build.add_argument("--check", action="store_true",
                        help="build in memory only; exit 1 and name each file of DIR that "
                        "is stale or missing")
+    build.add_argument("--no-cache", action="store_true",
+                       help="derive every table again instead of reusing the build cache "
+                       "($XDG_CACHE_HOME/pspb_codegen, default ~/.cache/pspb_codegen; "
+                       "PSPB_CODEGEN_CACHE=off does the same)")
     build.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     build.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Build (or, with --check, compare) every table; return the exit status."""
-    # Imported here: SymPy and Jinja2 are only needed to build.
-    from ..compiler import plan_build, stale_files, write_files
+    from ..build_cache import BuildCache
+    from ..build_files import stale_files, write_files
     from ..runtime import default_directory
 
     tables = tables_from(args.files)
@@ -60,12 +64,22 @@ def run(args: argparse.Namespace) -> int:
                     "rename the table or choose another folder with --out",
                     source=t.source, table=t.name)
 
-    def progress(index: int, total: int, table: ConstraintTable, seconds: float) -> None:
+    def progress(index: int, total: int, table: ConstraintTable, seconds: float,
+                 cached: bool) -> None:
         if not args.quiet:
-            print(f"[{index}/{total}] {table.name}: derived and rendered in {seconds:.2f} s",
-                  file=sys.stderr)
+            done = "from the build cache" if cached else f"derived and rendered in {seconds:.2f} s"
+            print(f"[{index}/{total}] {table.name}: {done}", file=sys.stderr)
 
-    files = plan_build(tables, progress, target=args.target)
+    cache = None if args.no_cache else BuildCache.from_environment()
+    # Every file cached: no SymPy, no Jinja2, no compiler to import.
+    files = cache.build(tables, args.target) if cache is not None else None
+    if files is not None:
+        for index, table in enumerate(tables, 1):
+            progress(index, len(tables), table, 0.0, True)
+    else:
+        from ..compiler import plan_build
+
+        files = plan_build(tables, progress, target=args.target, cache=cache)
     if args.check:
         problems = stale_files(files, out)
         for name, status in problems:
