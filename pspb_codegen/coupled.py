@@ -11,9 +11,8 @@ all: its two equations become one, "both sides' derivative ``r`` agree".  What
 is left is a small linear system in the knot derivatives that some segment
 uses (for ``656-c`` V and A at the two via points: 4 × 4; for the clamped cubic
 spline the two via-point velocities, the classical tridiagonal system), solved
-exactly over the polynomials in the durations (``DomainMatrix.solve_den``,
-fraction-free).  A segment whose given and unknown rows still leave
-coefficients open (possible in user tables) keeps them as unknowns too.
+exactly over the integer polynomials in the durations
+(``DomainMatrix.solve_den``, fraction-free).
 
 The kernels compute the knot derivatives first (each ``(sum_k p_k y_k) / q``
 with canonical polynomials ``p_k``, ``q`` of the durations), then every
@@ -44,9 +43,8 @@ class PhaseSolution:
     values : tuple of tuple of sympy.Symbol
         Per segment, one symbol per *given* constraint (``P_s_1``, ...).
     unknowns : tuple of (sympy.Symbol, sympy.Expr)
-        The solved knot derivatives (``V_knot1``: V at knot 1) and, in a user
-        table that needs them, free normalised coefficients
-        (``free_c5_2``), each in closed form in the inputs and durations.
+        The solved knot derivatives (``V_knot1``: V at knot 1), each in
+        closed form in the inputs and durations.
     coefficients : tuple of tuple of sympy.Expr
         Per segment, ``a_0 .. a_degree`` in physical local time, in the
         segment's inputs, its ``T``/``h`` and the ``unknowns``' symbols.
@@ -109,13 +107,18 @@ class _Segment:
     """One segment's closed form in its chosen rows, and the rows left over."""
 
     chosen: tuple[_Row, ...]
-    free: tuple[sp.Symbol, ...]
-    weights: sp.Matrix            # c = weights * (T**r v, free): normalised coefficients
-    leftover: tuple[tuple[_Row, tuple[sp.Expr, ...]], ...]  # row, its weights on (v, free)
+    inverse: sp.Matrix  # normalised coefficients c = inverse * (T**r v) of the chosen rows
+    leftover: tuple[tuple[_Row, tuple[sp.Expr, ...]], ...]  # a row, its weights on T**r v
 
 
 def _segment_form(index: int, table: ConstraintTable, values: tuple[sp.Symbol, ...],
                   unknown: dict[tuple[int, int], sp.Symbol]) -> _Segment:
+    """Segment ``index`` as an uncoupled segment: given rows, then unknowns by order.
+
+    Its given and unknown rows always determine it: a coefficient direction
+    they leave open would be open in the whole phase, which ``spec`` has
+    found nonsingular.
+    """
     segment = table.segments[index]
     degree = segment.degree
     extra = sorted([(r, 0, index) for r in table.continuous_orders(index)]
@@ -125,34 +128,19 @@ def _segment_form(index: int, table: ConstraintTable, values: tuple[sp.Symbol, .
              for r, at, knot in extra]
     exact = [r.constraint.row(degree) for r in rows]
     picked = _independent(exact)
-    square = sp.Matrix([[rational(x) for x in exact[k]] for k in picked])
-    _, pivots = square.rref()
-    open_columns = [j for j in range(degree + 1) if j not in pivots]
-    every = list(range(len(picked)))
-    inverse = square.extract(every, list(pivots)).inv()
-    weights = sp.zeros(degree + 1, len(picked) + len(open_columns))
-    for a, p in enumerate(pivots):
-        weights[p, :len(picked)] = inverse[a, :]
-        if open_columns:
-            weights[p, len(picked):] = -inverse[a, :] * square.extract(every, open_columns)
-    for b, j in enumerate(open_columns):
-        weights[j, len(picked) + b] = 1
-    free = tuple(sp.Symbol(f"free_c{j}_{index + 1}", real=True) for j in open_columns)
+    if len(picked) != degree + 1:  # impossible for a validated table (see above)
+        raise AssertionError(f"segment {index + 1} of {table.name} is not determined")
+    inverse = sp.Matrix([[rational(x) for x in exact[k]] for k in picked]).inv()
     leftover = tuple(
-        (rows[k], tuple(sp.Matrix([[rational(x) for x in exact[k]]]) * weights))
+        (rows[k], tuple(sp.Matrix([[rational(x) for x in exact[k]]]) * inverse))
         for k in range(len(rows)) if k not in picked)
-    return _Segment(tuple(rows[k] for k in picked), free, weights, leftover)
+    return _Segment(tuple(rows[k] for k in picked), inverse, leftover)
 
 
 def _linear_form(form: _Segment, weights: tuple[sp.Expr, ...], duration, ring) -> dict:
     """``T**r`` times a segment's derivative ``r`` at a leftover row: ``{symbol: polynomial}``."""
-    terms: dict[sp.Symbol, object] = {}
-    powers = [row.constraint.order for row in form.chosen] + [0] * len(form.free)
-    symbols = [row.value for row in form.chosen] + list(form.free)
-    for weight, power, symbol in zip(weights, powers, symbols, strict=True):
-        if weight:
-            terms[symbol] = ring.from_sympy(weight) * duration**power
-    return terms
+    return {row.value: ring.from_sympy(w) * duration**row.constraint.order
+            for w, row in zip(weights, form.chosen, strict=True) if w}
 
 
 def _combine(a: dict, scale_a, b: dict, scale_b) -> dict:
@@ -175,7 +163,7 @@ def _equations(forms: list[_Segment], used: set, ring) -> list[dict]:
         for row, weights in form.leftover:
             side = _linear_form(form, weights, durations[i], ring)
             power = row.constraint.order
-            if row.key in used or row.key is None:
+            if row.key in used:
                 equations.append(_combine(side, ring.one,
                                           {row.value: ring.one}, -durations[i] ** power))
             elif row.key in pending:
@@ -247,17 +235,17 @@ def derive_phase(table: ConstraintTable,
                for c in table.couplings for r in c.orders}
     forms = [_segment_form(i, table, values[i], unknown) for i in range(count)]
     used = {row.key for form in forms for row in form.chosen if row.key is not None}
-    solved = [unknown[k] for k in unknown if k in used] + [z for f in forms for z in f.free]
+    solved = [unknown[k] for k in unknown if k in used]
     rationals, ring = sp.QQ[durations], sp.ZZ[durations]
     equations = [_primitive(e, rationals, ring) for e in _equations(forms, used, rationals)]
     inputs = [v for vs in values for v in vs]
     closed = _solve(equations, solved, inputs, ring)
     coefficients = []
     for i, form in enumerate(forms):
-        orders = [row.constraint.order for row in form.chosen] + [0] * len(form.free)
-        chosen = [row.value for row in form.chosen] + list(form.free)
+        orders = [row.constraint.order for row in form.chosen]
+        chosen = [row.value for row in form.chosen]
         coefficients.append(tuple(
-            grouped_coefficient(j, form.weights.row(j), orders, chosen, durations[i],
+            grouped_coefficient(j, form.inverse.row(j), orders, chosen, durations[i],
                                 reciprocals[i])
             for j in range(table.segments[i].degree + 1)))
     return PhaseSolution(tuple(durations), tuple(reciprocals), values, tuple(closed),
