@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: bb48fd24cd5962e81f09374722a5afe37bc154b0c403985d166b5829b56ecb02
+# content-sha256: 29fda3c06b55ae3fb6478a0152244ab9e3ddd4e438dba48be2095bece7c371da
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -141,11 +141,8 @@ def _solve(knots, states, interior, n_phases, out):
 
         # All segments of the phase at once: continuity couples them.
         T1 = knots[k + 1] - knots[k]
-        h1 = 1.0 / T1
         T2 = knots[k + 2] - knots[k + 1]
-        h2 = 1.0 / T2
         T3 = knots[k + 3] - knots[k + 2]
-        h3 = 1.0 / T3
         P_s_1 = states[k, 0]
         V_s_1 = states[k, 1]
         P_e_1 = states[k + 1, 0]
@@ -154,48 +151,93 @@ def _solve(knots, states, interior, n_phases, out):
         P_s_3 = states[k + 2, 0]
         P_e_3 = states[k + 3, 0]
         V_e_3 = states[k + 3, 1]
-        x0 = 4*T1
-        x1 = T2**3
-        x2 = T3*x1
-        x3 = T2**2
-        x4 = T3**2
-        x5 = x3*x4
-        x6 = T1**2
-        x7 = 3*x4*x6
-        x8 = T3*x6
-        x9 = x3*x8
-        x10 = 1/(T2*x7 + x0*x2 + x0*x5 + 4*x9)
-        x11 = 3*P_e_3
-        x12 = x3*x6
-        x13 = 3*P_s_3
-        x14 = 6*x1
-        x15 = 6*x3
-        x16 = T3*x14 + x15*x4
-        x17 = 6*T2
-        x18 = x17*x8 + x7
-        x19 = 2*T1
-        x20 = x19*x2
-        V_knot1 = x10*(P_e_1*x16 + P_e_2*x18 - P_s_1*x16 - P_s_2*x18 + V_e_3*x9 + V_s_1*(-x19*x5 - x20) - x11*x12 + x12*x13)
-        x21 = 3*P_e_1
-        x22 = 3*P_s_1
-        x23 = T1*x14 + x15*x6
-        x24 = T1*x17*x4 + x7
-        V_knot2 = x10*(P_e_2*x24 + P_e_3*x23 - P_s_2*x24 - P_s_3*x23 + T1*V_s_1*x5 + V_e_3*(-x20 - 2*x9) - x21*x5 + x22*x5)
-        x25 = h1**2
-        x26 = h2**2
-        x27 = h3**2
+        x0 = T2**3
+        x1 = T3*x0
+        x2 = T1**2
+        x3 = 4*x2
+        x4 = x1*x3
+        x5 = T1**3
+        x6 = T3**2
+        x7 = 3*x6
+        x8 = T2*x7
+        x9 = T2**2
+        x10 = T3*x9
+        x11 = 4*x5
+        x12 = x6*x9
+        x13 = x2*x9
+        x14 = 3*x13
+        x15 = P_e_3*x14
+        x16 = P_s_3*x14
+        x17 = x10*x2
+        x18 = V_e_3*x17
+        x19 = T3*x2
+        x20 = T2*x19
+        x21 = 6*x20
+        x22 = x2*x7
+        x23 = x21 + x22
+        x24 = -x23
+        x25 = T2*x6
+        x26 = 9*x25
+        x27 = 12*x10
+        x28 = 6*x1
+        x29 = 6*x12
+        x30 = x28 + x29
+        x31 = T1*x26 + T1*x27 + x30
+        x32 = T1**4
+        x33 = 4*x10
+        x34 = 2*x1
+        x35 = 6*T1
+        x36 = x25*x35
+        x37 = 8*T1
+        x38 = x10*x37
+        x39 = 2*x12
+        x40 = x34 + x36 + x38 + x39
+        x41 = T1*x34
+        x42 = T1*x39 + x41
+        x43 = T2*x22
+        x44 = x10*x3 + x43
+        x45 = P_e_2*x23 + P_s_2*x24 - x15 + x16 + x18
+        x46 = 4*T1
+        x47 = x12*x46
+        x48 = 1/(x1*x46 + x44 + x47)
+        x49 = x35*x9
+        x50 = 2*T1
+        x51 = x10*x50
+        x52 = 12*T1
+        x53 = T2*T3
+        x54 = x52*x53
+        x55 = T1*x6
+        x56 = x54 + 6*x55
+        x57 = x26 + x27
+        x58 = T1*x33
+        x59 = 3*x12
+        x60 = 6*x10
+        x61 = x60 + x8
+        x62 = T2*x2
+        x63 = 3*x62
+        x64 = x49 + x63
+        x65 = 2*x19 + x37*x53 + 2*x55
+        x66 = x0*x35 + 6*x13
+        x67 = 2*x17 + x41
+        x68 = x22 + x36
+        x69 = -P_e_1*x59 + P_e_2*x68 + P_s_1*x59 - P_s_2*x68 + T1*V_s_1*x12
+        x70 = 6*x19 + x54
+        x71 = x52*x9 + 9*x62
+        x72 = T3**4
+        x73 = T3**3
+        x74 = x0*x50 + 2*x13 + x21 + x38
         out[k, 0] = P_s_1
         out[k, 1] = V_s_1
-        out[k, 2] = h1*(-V_knot1 - 2*V_s_1) + x25*(x21 - x22)
-        out[k, 3] = h1**3*(-2*P_e_1 + 2*P_s_1) + x25*(V_knot1 + V_s_1)
+        out[k, 2] = (P_e_1*x31 + P_e_2*x24 - P_s_1*x31 + P_s_2*x23 + V_s_1*(-T1*x28 - T1*x29 - 8*x17 - 6*x2*x25) + x15 - x16 - x18)/(x10*x11 + x12*x3 + x4 + x5*x8)
+        out[k, 3] = (-P_e_1*x40 + P_s_1*x40 + V_s_1*(x42 + x44) + x45)/(x1*x11 + x11*x12 + x32*x33 + x32*x8)
         out[k + 1, 0] = P_s_2
-        out[k + 1, 1] = V_knot1
-        out[k + 1, 2] = h2*(-2*V_knot1 - V_knot2) + x26*(3*P_e_2 - 3*P_s_2)
-        out[k + 1, 3] = h2**3*(-2*P_e_2 + 2*P_s_2) + x26*(V_knot1 + V_knot2)
+        out[k + 1, 1] = x48*(P_e_1*x30 - P_s_1*x30 - V_s_1*x42 + x45)
+        out[k + 1, 2] = x48*(-P_e_1*x57 + P_e_2*x56 - P_e_3*x49 + P_s_1*x57 - P_s_2*x56 + P_s_3*x49 + V_e_3*x51 + V_s_1*(T1*x8 + x58))
+        out[k + 1, 3] = (P_e_1*x61 - P_e_2*x65 + P_e_3*x64 - P_s_1*x61 + P_s_2*x65 - P_s_3*x64 + V_e_3*(-x20 - x51) + V_s_1*(-T1*x25 - x51))/(T2**4*T3*x46 + 4*x0*x55 + x2*x59 + x4)
         out[k + 2, 0] = P_s_3
-        out[k + 2, 1] = V_knot2
-        out[k + 2, 2] = h3*(-V_e_3 - 2*V_knot2) + x27*(x11 - x13)
-        out[k + 2, 3] = h3**3*(-2*P_e_3 + 2*P_s_3) + x27*(V_e_3 + V_knot2)
+        out[k + 2, 1] = x48*(P_e_3*x66 - P_s_3*x66 - V_e_3*x67 + x69)
+        out[k + 2, 2] = x48*(P_e_1*x60 - P_e_2*x70 + P_e_3*x71 - P_s_1*x60 + P_s_2*x70 - P_s_3*x71 + V_e_3*(-3*x20 - x58) - V_s_1*x51)
+        out[k + 2, 3] = (-P_e_3*x74 + P_s_3*x74 + V_e_3*(x43 + x47 + x67) + x69)/(x0*x46*x73 + 4*x13*x73 + x46*x72*x9 + x63*x72)
     return out
 
 

@@ -79,9 +79,7 @@ def reduce_table(derived: DerivedTable) -> ReducedTable:
 
     ``order="canonical"`` and numbered symbols make the result independent of
     hash seeds; it can still differ between SymPy versions, which is why the
-    generated headers record SymPy's version.  A coupled phase is one block:
-    its solved knot derivatives come first among the subexpressions (named
-    ``V_knot1``, ...), then the segments' coefficients use them.
+    generated headers record SymPy's version.
     """
     table = derived.table
     if derived.phase is not None:
@@ -90,7 +88,7 @@ def reduce_table(derived: DerivedTable) -> ReducedTable:
         expressions = tuple((i, j, e) for i, coefficients in enumerate(phase.coefficients)
                             for j, e in enumerate(coefficients))
         durations = tuple(zip(segments, phase.durations, phase.reciprocals, strict=True))
-        blocks = (_block(derived, segments, durations, expressions, phase.unknowns),)
+        blocks = (_block(derived, segments, durations, expressions),)
     else:
         blocks = tuple(
             _block(derived, (i,), ((i, DURATION, RECIPROCAL),),
@@ -101,49 +99,18 @@ def reduce_table(derived: DerivedTable) -> ReducedTable:
 
 def _block(derived: DerivedTable, segments: tuple[int, ...],
            durations: tuple[tuple[int, sp.Symbol, sp.Symbol], ...],
-           expressions: tuple[tuple[int, int, sp.Expr], ...],
-           unknowns: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()) -> Block:
-    replacements, reduced = sp.cse([e for _, e in unknowns] + [e for _, _, e in expressions],
+           expressions: tuple[tuple[int, int, sp.Expr], ...]) -> Block:
+    replacements, reduced = sp.cse([e for _, _, e in expressions],
                                    symbols=sp.numbered_symbols("x"), order="canonical")
-    solved = tuple((s, e) for (s, _), e in zip(unknowns, reduced[:len(unknowns)], strict=True))
-    definitions = _in_dependency_order(solved, replacements)
-    reduced = reduced[len(unknowns):]
     used = set().union(*(e.free_symbols for e in reduced),
-                       *(e.free_symbols for _, e in definitions))
+                       *(e.free_symbols for _, e in replacements))
     table = derived.table
     return Block(
         segments=segments,
         durations=tuple(Duration(i, t, h, t in used, h in used) for i, t, h in durations),
         bindings=tuple(b for b in derived.bindings if b.segment in segments),
-        subexpressions=tuple(definitions),
+        subexpressions=tuple(replacements),
         coefficients=tuple((i, j, e) for (i, j, _), e in zip(expressions, reduced, strict=True)),
         padding=tuple((i, j) for i in segments
                       for j in range(table.segments[i].degree + 1, table.max_degree + 1)),
     )
-
-
-def _in_dependency_order(unknowns: tuple[tuple[sp.Symbol, sp.Expr], ...],
-                         replacements: list[tuple[sp.Symbol, sp.Expr]]
-                         ) -> list[tuple[sp.Symbol, sp.Expr]]:
-    """Each solved unknown right after the subexpressions it reads, then the rest.
-
-    ``sympy.cse`` lists its subexpressions in dependency order; those an
-    unknown reads cannot read an unknown (they are parts of its closed form),
-    and the others may read any unknown, so they come last, in their order.
-    """
-    position = {symbol: k for k, (symbol, _) in enumerate(replacements)}
-    placed: set[int] = set()
-    ordered = []
-    for symbol, expr in unknowns:
-        needed, stack = set(), [expr]
-        while stack:
-            for dependency in stack.pop().free_symbols:
-                k = position.get(dependency)
-                if k is not None and k not in placed and k not in needed:
-                    needed.add(k)
-                    stack.append(replacements[k][1])
-        ordered += [replacements[k] for k in sorted(needed)]
-        placed |= needed
-        ordered.append((symbol, expr))
-    ordered += [r for k, r in enumerate(replacements) if k not in placed]
-    return ordered

@@ -24,7 +24,7 @@ from math import factorial
 
 import sympy as sp
 
-from .coupled import PhaseSolution, derive_phase, grouped_coefficient
+from .coupled import PhaseSolution, derive_phase
 from .spec import Constraint, ConstraintTable, Segment, order_name
 
 #: Symbol of the segment duration and of its reciprocal in the closed forms.
@@ -175,9 +175,21 @@ def _coefficient(
     constraints: tuple[Constraint, ...],
     values: tuple[sp.Symbol, ...],
 ) -> sp.Expr:
-    """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``."""
-    return grouped_coefficient(j, inverse_row, [c.order for c in constraints], values,
-                               DURATION, RECIPROCAL)
+    """``a_j = sum_k Minv[j, k] T**(r_k - j) y_k``, grouped by the power of ``T``.
+
+    Writing ``T**(r - j)`` as ``T**p`` or ``h**-p`` (never ``T * h``) keeps
+    exact cancellations exact in floating point: ``a_1`` of a segment with a
+    start velocity is that velocity, bit for bit.
+    """
+    groups: dict[int, list[sp.Expr]] = {}
+    for weight, c, v in zip(inverse_row, constraints, values, strict=True):
+        if weight:
+            groups.setdefault(c.order - j, []).append(weight * v)
+    return sp.Add(*(_power(p) * sp.Add(*terms) for p, terms in sorted(groups.items())))
+
+
+def _power(p: int) -> sp.Expr:
+    return DURATION**p if p >= 0 else RECIPROCAL ** (-p)
 
 
 def derive_coefficients(table: ConstraintTable) -> DerivedTable:

@@ -80,9 +80,7 @@ def _show_phase(table: ConstraintTable, block) -> None:
     print("The segments of a phase are solved jointly (continuity couples them):")
     for coupling in table.couplings:
         print(f"  knot {coupling.knot}: {_names(coupling.orders)} continuous")
-    print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i;")
-    print("X_knotK: derivative X at knot K, solved for first; each segment's coefficients")
-    print("are then its uncoupled closed form in its given values and those.")
+    print("Ti, hi = 1/Ti: duration of segment i; X_s_i, X_e_i: given values of segment i.")
     print("Common subexpressions first (sympy.cse):\n")
     replacements, reduced = block.subexpressions, [e for _, _, e in block.coefficients]
     for lhs, rhs in replacements:

@@ -58,8 +58,6 @@ def _closed_form(phase, table, durations, values):
         point[phase.reciprocals[i]] = 1 / sp.Rational(d)
     for symbols, vs in zip(phase.values, values, strict=True):
         point.update({s: sp.Rational(v) for s, v in zip(symbols, vs, strict=True)})
-    for symbol, expr in phase.unknowns:  # they read only inputs and durations
-        point[symbol] = expr.xreplace(point)
     return [e.xreplace(point) * sp.Rational(durations[i]) ** j
             for i, coefficients in enumerate(phase.coefficients)
             for j, e in enumerate(coefficients)]
@@ -79,27 +77,14 @@ def test_structured_closed_form_equals_the_dense_system_exactly(name):
             _exact_dense(table, durations, values)
 
 
-def test_only_the_knot_derivatives_some_segment_uses_are_solved_jointly():
-    def solved(name):
-        return [s.name for s, _ in derive_coefficients(pspb_codegen.table(name)).phase.unknowns]
-
-    # The clamped spline: the two via-point slopes (the classical tridiagonal system).
-    assert solved("cubic-c2") == ["V_knot1", "V_knot2"]
-    # 656-c: V and A at both via points (4 x 4); J and S follow from them.
-    assert solved("656-c") == ["V_knot1", "A_knot1", "V_knot2", "A_knot2"]
-    (table,) = parse_tables(CROSSED, "test")
-    assert [s.name for s, _ in derive_coefficients(table).phase.unknowns] == \
-        ["P_knot1", "V_knot1"]
-
-
-def test_a_segment_of_a_coupled_phase_is_its_uncoupled_closed_form():
-    """cubic-c2's middle segment is the cubic Hermite form in its P and the solved V."""
-    phase = derive_coefficients(pspb_codegen.table("cubic-c2")).phase
-    h, p0, p1 = sp.Symbol("h2", positive=True), *phase.values[1]
-    v0, v1 = (s for s, _ in phase.unknowns)
-    hermite = (p0, v0, 3 * h**2 * (p1 - p0) - h * (2 * v0 + v1),
-               2 * h**3 * (p0 - p1) + h**2 * (v0 + v1))
-    assert all(sp.expand(a - b) == 0 for a, b in zip(phase.coefficients[1], hermite, strict=True))
+def test_every_coefficient_reads_only_inputs_and_durations():
+    """One level: no intermediate unknown is computed in floating point first."""
+    for name in ("545-c", "656-c"):
+        derived = derive_coefficients(pspb_codegen.table(name))
+        allowed = {b.symbol for b in derived.bindings} | set(derived.phase.durations)
+        for coefficients in derived.phase.coefficients:
+            for e in coefficients:
+                assert e.free_symbols <= allowed, (name, e.free_symbols - allowed)
 
 
 def test_the_evaluator_is_sympys_horner_form():
