@@ -93,23 +93,3 @@ def integrated_squared_jerk(coeffs, knots) -> float:
         squared = npoly.polyint(npoly.polymul(jerk, jerk))
         total += float(npoly.polyval(knots[i + 1] - knots[i], squared))
     return total
-
-
-def peak_jerk(coeffs, knots) -> float:
-    """``max |J(t)|`` over the knots' span, including both one-sided limits at knots.
-
-    The extremes of a polynomial on a segment lie at its ends or where its
-    derivative vanishes, so the maximum is taken over those points exactly.
-    """
-    coeffs, knots = np.asarray(coeffs, dtype=float), np.asarray(knots, dtype=float)
-    peak = 0.0
-    for i in range(len(knots) - 1):
-        duration = knots[i + 1] - knots[i]
-        jerk = _polynomial(coeffs, i, 3)
-        candidates = [0.0, duration]
-        snap = npoly.polyder(jerk)
-        if snap.any():
-            roots = npoly.polyroots(snap) if len(snap) > 1 else np.array([])
-            candidates += [r.real for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < duration]
-        peak = max(peak, float(np.abs(npoly.polyval(np.array(candidates), jerk)).max()))
-    return peak

@@ -1,9 +1,10 @@
 """JSON records: the typed results as the files write them (the edge, and only the edge).
 
 ``metrics.json`` is :func:`metrics_record`, ``simulation.json`` is
-:func:`simulation_record`; :func:`plan_record` is a plan's inputs and
-coefficients.  Every value is a plain ``float``/``int``/``str``/list/dict;
-nothing reads these dicts back to compute.
+:func:`simulation_record`, ``limits --json`` is :func:`limits_record`;
+:func:`plan_record` is a plan's inputs and coefficients.  Every value is a
+plain ``float``/``int``/``str``/list/dict; nothing reads these dicts back to
+compute.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import numpy as np
 from . import metrics
 from .dynamics import Simulation
 from .gait import REFERENCE_MODEL
+from .limits import QUANTITIES as LIMITED
+from .limits import CyclePeaks, LimitsResult
 from .planning import GRID_SAMPLES, Plan, Reference
 from .report_analysis import Analysis, TableAnalysis
 from .spec import order_name
@@ -58,6 +61,8 @@ def table_record(result: TableAnalysis) -> dict:
         "knot_jumps": {q: result.jumps(q).tolist() for q in metrics.QUANTITIES},
         "integrated_squared_jerk_deg2_per_s5": result.integrated_squared_jerk,
         "peak_jerk_deg_per_s3": result.peak_jerk,
+        "peaks": {q: {"min": float(low), "max": float(high)}
+                  for q, (low, high) in zip(metrics.QUANTITIES, result.peaks, strict=True)},
         "continuity": [
             {"knot": k.knot, "class": k.continuity_class,
              "both": [order_name(r) for r in k.both],
@@ -96,4 +101,28 @@ def simulation_record(sim: Simulation, plan: Plan) -> dict:
         "summary": sim.summary(),
         "against_reference": {q: scores[q] for q in metrics.QUANTITIES[:3]},
         "units": {"angle": "deg", "t": "s", "torque": "N·m"},
+    }
+
+
+#: Key suffix (unit) of each limited quantity in ``limits --json``.
+LIMIT_KEYS = {"velocity": "velocity_deg_s", "acceleration": "acceleration_deg_s2",
+              "jerk": "jerk_deg_s3", "torque": "torque_Nm", "torque_rate": "torque_rate_Nm_s",
+              "power": "power_W"}
+
+
+def cycle_peaks_record(peaks: CyclePeaks) -> dict:
+    """``{"cycle_s", "peak_velocity_deg_s", ...}`` of one cycle."""
+    return {"cycle_s": peaks.cycle, **{f"peak_{LIMIT_KEYS[q]}": peaks.of(q) for q in LIMITED}}
+
+
+def limits_record(result: LimitsResult) -> dict:
+    """The content of ``limits --json``; a limit not given is ``null``."""
+    return {
+        "table": result.plan.name,
+        "limits": {LIMIT_KEYS[q]: getattr(result.limits, q) for q in LIMITED},
+        "shortest_cycle_s": result.shortest_cycle,
+        "binding": result.binding,
+        "at_shortest": cycle_peaks_record(result.at_shortest.peaks),
+        "at_planned": {**cycle_peaks_record(result.at_planned.peaks),
+                       "feasible": result.at_planned.feasible},
     }

@@ -78,8 +78,10 @@ class TableAnalysis:
         ``(interior knots, 4)``: right minus left limit of P, V, A, J.
     integrated_squared_jerk : float
         ∫J² dt over the cycle, deg²/s⁵.
-    peak_jerk : float
-        max |J|, deg/s³, exact.
+    peaks : ndarray
+        ``(4, 2)``: exact min and max of P, V, A, J over the cycle (the
+        kernel's ``peaks``: real roots of the next derivative, both one-sided
+        limits at every knot), deg, deg/s, deg/s², deg/s³.
     continuity : tuple of KnotContinuity
         The table's structural continuity at the knots of one phase.
     motion, pd : mapping
@@ -95,11 +97,16 @@ class TableAnalysis:
     via_points: tuple[ViaPoint, ...]
     knot_jumps: np.ndarray
     integrated_squared_jerk: float
-    peak_jerk: float
+    peaks: np.ndarray
     continuity: tuple[KnotContinuity, ...]
     motion: Mapping[str, float]
     pd: Mapping[str, float]
     pd_position_rmse: float
+
+    @property
+    def peak_jerk(self) -> float:
+        """max |J| over the cycle, deg/s³, exact."""
+        return float(np.abs(self.peaks[3]).max())
 
     def jumps(self, quantity: str) -> np.ndarray:
         """The jumps of one of ``metrics.QUANTITIES`` at the interior knots."""
@@ -164,7 +171,7 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
         via_points=tuple(via),
         knot_jumps=metrics.knot_jumps(coeffs, knots),
         integrated_squared_jerk=metrics.integrated_squared_jerk(coeffs, knots),
-        peak_jerk=metrics.peak_jerk(coeffs, knots),
+        peaks=np.asarray(plan.kernel.peaks(coeffs, knots)),
         continuity=knot_continuity(plan.table),
         motion=demanded.summary(),
         pd=tracked.summary(),

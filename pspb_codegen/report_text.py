@@ -97,6 +97,16 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
         lines.append(f"| {name} | {fmt(result.integrated_squared_jerk)} | "
                      f"{fmt(result.peak_jerk)} | {via_classes} | "
                      f"C{classes[-1].continuity_class} |")
+    lines += ["", "## Exact peaks", "",
+              "Minimum … maximum of each derivative over the cycle, from the kernels' `peaks` "
+              "(real roots of the next derivative in every segment, both one-sided limits at "
+              "every knot; not samples). `python -m pspb_codegen limits` turns them into the "
+              "shortest cycle an actuator allows (docs/limits.md).", "",
+              "| table | " + " | ".join(f"{q} ({metrics.UNITS[q]})" for q in metrics.QUANTITIES)
+              + " |", "| --- |" + " ---: |" * len(metrics.QUANTITIES)]
+    for name, result in tables.items():
+        lines.append(f"| {name} | " + " | ".join(f"{fmt(low)} … {fmt(high)}"
+                                                  for low, high in result.peaks) + " |")
     lines += ["", "## Dynamics (docs/dynamics.md)", "",
               "Hip model of the paper's Table VII (trunk fixed, thigh a physical pendulum), "
               "RK4 at dt ≤ 1e-4 s. *Motion mode*: the torque the trajectory demands (inverse "

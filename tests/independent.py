@@ -13,7 +13,10 @@ again with numpy and SciPy.
   constraint value read off the reference where the constraint sits;
 - the metrics: the formulas of docs/reference.md, ∫J² by Gauss-Legendre
   quadrature and peak jerk by dense sampling (the product uses exact
-  polynomial integration and roots).
+  polynomial integration and roots);
+- the exact peaks of P, V, A, J: numpy's companion-matrix roots of the next
+  derivative of each segment, plus both ends of every segment (the product's
+  kernels isolate the roots top-down with Newton's method).
 """
 
 from __future__ import annotations
@@ -238,4 +241,29 @@ def table_metrics(trajectory: Piecewise, reference: Fourier, stretch: float = 0.
         peak = max(peak, float(np.abs(trajectory.on(i, dense, 3)).max()))
     out["integrated_squared_jerk_deg2_per_s5"] = integral
     out["peak_jerk_deg_per_s3"] = peak
+    out["peaks"] = {q: dict(zip(("min", "max"), row, strict=True))
+                    for q, row in zip(QUANTITIES, exact_peaks(trajectory), strict=True)}
+    return out
+
+
+def exact_peaks(trajectory: Piecewise) -> np.ndarray:
+    """``(4, 2)``: min and max of P, V, A, J over the knots' span.
+
+    Each segment's extremes of derivative ``r`` lie at its two ends (so both
+    one-sided limits at every knot count) or at real roots of derivative
+    ``r + 1`` inside it.
+    """
+    out = np.array([[np.inf, -np.inf]] * 4)
+    poly = np.polynomial.Polynomial
+    for i, c in enumerate(trajectory.coeffs):
+        duration = trajectory.knots[i + 1] - trajectory.knots[i]
+        for r in range(4):
+            p = poly(c).deriv(r)
+            points = [0.0, duration]
+            slope = p.deriv()
+            if slope.degree() > 0 and np.any(slope.coef):
+                points += [z.real for z in slope.roots()
+                           if abs(z.imag) < 1e-9 * max(1.0, abs(z)) and 0 < z.real < duration]
+            values = p(np.array(points))
+            out[r] = min(out[r, 0], values.min()), max(out[r, 1], values.max())
     return out

@@ -77,6 +77,11 @@ def assert_table(actual: dict, expected: dict) -> None:
                                expected["position_error_share_by_segment"], rtol=0, atol=1e-12)
     for key in ("integrated_squared_jerk_deg2_per_s5", "peak_jerk_deg_per_s3"):
         assert actual[key] == pytest.approx(expected[key], rel=1e-8), key
+    for q in ind.QUANTITIES:  # the exact peaks, to 1e-9 of each derivative's range
+        span = expected["peaks"][q]["max"] - expected["peaks"][q]["min"]
+        for side in ("min", "max"):
+            assert actual["peaks"][q][side] == pytest.approx(
+                expected["peaks"][q][side], rel=0, abs=1e-9 * span), (q, side)
 
 
 @pytest.mark.parametrize("name", TABLES)
@@ -168,6 +173,21 @@ def test_pinned_figures_detect_a_one_percent_timing_error(stretch, expected_wint
 
 def numbers(cell: str) -> float:
     return float(cell.replace(",", "").strip())
+
+
+def test_report_md_peak_columns_print_the_independent_peaks(winter, expected_winter):
+    text = winter[1].split("## Exact peaks", 1)[1].split("\n## ", 1)[0]
+    rows = {cells[0]: cells[1:] for line in text.splitlines() if line.startswith("| ")
+            for cells in [[c.strip() for c in line.strip("|").split("|")]]}
+    assert list(rows["table"]) == [f"{q} ({u})" for q, u in zip(
+        ind.QUANTITIES, ("deg", "deg/s", "deg/s²", "deg/s³"), strict=True)]
+    for name in TABLES:
+        expected = expected_winter[name][2]["peaks"]
+        for q, cell in zip(ind.QUANTITIES, rows[name], strict=True):
+            low, high = (numbers(part) for part in cell.split("…"))
+            for printed, side in ((low, "min"), (high, "max")):  # 4 significant digits
+                assert printed == pytest.approx(expected[q][side], rel=1e-3, abs=6e-5), (
+                    name, q, side)
 
 
 def test_report_md_tables_print_the_independent_values(winter, expected_winter):

@@ -71,15 +71,16 @@ def test_knot_jumps_are_right_minus_left_limits():
     np.testing.assert_allclose(metrics.knot_jumps(coeffs, knots), [[1.0, 0.0, 4.0, 6.0]])
 
 
-def test_integrated_squared_and_peak_jerk():
-    knots = np.array([0.0, 2.0, 3.0])
-    coeffs = np.array([[0.0, 0.0, 0.0, 1.0, 0.0],    # J = 6 on [0, 2]: integral 72
-                       [0.0, 0.0, 0.0, 0.0, 1.0]])   # J = 24 tau on [0, 1]: integral 192
-    assert metrics.integrated_squared_jerk(coeffs, knots) == pytest.approx(72 + 192)
-    assert metrics.peak_jerk(coeffs, knots) == pytest.approx(24.0)
-    # J = 6 - 12 tau + ... with an interior extreme: J(tau) = 60 tau**2 - 60 tau on [0, 1]
-    inner = np.array([[0.0, 0.0, 0.0, 0.0, -2.5, 1.0]])
-    assert metrics.peak_jerk(inner, np.array([0.0, 1.0])) == pytest.approx(15.0)
+def test_integrated_squared_jerk_and_the_reports_exact_peaks_by_hand(kernels):
+    knots = np.array([0.0, 2.0, 3.0, 4.0])
+    coeffs = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],    # J = 6 on [0, 2]: integral 72
+                       [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],    # J = 24 tau on [0, 1]: 192
+                       [0.0, 0.0, 0.0, 0.0, -2.5, 1.0, 0.0]])  # J = 60 tau**2 - 60 tau
+    assert metrics.integrated_squared_jerk(coeffs[:2], knots[:3]) == pytest.approx(72 + 192)
+    # what the report reads: the kernel's exact peaks; J's minimum -15 is inside segment 3
+    peaks = kernels["656-1"].peaks(coeffs, knots)
+    np.testing.assert_allclose(peaks[3], [-15.0, 24.0], rtol=1e-14)
+    np.testing.assert_allclose(peaks[2], [-10.0, 12.0], rtol=1e-14)  # A = 6 t, 12 τ², 20 τ³ - 30 τ²
 
 
 def test_windows_span_the_via_point():

@@ -1,0 +1,130 @@
+"""``limits``: the shortest cycle a hip actuator can follow under its limits."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from types import ModuleType
+
+from ..errors import EXIT_OK, SettingError
+from .options import STRIDE_HELP, add_stride_options, stride_settings
+
+EPILOG = f"""\
+The whole cycle is uniformly time-scaled (knots × s, derivative r ÷ s^r: the same
+motion faster or slower). Velocity, acceleration and jerk limits are met in closed
+form from the exact peaks (peak V ∝ 1/s, A ∝ 1/s², J ∝ 1/s³); torque, torque rate
+and power come from the hip model's inverse dynamics (motion mode, docs/dynamics.md)
+and are found by a search on s solved to 1e-10 relative. "Shortest" is the smallest
+cycle at which the limits hold for it and for every slower cycle. See docs/limits.md.
+
+examples:
+  python -m pspb_codegen limits --table 656-1 --max-velocity 150 --max-acceleration 1500
+  python -m pspb_codegen limits --table 656-1 --max-torque 40 --json limits.json
+  python -m pspb_codegen limits --table 545-c --reference csu --timing data --max-power 60
+  python -m pspb_codegen limits --table 767-s --file my.toml --kernels kernels/ --max-jerk 3e4
+
+{STRIDE_HELP}"""
+
+#: (option destination, quantity, metavar, help)
+LIMIT_OPTIONS = (
+    ("max_velocity", "velocity", "DEG_S", "peak |angular velocity|, deg/s"),
+    ("max_acceleration", "acceleration", "DEG_S2", "peak |angular acceleration|, deg/s²"),
+    ("max_jerk", "jerk", "DEG_S3", "peak |jerk|, deg/s³"),
+    ("max_torque", "torque", "NM", "peak |hip torque|, N·m (must exceed the static gravity "
+     "torque along the stride)"),
+    ("max_torque_rate", "torque_rate", "NM_S", "peak |torque rate| between torque steps, N·m/s"),
+    ("max_power", "power", "W", "peak |mechanical power| τ·θ', W"),
+)
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add the ``limits`` parser."""
+    parser = commands.add_parser(
+        "limits", help="shortest cycle that respects actuator limits",
+        description="Plan a table on a hip stride (as `report` does) and find the shortest "
+        "cycle duration at which the given actuator limits hold when the whole cycle is "
+        "uniformly time-scaled; print the binding limit, the peaks at the shortest and at "
+        "the planned cycle, and each limit's margin at the planned cycle.",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    parser.add_argument("--table", required=True, metavar="NAME",
+                        help="the table (built-in, or defined in --file)")
+    parser.add_argument("--file", type=Path, metavar="TABLE.toml",
+                        help="read the table from this TOML file instead of the built-ins")
+    parser.add_argument("--kernels", type=Path, metavar="DIR",
+                        help="folder the table's kernel was built into (`build --out DIR`; "
+                        "default: the built-in generated/)")
+    group = parser.add_argument_group("limits (at least one; magnitudes, positive)")
+    for dest, _, metavar, text in LIMIT_OPTIONS:
+        group.add_argument("--" + dest.replace("_", "-"), dest=dest, type=float,
+                           metavar=metavar, help=text)
+    parser.add_argument("--json", type=Path, metavar="FILE",
+                        help="also write the result as JSON (schema in docs/limits.md)")
+    add_stride_options(parser)
+    parser.set_defaults(handler=run)
+
+
+def resolve_table(name: str, file: Path | None, kernels: Path | None):
+    """The table ``name`` and its kernel module: from ``file`` or the built-ins, the kernel
+    from ``kernels`` or ``generated/``.
+
+    Kept to this one function so that the shared ``--file/--kernels``
+    resolution of :mod:`pspb_codegen.planning` can replace it.
+
+    Raises
+    ------
+    UserError
+        Unknown table, unreadable or invalid file, kernel not built, or a
+        kernel built from another table of that name.
+    """
+    from ..runtime import load
+    from ..toml_tables import read_table_file
+    from ..toml_tables import table as builtin_table
+    from ..toml_tables import tables as builtin_names
+
+    if file is not None:
+        found = {t.name: t for t in read_table_file(file)}
+        if name not in found:
+            raise SettingError(f"--file {file}: no table {name!r}; it defines "
+                               f"{', '.join(found)}")
+        table = found[name]
+    elif name in builtin_names():
+        table = builtin_table(name)
+    else:
+        raise SettingError(f"unknown table {name!r}; known: {', '.join(builtin_names())} "
+                           "(or give --file TABLE.toml)")
+    kernel: ModuleType = load(name, kernels)
+    labels = tuple(tuple(c.label() for c in s.constraints) for s in table.segments)
+    if (tuple(kernel.SEGMENT_DEGREES) != tuple(s.degree for s in table.segments)
+            or tuple(map(tuple, kernel.CONSTRAINTS)) != labels):
+        source = file if file is not None else "the built-in presets"
+        raise SettingError(f"the kernel of {name!r} in {Path(kernel.__file__).parent} was "
+                           f"built from another table than the one in {source}; rebuild it "
+                           "(python -m pspb_codegen build ... --out DIR)")
+    return table, kernel
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, plan, solve, print (and write the JSON); return the exit status."""
+    from ..dynamics import HipModel
+    from ..files import check_output_file, ensure_dir, write_json
+    from ..limits import Limits, check_achievable, shortest_cycle
+    from ..limits_text import render
+    from ..planning import PlanSettings, load_reference, make_plan
+    from ..records import limits_record
+
+    limits = Limits(**{quantity: getattr(args, dest) for dest, quantity, _, _ in LIMIT_OPTIONS})
+    settings = PlanSettings(**stride_settings(args))
+    if args.json is not None:
+        check_output_file(args.json)
+    table, kernel = resolve_table(args.table, args.file, args.kernels)
+    plan = make_plan(load_reference(settings), table, kernel)
+    model = HipModel()
+    check_achievable(plan, limits, model)  # before the search
+    result = shortest_cycle(plan, limits, model)
+    sys.stdout.write(render(result))
+    if args.json is not None:
+        ensure_dir(args.json.parent)
+        write_json(args.json, limits_record(result))
+        print(f"{args.json}: written", file=sys.stderr)
+    return EXIT_OK
