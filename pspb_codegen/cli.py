@@ -25,8 +25,9 @@ Compile PSPB constraint tables (polynomial segments with polynomial blends)
 into numba kernels (or C99): each table is validated, SymPy derives the
 closed-form coefficients of every segment, and Jinja2 templates emit one
 module per table with njit(cache=True) evaluators.  Then score the tables
-against a real hip stride (report), drive a hip model with them (simulate)
-and time them against the alternatives (bench).
+against a real hip stride (report), drive a hip model with them (simulate),
+find the shortest cycle an actuator's limits allow (limits) and time them
+against the alternatives (bench).
 """
 
 _EPILOG = """\
@@ -39,6 +40,7 @@ examples:
   python -m pspb_codegen show 656-1            closed forms and via-point continuity
   python -m pspb_codegen report --out report   the paper's Tables VIII-XIII on Winter's stride
   python -m pspb_codegen simulate --table 656-1
+  python -m pspb_codegen limits --table 656-1 --max-torque 40
   python -m pspb_codegen bench --quick
 
 then, in Python:

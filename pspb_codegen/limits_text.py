@@ -21,7 +21,7 @@ def render(result: LimitsResult) -> str:
         f"{plan.name} on {reference.stride.name} ({reference.timing} timing): planned cycle "
         f"{plan.cycle_duration:.6g} s",
         f"binding limit: {result.binding} ({option(result.binding)} "
-        f"{_number(given[result.binding])} {UNITS[result.binding]})",
+        f"{given[result.binding]:g} {UNITS[result.binding]})",
         f"shortest cycle: {result.shortest_cycle:.6f} s ({result.factor:.6f} × the planned "
         f"cycle;", "  every slower, uniformly time-scaled cycle meets every limit too)",
         "",

@@ -25,6 +25,7 @@ REPORT = ["tests/test_pinned_report.py"]
 SIMULATE = ["tests/test_pinned_dynamics.py", "tests/test_pinned_report.py::"
             "test_winter_dynamics_match_an_independent_integration"]
 BOTH = [*REPORT, "tests/test_pinned_dynamics.py"]
+LIMITS = ["tests/test_limits.py"]
 
 #: name -> (file, old text, new text, tests to run, what the bug is)
 PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
@@ -59,9 +60,10 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                   "total += float(npoly.polyval(knots[i + 1] - knots[i], squared))",
                   "total += float(npoly.polyval(0.999 * (knots[i + 1] - knots[i]), squared))",
                   REPORT, "∫J² stops 0.1 % short of each segment's end"),
-    "peak-jerk-ends": ("pspb_codegen/metrics.py", "        if snap.any():",
-                       "        if False:", REPORT,
-                       "peak jerk ignores interior extremes"),
+    "peaks-first-segment": ("pspb_codegen/report_analysis.py",
+                            "peaks=np.asarray(plan.kernel.peaks(coeffs, knots)),",
+                            "peaks=np.asarray(plan.kernel.segment_peaks(coeffs, knots)[0]),",
+                            REPORT, "the report's exact peaks of the first segment only"),
     "window-20": ("pspb_codegen/metrics.py", "WINDOW_SAMPLES = 21", "WINDOW_SAMPLES = 20",
                   REPORT, "via-point windows of 20 samples"),
     # ---- report ----
@@ -113,6 +115,38 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "mismatch-sign": ("pspb_codegen/cli.py", "believed=model.scaled(1.0 + args.mismatch)",
                       "believed=model.scaled(1.0 - args.mismatch)", SIMULATE,
                       "--mismatch believes a lighter thigh"),
+    # ---- limits ----
+    "limit-exponent": ("pspb_codegen/limits.py", "factor = (peak / limit) ** (1.0 / order)",
+                       "factor = (peak / limit) ** (1.0 / 2)", LIMITS,
+                       "every kinematic peak scaled as 1/s²"),
+    "limit-search-end": ("pspb_codegen/limits.py",
+                         'LimitSolution(quantity, limit, float(factor), "search"',
+                         'LimitSolution(quantity, limit, float(met), "search"', LIMITS,
+                         "the search reports the scan point above the root, not the root"),
+    "limit-scan-coarse": ("pspb_codegen/limits.py", "SCAN_RATIO = 2.0 ** (1.0 / 16.0)",
+                          "SCAN_RATIO = 2.0", LIMITS,
+                          "the scan steps by factors of 2 (misses a narrow re-crossing)"),
+    "limit-gravity-end": ("pspb_codegen/limits.py", "where = int(np.argmax(sines))",
+                          "where = 0", LIMITS,
+                          "static gravity torque at the smallest angle, not the largest"),
+    "limit-feasible": ("pspb_codegen/records.py", '"feasible": result.at_planned.feasible',
+                       '"feasible": result.at_shortest.feasible', LIMITS,
+                       "at_planned.feasible taken from the shortest cycle"),
+    "limit-margin": ("pspb_codegen/limits_text.py", "margins[q] / limit:+.1%",
+                     "margins[q] / (limit + 1):+.1%", LIMITS,
+                     "printed margin in % of limit + 1"),
+    "motion-scaling": ("pspb_codegen/motion_peaks.py", "factor ** np.arange(4.0)",
+                       "factor ** np.array([0.0, 1.0, 1.0, 3.0])", LIMITS,
+                       "time-scaled acceleration divided by s, not s²"),
+    "motion-no-refine": ("pspb_codegen/motion_peaks.py", "REFINE_STEPS = 60",
+                         "REFINE_STEPS = 0", LIMITS,
+                         "dynamic peaks from the samples, no refinement"),
+    "motion-power-sign": ("pspb_codegen/motion_peaks.py", "out = torque * scaled[:, 1]",
+                          "out = np.maximum(torque * scaled[:, 1], 0)", LIMITS,
+                          "peak power counts only positive power"),
+    "motion-left-limit": ("pspb_codegen/motion_peaks.py", "tau[:, -1] = durations  #",
+                          "tau[:, -1] = durations * (1 - 1e-3)  #", LIMITS,
+                          "dynamic peaks miss the left limits at the knots"),
 }
 
 

@@ -345,3 +345,18 @@ def test_a_file_table_needs_a_kernel_built_from_it(tmp_path):
     assert status == 2 and "built from another table" in stderr
     status, _, stderr = limits_cli("--table", "other", "--file", str(toml), "--max-jerk", "1")
     assert status == 2 and "no table 'other'; it defines 656-1" in stderr
+
+
+def test_help_teaches_the_options_and_the_definition():
+    status, stdout, _ = help_text()
+    assert status == 0
+    for word in ("--max-velocity", "--max-torque-rate", "--max-power", "--file", "--kernels",
+                 "--json", "--reference", "every slower cycle", "examples:", "docs/limits.md"):
+        assert word in stdout, word
+
+
+def help_text() -> tuple[int, str, str]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as exit_:
+        main(["limits", "--help"])
+    return exit_.value.code, out.getvalue(), ""
