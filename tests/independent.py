@@ -94,16 +94,23 @@ def preset_tables() -> dict[str, dict]:
     """``name -> {"segments": [(degree, [(at, order), ...])], "couplings": {knot: orders}}``."""
     out = {}
     for path in sorted((PACKAGE / "presets").glob("*.toml")):
-        for entry in tomllib.loads(path.read_text("utf-8"))["table"]:
-            segments = []
-            for s in entry["segment"]:
-                pins = [(Fraction(0), _order(o)) for o in s.get("start", [])]
-                pins += [(Fraction(1), _order(o)) for o in s.get("end", [])]
-                pins += [(_fraction(c["at"]), _order(c["order"])) for c in s.get("interior", [])]
-                segments.append((s["degree"], pins))
-            couplings = {k["at"]: [_order(o) for o in k["continuous"]]
-                         for k in entry.get("knot", [])}
-            out[entry["name"]] = {"segments": segments, "couplings": couplings}
+        out.update(toml_tables(path.read_text("utf-8")))
+    return out
+
+
+def toml_tables(text: str) -> dict[str, dict]:
+    """The tables of one TOML text, as :func:`preset_tables` gives them."""
+    out = {}
+    for entry in tomllib.loads(text)["table"]:
+        segments = []
+        for s in entry["segment"]:
+            pins = [(Fraction(0), _order(o)) for o in s.get("start", [])]
+            pins += [(Fraction(1), _order(o)) for o in s.get("end", [])]
+            pins += [(_fraction(c["at"]), _order(c["order"])) for c in s.get("interior", [])]
+            segments.append((s["degree"], pins))
+        couplings = {k["at"]: [_order(o) for o in k["continuous"]]
+                     for k in entry.get("knot", [])}
+        out[entry["name"]] = {"segments": segments, "couplings": couplings}
     return out
 
 

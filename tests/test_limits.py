@@ -50,12 +50,14 @@ DYNAMIC_RUNS = {"torque": 40.0, "torque_rate": 1000.0, "power": 100.0}
 
 # ---- independent routes ---------------------------------------------------------------------
 
-def planned(cycle: float = 1.0, table: str = TABLE) -> ind.Piecewise:
-    """A table on Winter, paper timing, on a cycle of ``cycle`` s (the reference timed to it)."""
+def planned(cycle: float = 1.0, table: str | dict = TABLE) -> ind.Piecewise:
+    """A table (preset name, or ``independent`` table dict) on Winter, paper timing, on a
+    cycle of ``cycle`` s (the reference timed to it)."""
     time, angle, _ = ind.stride("winter")
     reference = ind.Fourier.fit(time, angle).timed(cycle)
     knots = ind.gait_knots(cycle, 0.6)
-    return ind.Piecewise(knots, ind.solve_table(ind.preset_tables()[table], knots, reference))
+    spec = ind.preset_tables()[table] if isinstance(table, str) else table
+    return ind.Piecewise(knots, ind.solve_table(spec, knots, reference))
 
 
 def kinematic_peak(trajectory: ind.Piecewise, order: int) -> float:
@@ -336,6 +338,27 @@ def test_json_path_that_is_a_folder_is_refused(tmp_path):
     assert status == 2 and "is a folder, not a file" in stderr
 
 
+def test_a_table_from_a_file_with_its_kernels(user_kernel_dir):
+    """767-s (degrees 7-6-7, an interior P) from the session's TOML, built with `build --out`;
+    the expected peaks from an independent solve of the same TOML text."""
+    toml = user_kernel_dir.parent / "user_tables.toml"
+    spec = ind.toml_tables(toml.read_text("utf-8"))["767-s"]
+    limits = {"velocity": 120.0, "jerk": 40000.0}
+    path = user_kernel_dir.parent / "limits_767.json"
+    status, _, stderr = limits_cli("--table", "767-s", "--file", str(toml), "--kernels",
+                                   str(user_kernel_dir), *limit_options(limits), "--json",
+                                   str(path))
+    assert status == 0, stderr
+    record, trajectory = read_json(path), planned(1.0, spec)
+    factors = {q: (kinematic_peak(trajectory, KINEMATIC[q]) / v) ** (1 / KINEMATIC[q])
+               for q, v in limits.items()}
+    binding = max(factors, key=factors.get)
+    assert record["binding"] == binding and record["table"] == "767-s"
+    assert record["shortest_cycle_s"] == pytest.approx(factors[binding], rel=1e-9)
+    assert record["at_planned"]["peak_torque_Nm"] == pytest.approx(
+        dynamic_peak(trajectory, "torque"), rel=1e-8)
+
+
 def test_a_file_table_needs_a_kernel_built_from_it(tmp_path):
     """--file with a table whose kernel in --kernels (here the built-in 656-1) differs."""
     toml = tmp_path / "t.toml"
@@ -348,15 +371,10 @@ def test_a_file_table_needs_a_kernel_built_from_it(tmp_path):
 
 
 def test_help_teaches_the_options_and_the_definition():
-    status, stdout, _ = help_text()
-    assert status == 0
-    for word in ("--max-velocity", "--max-torque-rate", "--max-power", "--file", "--kernels",
-                 "--json", "--reference", "every slower cycle", "examples:", "docs/limits.md"):
-        assert word in stdout, word
-
-
-def help_text() -> tuple[int, str, str]:
     out = io.StringIO()
     with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as exit_:
         main(["limits", "--help"])
-    return exit_.value.code, out.getvalue(), ""
+    assert exit_.value.code == 0
+    for word in ("--max-velocity", "--max-torque-rate", "--max-power", "--file", "--kernels",
+                 "--json", "--reference", "every slower cycle", "examples:", "docs/limits.md"):
+        assert word in out.getvalue(), word
