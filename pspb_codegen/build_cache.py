@@ -109,7 +109,8 @@ def canonical_table(table: ConstraintTable) -> dict:
 
 
 def _digest(value: object) -> str:
-    text = json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+    text = json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"),
+                      allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -165,7 +166,8 @@ class BuildCache:
                  "files": dict(files)}
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            write_atomically(self.path(key), json.dumps(entry, sort_keys=True).encode("utf-8"))
+            write_atomically(self.path(key),
+                             json.dumps(entry, sort_keys=True, allow_nan=False).encode("utf-8"))
         except OSError:
             return False
         return True

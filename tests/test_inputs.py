@@ -197,15 +197,21 @@ def test_a_stable_run_writes_strict_json_without_warnings(tmp_path):
 
 
 def test_every_json_writer_is_strict():
-    """JSON is made in one place, files.json_text (allow_nan=False); nothing else dumps it."""
+    """Every JSON the package writes is strict: each json.dump(s) call passes allow_nan=False.
+
+    Outputs go through files.json_text; the build cache's entries (text only) dump their own.
+    """
     from pathlib import Path
 
     import pspb_codegen
     from pspb_codegen.files import json_text
 
     package = Path(pspb_codegen.__file__).parent
-    dumping = sorted(p.relative_to(package).as_posix() for p in package.rglob("*.py")
-                     if "json.dump" in p.read_text(encoding="utf-8"))
-    assert dumping == ["files.py"]
+    for path in package.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        calls = text.split("json.dump")[1:]
+        strict = [call for call in calls if "allow_nan=False" in call.split("\n\n")[0][:300]]
+        assert len(strict) == len(calls), path
+    assert "json.dump" in (package / "files.py").read_text(encoding="utf-8")
     with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
         json_text({"x": [1.0, math.nan]})
