@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 032e7870d9a370dbb1354501ab573c06f7eafa55bb90c862450c95d4702d609e
+# content-sha256: 93bc64beeabbfe2899e3e3dc1997950eefb598c2ea2e853d38d5482d99aa96c0
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -10,21 +10,30 @@ Layout of one phase (a trajectory tiles it over k phases):
     segment 2: deg 4: start P,V,A | end P,V
     segment 3: deg 5: start P,V,A | end P,V,A
 
-Kernel API (every function is numba.njit(cache=True); callable from Python
-and from other njit code):
+Python API (plain Python functions; docs/kernels.md):
 
-    coefficients(knots, states, interior) -> (n_segments, MAX_DEGREE + 1)
+    coefficients(knots, states, interior) -> (n_knots - 1, 6)
     coefficients_into(knots, states, interior, out) -> out
-    evaluate(coeffs, knots, t) -> (len(t), 4)   columns P, V, A, J
+    evaluate(coeffs, knots, t) -> (n_t, 4)
     evaluate_into(coeffs, knots, t, out) -> out
-    trajectory(knots, states, interior, t) -> (len(t), 4)
-    evaluate_batch(knots_b, states_b, interior_b, t) -> (n_traj, len(t), 4)
+    trajectory(knots, states, interior, t) -> (n_t, 4)
+    trajectory_into(knots, states, interior, t, out) -> out
+    evaluate_batch(knots_b, states_b, interior_b, t) -> (n_traj, n_t, 4)
     evaluate_batch_into(knots_b, states_b, interior_b, t, out) -> out
     evaluate_batch_sum(knots_b, states_b, interior_b, t) -> (n_traj, 4)
-    peaks(coeffs, knots) -> (4, 2)   exact min, max of P, V, A, J
+    evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out) -> out
+    peaks(coeffs, knots) -> (4, 2)
     peaks_into(coeffs, knots, out) -> out
-    segment_peaks(coeffs, knots) -> (n_segments, 4, 2)
+    segment_peaks(coeffs, knots) -> (n_knots - 1, 4, 2)
     segment_peaks_into(coeffs, knots, out) -> out
+
+    evaluate* give the columns P, V, A, J; peaks* (min, max) of each.
+
+Each NAME allocates its output with NumPy and calls the njit kernel of
+NAME_into, compiled once for C-contiguous float64 arrays; lists, tuples and
+integer or float32 arrays are converted first, anything else is refused.
+For njit callers the same names are njit functions in ``njit_kernels``
+(``njit_kernels.evaluate``, ...): call those from your own @njit code.
 
 knots: 1-D, strictly increasing, N_SEGMENTS * k + 1 entries.
 states[i, r]: derivative r at knot i; at least STATE_COLUMNS columns, extra
@@ -33,11 +42,14 @@ interior: N_INTERIOR * k values in (phase, segment, constraint) order.
 coeffs[i, j]: coefficient of (t - knots[i])**j on segment i.
 A time on an interior knot belongs to the segment on its right; times before
 knots[0] or after knots[-1] extrapolate the first or last segment's polynomial.
-Bad input raises ValueError.
+Bad input raises KernelArgumentError (a ValueError), one line naming the
+argument.
 """
 
+from types import ModuleType
+
 import numpy as np
-from numba import njit, prange
+from numba import float64, jit, njit, prange
 
 TABLE_NAME = '545-1'
 DESCRIPTION = "Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start"
@@ -58,9 +70,27 @@ COUPLINGS = ()
 # enough for load balance on many threads.  (numba.get_num_threads() would
 # make the batch kernels uncacheable: numba treats it as a dynamic global.)
 BATCH_CHUNKS = 256
+# numba options.  NumPy's error model: no zero-division checks (the input
+# checks exclude every zero divisor), so less code to compile and nothing
+# in the way of vectorisation.  Helpers, which only compiled code calls, get
+# no CPython or C wrapper: less for LLVM to compile on first use.
+_KERNEL = {"cache": True, "error_model": "numpy"}
+_HELPER = {**_KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
-@njit(cache=True, fastmath={"reassoc"})
+class KernelArgumentError(ValueError):
+    """A kernel argument of the wrong type, shape or value.
+
+    The compiled checks raise it with the message in parts (text and
+    numbers: building strings in compiled code is slow to compile); its
+    text is the parts joined, one line naming the argument.
+    """
+
+    def __str__(self):
+        return "".join(str(part) for part in self.args)
+
+
+@njit(**_HELPER, fastmath={"reassoc"})
 def _sum_of_differences(x, n_rows, n_cols):
     # x - x is 0 for finite x and NaN otherwise, so the sum is 0 exactly when
     # all entries are finite; "reassoc" lets numba vectorise the sum.
@@ -71,7 +101,7 @@ def _sum_of_differences(x, n_rows, n_cols):
     return total
 
 
-@njit(cache=True, fastmath={"reassoc"})
+@njit(**_HELPER, fastmath={"reassoc"})
 def _all_finite(x):
     total = 0.0
     for i in range(x.shape[0]):
@@ -79,63 +109,58 @@ def _all_finite(x):
     return total == 0.0
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_knots(knots):
     n = knots.shape[0]
     if n < N_SEGMENTS + 1 or (n - 1) % N_SEGMENTS != 0:
-        raise ValueError(
-            "knots: expected N_SEGMENTS * k + 1 entries with N_SEGMENTS = "
-            + str(N_SEGMENTS) + " and k >= 1 phases, got " + str(n)
+        raise KernelArgumentError(
+            "knots: expected N_SEGMENTS * k + 1 entries with N_SEGMENTS = ", N_SEGMENTS,
+            " and k >= 1 phases, got ", n,
         )
     if not _all_finite(knots):
         for i in range(n):
             if not np.isfinite(knots[i]):
-                raise ValueError("knots: entry " + str(i) + " is not finite")
+                raise KernelArgumentError("knots: entry ", i, " is not finite")
     for i in range(n - 1):
         if not knots[i] < knots[i + 1]:
-            raise ValueError("knots: not strictly increasing at entry " + str(i + 1))
+            raise KernelArgumentError("knots: not strictly increasing at entry ", i + 1)
     return (n - 1) // N_SEGMENTS
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_states(states, n_knots, n_interior_expected, interior):
     if states.shape[0] < n_knots:
-        raise ValueError(
-            "states: expected at least " + str(n_knots) + " rows (one per knot), got "
-            + str(states.shape[0])
+        raise KernelArgumentError(
+            "states: expected at least ", n_knots, " rows (one per knot), got ", states.shape[0]
         )
     if states.shape[1] < STATE_COLUMNS:
-        raise ValueError(
-            "states: expected at least " + str(STATE_COLUMNS) + " columns, got "
-            + str(states.shape[1])
+        raise KernelArgumentError(
+            "states: expected at least ", STATE_COLUMNS, " columns, got ", states.shape[1]
         )
     if _sum_of_differences(states, n_knots, STATE_COLUMNS) != 0.0:
         for i in range(n_knots):
             for r in range(STATE_COLUMNS):
                 if not np.isfinite(states[i, r]):
-                    raise ValueError(
-                        "states: entry [" + str(i) + ", " + str(r) + "] is not finite"
-                    )
+                    raise KernelArgumentError("states: entry [", i, ", ", r, "] is not finite")
     if interior.shape[0] != n_interior_expected:
-        raise ValueError(
-            "interior: expected " + str(n_interior_expected) + " values, got "
-            + str(interior.shape[0])
+        raise KernelArgumentError(
+            "interior: expected ", n_interior_expected, " values, got ", interior.shape[0]
         )
     if not _all_finite(interior):
         for i in range(interior.shape[0]):
             if not np.isfinite(interior[i]):
-                raise ValueError("interior: entry " + str(i) + " is not finite")
+                raise KernelArgumentError("interior: entry ", i, " is not finite")
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_times(t):
     if not _all_finite(t):
         for j in range(t.shape[0]):
             if not np.isfinite(t[j]):
-                raise ValueError("t: entry " + str(j) + " is not finite")
+                raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_HELPER, fastmath={"contract"})
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
     for phase in range(n_phases):
@@ -200,9 +225,9 @@ def _solve(knots, states, interior, n_phases, out):
     return out
 
 
-@njit(cache=True)
-def coefficients_into(knots, states, interior, out):
-    """Write the coefficients of every segment into ``out`` and return it.
+@njit(**_KERNEL)
+def _jit_coefficients_into(knots, states, interior, out):
+    """Write the coefficients of every segment into ``out``.
 
     ``out`` must have shape (len(knots) - 1, MAX_DEGREE + 1).
     """
@@ -210,24 +235,26 @@ def coefficients_into(knots, states, interior, out):
     n_knots = knots.shape[0]
     _check_states(states, n_knots, n_phases * N_INTERIOR, interior)
     if out.shape[0] != n_knots - 1 or out.shape[1] != MAX_DEGREE + 1:
-        raise ValueError(
-            "out: expected shape (" + str(n_knots - 1) + ", " + str(MAX_DEGREE + 1) + ")"
+        raise KernelArgumentError(
+            "out: expected shape (", n_knots - 1, ", ", MAX_DEGREE + 1, "), got (",
+            out.shape[0], ", ", out.shape[1], ")",
         )
-    return _solve(knots, states, interior, n_phases, out)
+    _solve(knots, states, interior, n_phases, out)
 
 
-@njit(cache=True)
-def coefficients(knots, states, interior):
+@njit(**_KERNEL)
+def _jit_coefficients(knots, states, interior):
     """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
 
     Row i holds the coefficients of (t - knots[i])**j, j = 0 .. MAX_DEGREE,
     zero-padded above the segment's degree.
     """
     out = np.empty((knots.shape[0] - 1, MAX_DEGREE + 1))
-    return coefficients_into(knots, states, interior, out)
+    _jit_coefficients_into(knots, states, interior, out)
+    return out
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _find_segment(knots, x, guess):
     # Segment i holds knots[i] <= x < knots[i + 1]; the first and last
     # segments also take the times before and after the knots.  Try the
@@ -246,7 +273,7 @@ def _find_segment(knots, x, guess):
     return lo
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _run_end(knots, t, i, j):
     # First index from j on whose time leaves segment i.
     last = knots.shape[0] - 2
@@ -258,7 +285,7 @@ def _run_end(knots, t, i, j):
     return j
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_HELPER, fastmath={"contract"})
 def _evaluate(coeffs, knots, t, out):
     # Runs of consecutive samples in one segment share coefficients held in
     # registers; FMA contraction shortens the Horner chains.
@@ -285,45 +312,63 @@ def _evaluate(coeffs, knots, t, out):
     return out
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_coefficients(coeffs, knots):
     if coeffs.shape[0] != knots.shape[0] - 1 or coeffs.shape[1] != MAX_DEGREE + 1:
-        raise ValueError(
-            "coeffs: expected shape (" + str(knots.shape[0] - 1) + ", "
-            + str(MAX_DEGREE + 1) + "), got (" + str(coeffs.shape[0]) + ", "
-            + str(coeffs.shape[1]) + ")"
+        raise KernelArgumentError(
+            "coeffs: expected shape (", knots.shape[0] - 1, ", ", MAX_DEGREE + 1, "), got (",
+            coeffs.shape[0], ", ", coeffs.shape[1], ")",
         )
 
 
-@njit(cache=True)
-def evaluate_into(coeffs, knots, t, out):
+@njit(**_HELPER, inline="always")
+def _check_samples_out(out, t):
+    if out.shape[0] != t.shape[0] or out.shape[1] != 4:
+        raise KernelArgumentError(
+            "out: expected shape (", t.shape[0], ", 4), got (", out.shape[0], ", ",
+            out.shape[1], ")",
+        )
+
+
+@njit(**_KERNEL)
+def _jit_evaluate_into(coeffs, knots, t, out):
     """Write P, V, A, J at each time of ``t`` into ``out`` (len(t), 4)."""
     _check_knots(knots)
     _check_coefficients(coeffs, knots)
     _check_times(t)
-    if out.shape[0] != t.shape[0] or out.shape[1] != 4:
-        raise ValueError("out: expected shape (" + str(t.shape[0]) + ", 4)")
-    return _evaluate(coeffs, knots, t, out)
+    _check_samples_out(out, t)
+    _evaluate(coeffs, knots, t, out)
 
 
-@njit(cache=True)
-def evaluate(coeffs, knots, t):
+@njit(**_KERNEL)
+def _jit_evaluate(coeffs, knots, t):
     """P, V, A, J (columns) at each time of ``t`` (rows)."""
-    return evaluate_into(coeffs, knots, t, np.empty((t.shape[0], 4)))
+    out = np.empty((t.shape[0], 4))
+    _jit_evaluate_into(coeffs, knots, t, out)
+    return out
 
 
-@njit(cache=True)
-def trajectory(knots, states, interior, t):
-    """``evaluate(coefficients(knots, states, interior), knots, t)`` in one call."""
+@njit(**_KERNEL)
+def _jit_trajectory_into(knots, states, interior, t, out):
+    """Like ``trajectory`` but writes P, V, A, J into ``out`` (len(t), 4)."""
     n_phases = _check_knots(knots)
     n_knots = knots.shape[0]
     _check_states(states, n_knots, n_phases * N_INTERIOR, interior)
     _check_times(t)
+    _check_samples_out(out, t)
     coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
-    return _evaluate(coeffs, knots, t, np.empty((t.shape[0], 4)))
+    _evaluate(coeffs, knots, t, out)
 
 
-@njit(cache=True, fastmath={"reassoc"})
+@njit(**_KERNEL)
+def _jit_trajectory(knots, states, interior, t):
+    """``evaluate(coefficients(knots, states, interior), knots, t)`` in one call."""
+    out = np.empty((t.shape[0], 4))
+    _jit_trajectory_into(knots, states, interior, t, out)
+    return out
+
+
+@njit(**_HELPER, fastmath={"reassoc"})
 def _batch_is_clean(knots_b, states_b, interior_b):
     # One pass over the whole batch: all finite (the sum of x - x is 0) and
     # all knots increasing.  Branch-free, so it runs at memory speed.
@@ -341,13 +386,14 @@ def _batch_is_clean(knots_b, states_b, interior_b):
     return total == 0.0 and increasing
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
-        raise ValueError(
-            "batch: knots_b, states_b and interior_b must have the same first dimension"
+        raise KernelArgumentError(
+            "batch: knots_b, states_b and interior_b must have the same first dimension, got ",
+            n_traj, ", ", states_b.shape[0], " and ", interior_b.shape[0],
         )
     _check_times(t)
     if n_traj == 0:
@@ -363,14 +409,15 @@ def _check_batch(knots_b, states_b, interior_b, t):
     return n_phases
 
 
-@njit(cache=True, parallel=True)
-def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
+@njit(**_KERNEL, parallel=True)
+def _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
     """Like ``evaluate_batch``, into ``out`` of shape (n_traj, len(t), 4)."""
     n_phases = _check_batch(knots_b, states_b, interior_b, t)
     n_traj = knots_b.shape[0]
     if out.shape[0] != n_traj or out.shape[1] != t.shape[0] or out.shape[2] != 4:
-        raise ValueError(
-            "out: expected shape (" + str(n_traj) + ", " + str(t.shape[0]) + ", 4)"
+        raise KernelArgumentError(
+            "out: expected shape (", n_traj, ", ", t.shape[0], ", 4), got (", out.shape[0],
+            ", ", out.shape[1], ", ", out.shape[2], ")",
         )
     n_chunks = min(n_traj, BATCH_CHUNKS)
     for chunk in prange(n_chunks):
@@ -378,11 +425,10 @@ def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, out[b])
-    return out
 
 
-@njit(cache=True)
-def evaluate_batch(knots_b, states_b, interior_b, t):
+@njit(**_KERNEL)
+def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories, in parallel over trajectories.
 
     knots_b (n_traj, n_knots), states_b (n_traj, n_knots, n_cols),
@@ -390,38 +436,19 @@ def evaluate_batch(knots_b, states_b, interior_b, t):
     (n_traj, n_t, 4).  All inputs are checked before any work starts.
     """
     out = np.empty((knots_b.shape[0], t.shape[0], 4))
-    return evaluate_batch_into(knots_b, states_b, interior_b, t, out)
+    _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out)
+    return out
 
 
-@njit(cache=True)
-def trajectory_into(knots, states, interior, t, out):
-    """Like ``trajectory`` but writes P, V, A, J into ``out`` (len(t), 4).
-
-    The fastest call from Python: returning a freshly allocated array from
-    numba costs more than evaluating a gait cycle.
-    """
-    n_phases = _check_knots(knots)
-    n_knots = knots.shape[0]
-    _check_states(states, n_knots, n_phases * N_INTERIOR, interior)
-    _check_times(t)
-    if out.shape[0] != t.shape[0] or out.shape[1] != 4:
-        raise ValueError("out: expected shape (" + str(t.shape[0]) + ", 4)")
-    coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
-    _evaluate(coeffs, knots, t, out)
-
-
-@njit(cache=True, parallel=True)
-def evaluate_batch_sum(knots_b, states_b, interior_b, t):
-    """Like ``evaluate_batch`` but returns only the sums over ``t`` (n_traj, 4).
-
-    The samples of each trajectory stay in a small per-thread buffer, so this
-    measures computation rather than memory bandwidth (the compute-bound
-    benchmark), and it is what an optimiser scoring many candidate
-    trajectories needs.
-    """
+@njit(**_KERNEL, parallel=True)
+def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
+    """Like ``evaluate_batch_sum``, into ``out`` of shape (n_traj, 4)."""
     n_phases = _check_batch(knots_b, states_b, interior_b, t)
     n_traj = knots_b.shape[0]
-    sums = np.zeros((n_traj, 4))
+    if out.shape[0] != n_traj or out.shape[1] != 4:
+        raise KernelArgumentError(
+            "out: expected shape (", n_traj, ", 4), got (", out.shape[0], ", ", out.shape[1], ")"
+        )
     n_chunks = min(n_traj, BATCH_CHUNKS)
     for chunk in prange(n_chunks):
         coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
@@ -429,10 +456,25 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, samples)
+            for r in range(4):
+                out[b, r] = 0.0
             for j in range(t.shape[0]):
                 for r in range(4):
-                    sums[b, r] += samples[j, r]
-    return sums
+                    out[b, r] += samples[j, r]
+
+
+@njit(**_KERNEL)
+def _jit_evaluate_batch_sum(knots_b, states_b, interior_b, t):
+    """P, V, A, J of many trajectories summed over ``t``: (n_traj, 4).
+
+    The samples of each trajectory stay in a small per-thread buffer, so this
+    measures computation rather than memory bandwidth (the compute-bound
+    benchmark), and it is what an optimiser scoring many candidate
+    trajectories needs.
+    """
+    out = np.empty((knots_b.shape[0], 4))
+    _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out)
+    return out
 
 
 # Exact peaks (docs/kernels.md, "Peaks"):
@@ -441,6 +483,8 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
 #     peaks_into(coeffs, knots, out) -> out
 #     segment_peaks(coeffs, knots) -> (n_segments, 4, 2)
 #     segment_peaks_into(coeffs, knots, out) -> out
+#
+# (the njit kernels _jit_NAME below; NAME itself is the Python entry)
 #
 # Each segment is worked in normalised time s = tau / T on [0, 1].  Its
 # derivatives q_k (k = d-1 .. 1) get their real roots in (0, 1) from the top
@@ -460,18 +504,16 @@ _MAX_ROOT_STEPS = 200
 _RESOLUTION = 8.881784197001252e-16
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_coefficient_values(coeffs):
     for i in range(coeffs.shape[0]):
         if not _all_finite(coeffs[i]):
             for j in range(coeffs.shape[1]):
                 if not np.isfinite(coeffs[i, j]):
-                    raise ValueError(
-                        "coeffs: entry [" + str(i) + ", " + str(j) + "] is not finite"
-                    )
+                    raise KernelArgumentError("coeffs: entry [", i, ", ", j, "] is not finite")
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_HELPER, fastmath={"contract"})
 def _horner(a, m, x):
     # Value of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -480,7 +522,7 @@ def _horner(a, m, x):
     return value
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_HELPER, fastmath={"contract"})
 def _horner_slope(a, m, x):
     # Value and slope of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -491,7 +533,7 @@ def _horner_slope(a, m, x):
     return value, slope
 
 
-@njit(cache=True)
+@njit(**_HELPER)
 def _refine_root(a, m, lo, hi, f_lo, f_hi):
     # The root of q (coefficients a[:m + 1]) in (lo, hi), where q is
     # monotone and q(lo) = f_lo, q(hi) = f_hi have opposite signs, to full
@@ -532,7 +574,7 @@ def _refine_root(a, m, lo, hi, f_lo, f_hi):
     return x
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_HELPER, fastmath={"contract"})
 def _one_segment_peaks(c, duration, q, roots, counts, out):
     # Normalised derivatives q[k, :] (coefficients of s**i in d^k/ds^k),
     # up to the segment's effective degree d.
@@ -588,30 +630,32 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
         h_r *= h
 
 
-@njit(cache=True)
+@njit(**_HELPER, inline="always")
 def _check_peaks_arguments(coeffs, knots):
     _check_knots(knots)
     _check_coefficients(coeffs, knots)
     _check_coefficient_values(coeffs)
 
 
-@njit(cache=True)
-def segment_peaks_into(coeffs, knots, out):
+@njit(**_KERNEL)
+def _jit_segment_peaks_into(coeffs, knots, out):
     """Like ``segment_peaks``, into ``out`` of shape (n_segments, 4, 2)."""
     _check_peaks_arguments(coeffs, knots)
     n = knots.shape[0] - 1
     if out.shape[0] != n or out.shape[1] != 4 or out.shape[2] != 2:
-        raise ValueError("out: expected shape (" + str(n) + ", 4, 2)")
+        raise KernelArgumentError(
+            "out: expected shape (", n, ", 4, 2), got (", out.shape[0], ", ", out.shape[1], ", ",
+            out.shape[2], ")",
+        )
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     counts = np.empty(_PEAK_ROWS, np.int64)
     for i in range(n):
         _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
-    return out
 
 
-@njit(cache=True)
-def segment_peaks(coeffs, knots):
+@njit(**_KERNEL)
+def _jit_segment_peaks(coeffs, knots):
     """Exact minimum and maximum of P, V, A, J on each segment.
 
     Returns (n_segments, 4, 2): ``[i, r, 0]`` and ``[i, r, 1]`` are the
@@ -619,15 +663,19 @@ def segment_peaks(coeffs, knots):
     one-sided limits at both knots included.  Computed from the real roots
     of derivative r + 1, not from samples; exact up to rounding.
     """
-    return segment_peaks_into(coeffs, knots, np.empty((knots.shape[0] - 1, 4, 2)))
+    out = np.empty((knots.shape[0] - 1, 4, 2))
+    _jit_segment_peaks_into(coeffs, knots, out)
+    return out
 
 
-@njit(cache=True)
-def peaks_into(coeffs, knots, out):
+@njit(**_KERNEL)
+def _jit_peaks_into(coeffs, knots, out):
     """Like ``peaks``, into ``out`` of shape (4, 2)."""
     _check_peaks_arguments(coeffs, knots)
     if out.shape[0] != 4 or out.shape[1] != 2:
-        raise ValueError("out: expected shape (4, 2)")
+        raise KernelArgumentError(
+            "out: expected shape (4, 2), got (", out.shape[0], ", ", out.shape[1], ")"
+        )
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     counts = np.empty(_PEAK_ROWS, np.int64)
@@ -639,11 +687,10 @@ def peaks_into(coeffs, knots, out):
                 out[r, 0] = one[r, 0]
             if i == 0 or one[r, 1] > out[r, 1]:
                 out[r, 1] = one[r, 1]
-    return out
 
 
-@njit(cache=True)
-def peaks(coeffs, knots):
+@njit(**_KERNEL)
+def _jit_peaks(coeffs, knots):
     """Exact minimum and maximum of P, V, A, J over [knots[0], knots[-1]].
 
     Returns (4, 2): row r is (min, max) of derivative r (P, V, A, J), over
@@ -651,4 +698,417 @@ def peaks(coeffs, knots):
     counts on both sides).  Computed from the real roots of derivative r + 1
     in each segment, not from samples; exact up to rounding.
     """
-    return peaks_into(coeffs, knots, np.empty((4, 2)))
+    out = np.empty((4, 2))
+    _jit_peaks_into(coeffs, knots, out)
+    return out
+
+
+# Python entry points (docs/kernels.md, "From Python").  Each calls its njit
+# *_into kernel, compiled for C-contiguous float64 arrays only: numba refuses
+# any other argument (a list, an int or float32 array, Fortran order, another
+# number of dimensions) with a TypeError instead of compiling for it, and only
+# then is each argument converted to such an array or refused in one line
+# that names it.  Outputs are allocated here, by NumPy (which gets huge pages
+# for large arrays, where an allocation inside numba faults every 4 KiB page).
+
+# Exceptions of computing an output's shape from what may not be an array.
+_NOT_AN_ARRAY = (AttributeError, IndexError, TypeError, ValueError)
+
+
+def _not_compiled(*args):
+    raise TypeError("not compiled yet")
+
+
+class _Entry:
+    """The Python side of one njit ``*_into`` kernel.
+
+    ``call`` is the kernel compiled (or loaded from numba's cache) on first
+    use for C-contiguous float64 arrays, with that one signature only;
+    before, a function that raises TypeError like a refused call.
+    """
+
+    __slots__ = ("arguments", "call", "kernel", "signature")
+
+    def __init__(self, kernel, arguments, signature):
+        self.call = _not_compiled
+        self.kernel = kernel
+        self.arguments = arguments
+        self.signature = signature
+
+    def inputs(self, *values):
+        """The inputs as C-contiguous float64 arrays, or KernelArgumentError."""
+        return tuple(_as_input(v, a) for v, a in zip(values, self.arguments, strict=False))
+
+    def convert_and_call(self, *values):
+        """Convert (or refuse) every argument, compile on first use, call.
+
+        The kernels return nothing: boxing even the caller's own array as a
+        return value costs numba about 0.25 us per call.
+        """
+        *inputs, out = values
+        converted = (*self.inputs(*inputs), _as_output(out, self.arguments[-1]))
+        if self.call is _not_compiled:
+            # The same function as the njit kernel, so the same cache entry.
+            self.call = jit([self.signature], cache=True, **self.kernel.targetoptions)(
+                self.kernel.py_func)
+        return self.call(*converted)
+
+
+def _describe(value, array):
+    if isinstance(value, np.ndarray):
+        if value.ndim == 0:
+            return "a 0-D " + str(value.dtype) + " array"
+        return "a " + str(value.ndim) + "-D " + str(value.dtype) + " array of shape " + str(
+            value.shape)
+    if array is None or array.ndim == 0:
+        return "a " + type(value).__name__
+    return "a " + type(value).__name__ + " of shape " + str(array.shape)
+
+
+def _as_input(value, argument):
+    name, ndim, shape = argument
+    expected = name + ": expected a " + str(ndim) + "-D array " + shape + " of real numbers"
+    if value is None:
+        raise KernelArgumentError(expected + ", got None")
+    try:
+        array = np.asarray(value)
+        if array.dtype.kind == "O":  # e.g. a list mixing floats and Fractions
+            array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise KernelArgumentError(
+            expected + ", got " + _describe(value, None)
+            + " that is not a rectangular array of real numbers"
+        ) from None
+    if array.dtype.kind not in "iuf":
+        of = "" if isinstance(value, np.ndarray) else " of " + str(array.dtype)
+        raise KernelArgumentError(expected + ", got " + _describe(value, array) + of)
+    if array.ndim != ndim:
+        hint = "; pass [" + name + "] for one value" if array.ndim == 0 and ndim == 1 else ""
+        raise KernelArgumentError(expected + ", got " + _describe(value, array) + hint)
+    array = np.ascontiguousarray(array, dtype=np.float64)
+    return array if array.flags.writeable else array.copy()
+
+
+def _as_output(value, argument):
+    name, ndim, shape = argument
+    if (isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == ndim
+            and value.flags.c_contiguous and value.flags.writeable):
+        return value
+    problem = ""
+    if isinstance(value, np.ndarray):
+        problem = (" (not C-contiguous)" if not value.flags.c_contiguous
+                   else " (read-only)" if not value.flags.writeable else "")
+    raise KernelArgumentError(
+        name + ": expected a writeable C-contiguous " + str(ndim) + "-D float64 array " + shape
+        + ", got " + _describe(value, None) + problem
+    )
+
+
+def _empty(shape):
+    # An output for converted inputs; a negative size (no knots) is left to
+    # the kernel's own check, which names the argument.
+    return np.empty(tuple(max(n, 0) for n in shape))
+
+
+_coefficients_entry = _Entry(_jit_coefficients_into, (
+    ('knots', 1, '(n_knots,)'),
+    ('states', 2, '(n_knots, >= 4)'),
+    ('interior', 1, '(n_phases * 0,)'),
+    ('out', 2, '(n_knots - 1, 6)'),
+), (float64[::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+
+
+def coefficients(knots, states, interior):
+    """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
+
+    Allocates the output (n_knots - 1, 6) with NumPy and calls
+    ``njit_kernels.coefficients_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((knots.shape[0] - 1, MAX_DEGREE + 1))
+    except _NOT_AN_ARRAY:
+        knots, states, interior = _coefficients_entry.inputs(knots, states, interior)
+        out = _empty((knots.shape[0] - 1, MAX_DEGREE + 1))
+    try:
+        _coefficients_entry.call(knots, states, interior, out)
+    except TypeError:
+        _coefficients_entry.convert_and_call(knots, states, interior, out)
+    return out
+
+
+def coefficients_into(knots, states, interior, out):
+    """Like ``coefficients``, into ``out`` (n_knots - 1, 6); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _coefficients_entry.call(knots, states, interior, out)
+    except TypeError:
+        _coefficients_entry.convert_and_call(knots, states, interior, out)
+    return out
+
+
+_evaluate_entry = _Entry(_jit_evaluate_into, (
+    ('coeffs', 2, '(n_knots - 1, 6)'),
+    ('knots', 1, '(n_knots,)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 2, '(n_t, 4)'),
+), (float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+
+
+def evaluate(coeffs, knots, t):
+    """P, V, A, J (columns) at each time of ``t`` (rows): (n_t, 4).
+
+    Allocates the output (n_t, 4) with NumPy and calls
+    ``njit_kernels.evaluate_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((t.shape[0], 4))
+    except _NOT_AN_ARRAY:
+        coeffs, knots, t = _evaluate_entry.inputs(coeffs, knots, t)
+        out = _empty((t.shape[0], 4))
+    try:
+        _evaluate_entry.call(coeffs, knots, t, out)
+    except TypeError:
+        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+    return out
+
+
+def evaluate_into(coeffs, knots, t, out):
+    """Like ``evaluate``, into ``out`` (n_t, 4); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _evaluate_entry.call(coeffs, knots, t, out)
+    except TypeError:
+        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+    return out
+
+
+_trajectory_entry = _Entry(_jit_trajectory_into, (
+    ('knots', 1, '(n_knots,)'),
+    ('states', 2, '(n_knots, >= 4)'),
+    ('interior', 1, '(n_phases * 0,)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 2, '(n_t, 4)'),
+), (float64[::1], float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+
+
+def trajectory(knots, states, interior, t):
+    """``evaluate(coefficients(knots, states, interior), knots, t)`` in one call.
+
+    Allocates the output (n_t, 4) with NumPy and calls
+    ``njit_kernels.trajectory_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((t.shape[0], 4))
+    except _NOT_AN_ARRAY:
+        knots, states, interior, t = _trajectory_entry.inputs(knots, states, interior, t)
+        out = _empty((t.shape[0], 4))
+    try:
+        _trajectory_entry.call(knots, states, interior, t, out)
+    except TypeError:
+        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+    return out
+
+
+def trajectory_into(knots, states, interior, t, out):
+    """Like ``trajectory``, into ``out`` (n_t, 4); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _trajectory_entry.call(knots, states, interior, t, out)
+    except TypeError:
+        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+    return out
+
+
+_evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
+    ('knots_b', 2, '(n_traj, n_knots)'),
+    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
+    ('interior_b', 2, '(n_traj, n_phases * 0)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 3, '(n_traj, n_t, 4)'),
+), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+
+
+def evaluate_batch(knots_b, states_b, interior_b, t):
+    """P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).
+
+    Allocates the output (n_traj, n_t, 4) with NumPy and calls
+    ``njit_kernels.evaluate_batch_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((knots_b.shape[0], t.shape[0], 4))
+    except _NOT_AN_ARRAY:
+        knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+        out = _empty((knots_b.shape[0], t.shape[0], 4))
+    try:
+        _evaluate_batch_entry.call(knots_b, states_b, interior_b, t, out)
+    except TypeError:
+        _evaluate_batch_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    return out
+
+
+def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
+    """Like ``evaluate_batch``, into ``out`` (n_traj, n_t, 4); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _evaluate_batch_entry.call(knots_b, states_b, interior_b, t, out)
+    except TypeError:
+        _evaluate_batch_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    return out
+
+
+_evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
+    ('knots_b', 2, '(n_traj, n_knots)'),
+    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
+    ('interior_b', 2, '(n_traj, n_phases * 0)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 2, '(n_traj, 4)'),
+), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+
+
+def evaluate_batch_sum(knots_b, states_b, interior_b, t):
+    """P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).
+
+    Allocates the output (n_traj, 4) with NumPy and calls
+    ``njit_kernels.evaluate_batch_sum_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((knots_b.shape[0], 4))
+    except _NOT_AN_ARRAY:
+        knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+        out = _empty((knots_b.shape[0], 4))
+    try:
+        _evaluate_batch_sum_entry.call(knots_b, states_b, interior_b, t, out)
+    except TypeError:
+        _evaluate_batch_sum_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    return out
+
+
+def evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
+    """Like ``evaluate_batch_sum``, into ``out`` (n_traj, 4); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _evaluate_batch_sum_entry.call(knots_b, states_b, interior_b, t, out)
+    except TypeError:
+        _evaluate_batch_sum_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    return out
+
+
+_peaks_entry = _Entry(_jit_peaks_into, (
+    ('coeffs', 2, '(n_knots - 1, 6)'),
+    ('knots', 1, '(n_knots,)'),
+    ('out', 2, '(4, 2)'),
+), (float64[:, ::1], float64[::1], float64[:, ::1]))
+
+
+def peaks(coeffs, knots):
+    """Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2).
+
+    Allocates the output (4, 2) with NumPy and calls
+    ``njit_kernels.peaks_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((4, 2))
+    except _NOT_AN_ARRAY:
+        coeffs, knots = _peaks_entry.inputs(coeffs, knots)
+        out = _empty((4, 2))
+    try:
+        _peaks_entry.call(coeffs, knots, out)
+    except TypeError:
+        _peaks_entry.convert_and_call(coeffs, knots, out)
+    return out
+
+
+def peaks_into(coeffs, knots, out):
+    """Like ``peaks``, into ``out`` (4, 2); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _peaks_entry.call(coeffs, knots, out)
+    except TypeError:
+        _peaks_entry.convert_and_call(coeffs, knots, out)
+    return out
+
+
+_segment_peaks_entry = _Entry(_jit_segment_peaks_into, (
+    ('coeffs', 2, '(n_knots - 1, 6)'),
+    ('knots', 1, '(n_knots,)'),
+    ('out', 3, '(n_knots - 1, 4, 2)'),
+), (float64[:, ::1], float64[::1], float64[:, :, ::1]))
+
+
+def segment_peaks(coeffs, knots):
+    """Exact (min, max) of P, V, A, J on each segment: (n_segments, 4, 2).
+
+    Allocates the output (n_knots - 1, 4, 2) with NumPy and calls
+    ``njit_kernels.segment_peaks_into``.  Lists, tuples and integer or
+    float32 arrays are converted to C-contiguous float64 arrays; anything
+    else raises KernelArgumentError naming the argument.
+    """
+    try:
+        out = np.empty((knots.shape[0] - 1, 4, 2))
+    except _NOT_AN_ARRAY:
+        coeffs, knots = _segment_peaks_entry.inputs(coeffs, knots)
+        out = _empty((knots.shape[0] - 1, 4, 2))
+    try:
+        _segment_peaks_entry.call(coeffs, knots, out)
+    except TypeError:
+        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+    return out
+
+
+def segment_peaks_into(coeffs, knots, out):
+    """Like ``segment_peaks``, into ``out`` (n_knots - 1, 4, 2); returns it.
+
+    ``out`` must be a writeable C-contiguous float64 array of that shape.
+    """
+    try:
+        _segment_peaks_entry.call(coeffs, knots, out)
+    except TypeError:
+        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+    return out
+
+
+njit_kernels = ModuleType(__name__ + ".njit_kernels", """The njit kernels, for njit callers.
+
+The same names as the module's Python entry points; call them from your own
+njit code (the Python entry points are plain Python functions, which njit
+code cannot call).  They take any arrays numba can type.
+""")
+njit_kernels.coefficients = _jit_coefficients
+njit_kernels.coefficients_into = _jit_coefficients_into
+njit_kernels.evaluate = _jit_evaluate
+njit_kernels.evaluate_into = _jit_evaluate_into
+njit_kernels.trajectory = _jit_trajectory
+njit_kernels.trajectory_into = _jit_trajectory_into
+njit_kernels.evaluate_batch = _jit_evaluate_batch
+njit_kernels.evaluate_batch_into = _jit_evaluate_batch_into
+njit_kernels.evaluate_batch_sum = _jit_evaluate_batch_sum
+njit_kernels.evaluate_batch_sum_into = _jit_evaluate_batch_sum_into
+njit_kernels.peaks = _jit_peaks
+njit_kernels.peaks_into = _jit_peaks_into
+njit_kernels.segment_peaks = _jit_segment_peaks
+njit_kernels.segment_peaks_into = _jit_segment_peaks_into
+

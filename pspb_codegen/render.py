@@ -55,6 +55,9 @@ class Target:
         ``(file name, template)`` written once per output folder.
     filters : tuple of (str, callable)
         Jinja2 filters the templates use to make user text inert.
+    context : tuple of (str, object)
+        Template variables of this target only, added to every table's
+        context (the numba target's table of public kernels).
     """
 
     name: str
@@ -64,6 +67,7 @@ class Target:
     folder: str = ""
     package_files: tuple[tuple[str, str], ...] = ()
     filters: tuple[tuple[str, Callable[[str], str]], ...] = ()
+    context: tuple[tuple[str, Any], ...] = ()
 
 
 @cache
@@ -156,7 +160,7 @@ def render_table(target: Target, reduced: ReducedTable) -> dict[str, str]:
     """
     env = template_environment(target.filters)
     table = reduced.derived.table
-    context = table_context(reduced, target.printer())
+    context = {**table_context(reduced, target.printer()), **dict(target.context)}
     files = {}
     for pattern, template in target.files:
         body = env.get_template(template).render(context)
