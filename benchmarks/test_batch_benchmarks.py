@@ -1,9 +1,12 @@
-"""Batch benchmarks: evaluate_batch over 100 000 trajectories, 1 and 2 threads,
-full output and compute-bound, against a C reference (gcc -O3 -march=native).
+"""Batch benchmarks: 100 000 trajectories of 656-1 on 1 and 2 threads, against a C
+reference (the generated C99 kernel, gcc -O3 -march=native -fopenmp, same threads).
 
-Run: ``python -m pytest benchmarks --benchmark-enable -k batch``.  The C
-reference is the generated C99 kernel of 656-1 driven by
-``c_reference/batch.c``; every row is checked against it before timing.
+Three groups, each timed side by side in one run: ``evaluate_batch`` (a new
+output array per call: NumPy's ``np.empty`` then the kernel, for numba and C
+alike), ``evaluate_batch_into`` (a preallocated output), and the
+compute-bound ``evaluate_batch_sum``.  Run:
+``python -m pytest benchmarks/test_batch_benchmarks.py --benchmark-enable``.
+Every row is checked against the C reference before timing.
 """
 
 from __future__ import annotations
@@ -22,8 +25,9 @@ from pspb_codegen.gait import paper_knots
 
 HERE = Path(__file__).resolve().parent
 N_TRAJ = 100_000
-GROUP_FULL = "batch of 100 000 gait cycles of 656-1, full output (n_traj x 101 x 4)"
-GROUP_SUM = "batch of 100 000 gait cycles of 656-1, compute-bound (sums over t)"
+GROUP_NEW = "batch of 100 000 gait cycles of 656-1 into a new array (evaluate_batch)"
+GROUP_INTO = "batch of 100 000 gait cycles of 656-1 into a preallocated array (evaluate_batch_into)"
+GROUP_SUM = "batch of 100 000 gait cycles of 656-1, compute-bound (evaluate_batch_sum)"
 DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
@@ -54,22 +58,46 @@ def c_reference(tmp_path_factory):
     folder = tmp_path_factory.mktemp("c_reference")
     generated = Path(pspb_codegen.runtime.default_directory()) / "c"
     library = folder / "libbatch.so"
-    subprocess.run(["gcc", "-O3", "-march=native", "-shared", "-fPIC", f"-I{generated}",
+    subprocess.run(["gcc", "-O3", "-march=native", "-fopenmp", "-shared", "-fPIC",
+                    f"-I{generated}",
                     str(HERE / "c_reference" / "batch.c"), str(generated / "pspb_656_1.c"),
                     "-o", str(library)], check=True, capture_output=True)
     lib = ctypes.CDLL(str(library))
     for name in ("batch_full", "batch_sum"):
         getattr(lib, name).argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_size_t, ctypes.c_size_t,
-                                       ctypes.c_size_t, DOUBLE_P, ctypes.c_size_t, DOUBLE_P]
+                                       ctypes.c_size_t, DOUBLE_P, ctypes.c_size_t, DOUBLE_P,
+                                       ctypes.c_int]
     return lib
 
 
-def c_call(lib, name, knots_b, states_b, t, out):
+def c_call(lib, name, knots_b, states_b, t, out, threads=1):
     p = lambda a: a.ctypes.data_as(DOUBLE_P)  # noqa: E731
     status = getattr(lib, name)(p(knots_b), p(states_b), knots_b.shape[0], knots_b.shape[1],
-                                states_b.shape[2], p(t), len(t), p(out))
+                                states_b.shape[2], p(t), len(t), p(out), threads)
     assert status == 0
     return out
+
+
+def c_new_array(lib, knots_b, states_b, t, threads):
+    """The C reference of ``evaluate_batch``: a new NumPy array, filled by C."""
+    out = np.empty((knots_b.shape[0], len(t), 4))
+    return c_call(lib, "batch_full", knots_b, states_b, t, out, threads)
+
+
+def skip_unless(threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("machine has fewer cores")
+
+
+def numba_threads(function, threads):
+    """``function`` run with numba on ``threads`` threads."""
+    def run(*args):
+        numba.set_num_threads(threads)
+        try:
+            return function(*args)
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return run
 
 
 def close(got, expected):
@@ -92,46 +120,62 @@ def expected_sum(batch, c_reference):
                   np.empty((knots_b.shape[0], 4)))
 
 
-@pytest.mark.benchmark(group=GROUP_FULL)
-def test_batch_full_c_reference(benchmark, batch, c_reference, expected_full):
+THREADS = pytest.mark.parametrize("threads", [1, 2])
+
+
+@pytest.mark.benchmark(group=GROUP_NEW)
+@THREADS
+def test_batch_new_array_c_reference(benchmark, batch, c_reference, expected_full, threads):
+    skip_unless(threads)
+    knots_b, states_b, _, t = batch
+    assert close(benchmark(c_new_array, c_reference, knots_b, states_b, t, threads),
+                 expected_full)
+
+
+@pytest.mark.benchmark(group=GROUP_NEW)
+@THREADS
+def test_batch_new_array_numba(benchmark, batch, kernel, expected_full, threads):
+    skip_unless(threads)
+    run = numba_threads(kernel.evaluate_batch, threads)
+    run(*batch)  # compiled before timing
+    assert close(benchmark(run, *batch), expected_full)
+
+
+@pytest.mark.benchmark(group=GROUP_INTO)
+@THREADS
+def test_batch_into_c_reference(benchmark, batch, c_reference, expected_full, threads):
+    skip_unless(threads)
     knots_b, states_b, _, t = batch
     out = np.empty_like(expected_full)
-    benchmark(c_call, c_reference, "batch_full", knots_b, states_b, t, out)
+    benchmark(c_call, c_reference, "batch_full", knots_b, states_b, t, out, threads)
     assert close(out, expected_full)
 
 
-@pytest.mark.benchmark(group=GROUP_FULL)
-@pytest.mark.parametrize("threads", [1, 2])
-def test_batch_full_numba(benchmark, batch, kernel, expected_full, threads):
-    if threads > numba.config.NUMBA_NUM_THREADS:
-        pytest.skip("machine has fewer cores")
+@pytest.mark.benchmark(group=GROUP_INTO)
+@THREADS
+def test_batch_into_numba(benchmark, batch, kernel, expected_full, threads):
+    skip_unless(threads)
     out = np.empty_like(expected_full)
-    numba.set_num_threads(threads)
-    try:
-        kernel.evaluate_batch_into(*batch, out)  # compiled before timing
-        benchmark(kernel.evaluate_batch_into, *batch, out)
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    run = numba_threads(kernel.evaluate_batch_into, threads)
+    run(*batch, out)
+    benchmark(run, *batch, out)
     assert close(out, expected_full)
 
 
 @pytest.mark.benchmark(group=GROUP_SUM)
-def test_batch_sum_c_reference(benchmark, batch, c_reference, expected_sum):
+@THREADS
+def test_batch_sum_c_reference(benchmark, batch, c_reference, expected_sum, threads):
+    skip_unless(threads)
     knots_b, states_b, _, t = batch
     out = np.empty_like(expected_sum)
-    benchmark(c_call, c_reference, "batch_sum", knots_b, states_b, t, out)
+    benchmark(c_call, c_reference, "batch_sum", knots_b, states_b, t, out, threads)
     assert close(out, expected_sum)
 
 
 @pytest.mark.benchmark(group=GROUP_SUM)
-@pytest.mark.parametrize("threads", [1, 2])
+@THREADS
 def test_batch_sum_numba(benchmark, batch, kernel, expected_sum, threads):
-    if threads > numba.config.NUMBA_NUM_THREADS:
-        pytest.skip("machine has fewer cores")
-    numba.set_num_threads(threads)
-    try:
-        kernel.evaluate_batch_sum(*batch)
-        sums = benchmark(kernel.evaluate_batch_sum, *batch)
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    assert close(sums, expected_sum)
+    skip_unless(threads)
+    run = numba_threads(kernel.evaluate_batch_sum, threads)
+    run(*batch)
+    assert close(benchmark(run, *batch), expected_sum)

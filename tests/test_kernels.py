@@ -291,7 +291,8 @@ def test_extra_state_columns_are_ignored_even_when_not_finite(kernels):
 def test_kernels_are_callable_from_user_njit_code(kernels):
     from numba import njit
 
-    evaluate, coefficients = kernels["656-2"].evaluate, kernels["656-2"].coefficients
+    jitted = kernels["656-2"].njit_kernels
+    evaluate, coefficients = jitted.evaluate, jitted.coefficients
 
     @njit
     def peak_velocity(knots, states, interior, t):
