@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 06cf042789b01be7e729775348e954ced07813e4d03a2365203ed6991da2c44e
+# content-sha256: c72ed44bc098ef93f8a8901a0ceff89a53778f6d673ad151502cad08e5709148
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -444,11 +444,20 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, samples)
-            for r in range(4):
-                out[b, r] = 0.0
+            # Sums in registers, not through out: no store-load chain.
+            p = 0.0
+            v = 0.0
+            a = 0.0
+            jerk = 0.0
             for j in range(t.shape[0]):
-                for r in range(4):
-                    out[b, r] += samples[j, r]
+                p += samples[j, 0]
+                v += samples[j, 1]
+                a += samples[j, 2]
+                jerk += samples[j, 3]
+            out[b, 0] = p
+            out[b, 1] = v
+            out[b, 2] = a
+            out[b, 3] = jerk
 
 
 @njit(**_KERNEL)

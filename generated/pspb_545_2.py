@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 77b6aa8650e1e7288bc89e8f4d47a6e40d85ed87ed8bfe4408cf2d3a68f6deca
+# content-sha256: bd5064ac85fbaa62c349cc92df1dbd10b893c7f0d83c35dff7479ef76f4dc25d
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -459,11 +459,20 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, samples)
-            for r in range(4):
-                out[b, r] = 0.0
+            # Sums in registers, not through out: no store-load chain.
+            p = 0.0
+            v = 0.0
+            a = 0.0
+            jerk = 0.0
             for j in range(t.shape[0]):
-                for r in range(4):
-                    out[b, r] += samples[j, r]
+                p += samples[j, 0]
+                v += samples[j, 1]
+                a += samples[j, 2]
+                jerk += samples[j, 3]
+            out[b, 0] = p
+            out[b, 1] = v
+            out[b, 2] = a
+            out[b, 3] = jerk
 
 
 @njit(**_KERNEL)

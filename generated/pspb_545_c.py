@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 90d62325917225a9c043a9b17c130ebe5c58f3586f407197e01389c5b8f46473
+# content-sha256: 833378957b94c49569af53ae3892f8f0268a43ce744b6a03b152d8836b8cf342
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -658,11 +658,20 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, samples)
-            for r in range(4):
-                out[b, r] = 0.0
+            # Sums in registers, not through out: no store-load chain.
+            p = 0.0
+            v = 0.0
+            a = 0.0
+            jerk = 0.0
             for j in range(t.shape[0]):
-                for r in range(4):
-                    out[b, r] += samples[j, r]
+                p += samples[j, 0]
+                v += samples[j, 1]
+                a += samples[j, 2]
+                jerk += samples[j, 3]
+            out[b, 0] = p
+            out[b, 1] = v
+            out[b, 2] = a
+            out[b, 3] = jerk
 
 
 @njit(**_KERNEL)

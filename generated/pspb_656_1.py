@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b1cab64cd8b60f2c97d8a0251f1f188d298f72a8430340c84610c8946316e076
+# content-sha256: 02fd0b28718c5631fcd02a3e543c94793f7b67249bf2d60757f8e6d1cb76825e
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -470,11 +470,20 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, samples)
-            for r in range(4):
-                out[b, r] = 0.0
+            # Sums in registers, not through out: no store-load chain.
+            p = 0.0
+            v = 0.0
+            a = 0.0
+            jerk = 0.0
             for j in range(t.shape[0]):
-                for r in range(4):
-                    out[b, r] += samples[j, r]
+                p += samples[j, 0]
+                v += samples[j, 1]
+                a += samples[j, 2]
+                jerk += samples[j, 3]
+            out[b, 0] = p
+            out[b, 1] = v
+            out[b, 2] = a
+            out[b, 3] = jerk
 
 
 @njit(**_KERNEL)

@@ -60,10 +60,11 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     Returns
     -------
     module
-        With ``coefficients``, ``coefficients_into``, ``evaluate``,
-        ``evaluate_into``, ``trajectory``, ``evaluate_batch``, ``peaks`` and
-        ``segment_peaks`` (see ``docs/kernels.md``) and the table's metadata
-        constants.
+        With the Python entry points ``coefficients``, ``evaluate``,
+        ``trajectory``, ``evaluate_batch``, ``evaluate_batch_sum``, ``peaks``,
+        ``segment_peaks`` and their ``*_into`` variants, the same names as njit
+        functions in ``njit_kernels`` (see ``docs/kernels.md``) and the
+        table's metadata constants.
 
     Raises
     ------
