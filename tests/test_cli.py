@@ -348,10 +348,11 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
         b = (knots[None], states[None], interior[None, :0].reshape(1, 0), t)
         k.evaluate_batch_into(*b, k.evaluate_batch(*b))
         k.evaluate_batch_sum(*b)
+        k.njit_kernels.coefficients(knots, states, interior)  # an njit allocating kernel
     """)
     subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
     cached = {p.name.split(".")[1].split("-")[0] for p in numba_index_files(out, "pspb_good")}
-    for name in ("coefficients", "coefficients_into", "evaluate", "evaluate_into", "trajectory",
-                 "trajectory_into", "evaluate_batch", "evaluate_batch_into",
-                 "evaluate_batch_sum"):
-        assert name in cached, (name, sorted(cached))
+    # The Python entry points run the njit kernels _jit_NAME_into (one signature each).
+    for name in ("coefficients_into", "evaluate_into", "trajectory_into", "evaluate_batch_into",
+                 "evaluate_batch_sum_into", "coefficients"):
+        assert "_jit_" + name in cached, (name, sorted(cached))
