@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 9e4db593e5f5e881d036ff28620a4dd68e3a66150d2f5e456c0ecef5b8bdfc33
+# content-sha256: 187fa97bc5069003cfff2db7b0759459117be19d7acf688544e3ec4d3e396b42
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1126,3 +1126,238 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
                 for r in range(4):
                     sums[b, r] += samples[j, r]
     return sums
+
+
+# Batches of candidate fits are split into this many chunks (scratch buffers per chunk).
+FIT_CHUNKS = 16
+# Ridge added to the equilibrated normal equations (unit diagonal): keeps a free input that
+# the samples barely see from running away, and is far below anything the samples determine.
+FIT_RIDGE = 1e-10
+
+
+@njit(cache=True)
+def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weights):
+    # The free inputs must name entries the kernels read; t sorted; target and weights sane.
+    if free_states.shape[1] != 2:
+        raise ValueError("free_states: expected shape (n, 2) of (knot, derivative order)")
+    for j in range(free_states.shape[0]):
+        row = free_states[j, 0]
+        col = free_states[j, 1]
+        if row < 0 or row >= n_knots or col < 0 or col >= STATE_COLUMNS:
+            raise ValueError("free_states: entry " + str(j) + " is outside the states")
+    for j in range(free_interior.shape[0]):
+        if free_interior[j] < 0 or free_interior[j] >= n_interior:
+            raise ValueError("free_interior: entry " + str(j) + " is outside interior")
+    for s in range(t.shape[0] - 1):
+        if not t[s] <= t[s + 1]:
+            raise ValueError("t: must be sorted for a fit (entry " + str(s + 1) + ")")
+    if target.shape[0] != t.shape[0] or target.shape[1] != 4:
+        raise ValueError("target: expected shape (" + str(t.shape[0]) + ", 4)")
+    for s in range(t.shape[0]):
+        for r in range(4):
+            if not np.isfinite(target[s, r]):
+                raise ValueError("target: entry [" + str(s) + ", " + str(r) + "] is not finite")
+    if weights.shape[0] != 4:
+        raise ValueError("weights: expected 4 values (P, V, A, J)")
+    for r in range(4):
+        if not (np.isfinite(weights[r]) and weights[r] >= 0.0):
+            raise ValueError("weights: entry " + str(r) + " is negative or not finite")
+
+
+@njit(cache=True)
+def _sample_ranges(knots, t, first, last):
+    # first[i], last[i]: the samples of segment i are t[first[i]:last[i]] (t sorted; the end
+    # segments also take the times outside the knots, as the evaluator does).
+    n_seg = knots.shape[0] - 1
+    s = 0
+    for i in range(n_seg):
+        first[i] = s
+        if i == n_seg - 1:
+            s = t.shape[0]
+        else:
+            while s < t.shape[0] and t[s] < knots[i + 1]:
+                s += 1
+        last[i] = s
+
+
+@njit(cache=True)
+def _unit_input(states, interior, free_states, free_interior, j, value):
+    # Set free input j (states entries first, then interior ones) to value.
+    n_fs = free_states.shape[0]
+    if j < n_fs:
+        states[free_states[j, 0], free_states[j, 1]] = value
+    else:
+        interior[free_interior[j - n_fs]] = value
+
+
+@njit(cache=True)
+def _responses(knots, states, interior, free_states, free_interior, n_phases, t, first, last,
+               coeffs, base, response, lo, hi):
+    # base: the samples with every free input zero.  response[j]: the samples of free input j
+    # alone (all other inputs zero), filled only on [lo[j], hi[j]), the samples of the
+    # segments it touches; the trajectory is base + sum_j u_j response[j].
+    n_free = free_states.shape[0] + free_interior.shape[0]
+    for j in range(n_free):
+        _unit_input(states, interior, free_states, free_interior, j, 0.0)
+    _solve(knots, states, interior, n_phases, coeffs)
+    _evaluate(coeffs, knots, t, base)
+    unit_states = np.zeros_like(states)
+    unit_interior = np.zeros_like(interior)
+    n_seg = knots.shape[0] - 1
+    for j in range(n_free):
+        _unit_input(unit_states, unit_interior, free_states, free_interior, j, 1.0)
+        _solve(knots, unit_states, unit_interior, n_phases, coeffs)
+        _unit_input(unit_states, unit_interior, free_states, free_interior, j, 0.0)
+        a = n_seg
+        b = -1
+        for i in range(n_seg):
+            for c in range(MAX_DEGREE + 1):
+                if coeffs[i, c] != 0.0:
+                    a = min(a, i)
+                    b = max(b, i)
+        if b < a:
+            lo[j] = 0
+            hi[j] = 0
+            continue
+        lo[j] = first[a]
+        hi[j] = last[b]
+        if hi[j] > lo[j]:
+            _evaluate(coeffs, knots, t[lo[j]:hi[j]], response[j, lo[j]:hi[j]])
+
+
+@njit(cache=True, fastmath={"contract"})
+def _project(base, response, lo, hi, target, weights, gram, rhs, scale, u):
+    # Minimise sum_r weights[r] sum_s (base + response u - target)[s, r]^2 over u by the
+    # normal equations, equilibrated to a unit diagonal plus FIT_RIDGE, solved by Cholesky.
+    # Response columns are zero outside [lo, hi), so only overlaps are summed.  Returns the
+    # minimum (evaluated from the samples, not from the normal equations).
+    n = u.shape[0]
+    n_t = base.shape[0]
+    for j in range(n):
+        acc = 0.0
+        for s in range(lo[j], hi[j]):
+            for r in range(4):
+                acc += weights[r] * response[j, s, r] * (target[s, r] - base[s, r])
+        rhs[j] = acc
+        for k in range(j + 1):
+            a = max(lo[j], lo[k])
+            b = min(hi[j], hi[k])
+            acc = 0.0
+            for s in range(a, b):
+                for r in range(4):
+                    acc += weights[r] * response[j, s, r] * response[k, s, r]
+            gram[j, k] = acc
+    for j in range(n):
+        scale[j] = 1.0 / np.sqrt(gram[j, j]) if gram[j, j] > 0.0 else 1.0
+    for j in range(n):
+        for k in range(j + 1):
+            gram[j, k] *= scale[j] * scale[k]
+        gram[j, j] += FIT_RIDGE
+        rhs[j] *= scale[j]
+    for j in range(n):  # Cholesky, lower triangle in place
+        for k in range(j):
+            gram[j, j] -= gram[j, k] * gram[j, k]
+        pivot = np.sqrt(gram[j, j])
+        gram[j, j] = pivot
+        for i in range(j + 1, n):
+            acc = gram[i, j]
+            for k in range(j):
+                acc -= gram[i, k] * gram[j, k]
+            gram[i, j] = acc / pivot
+    for j in range(n):  # forward, then back substitution
+        acc = rhs[j]
+        for k in range(j):
+            acc -= gram[j, k] * u[k]
+        u[j] = acc / gram[j, j]
+    for j in range(n - 1, -1, -1):
+        acc = u[j]
+        for k in range(j + 1, n):
+            acc -= gram[k, j] * u[k]
+        u[j] = acc / gram[j, j]
+    for j in range(n):
+        u[j] *= scale[j]
+    total = 0.0
+    for s in range(n_t):
+        for r in range(4):
+            if weights[r] != 0.0:
+                x = base[s, r] - target[s, r]
+                for j in range(n):
+                    if lo[j] <= s < hi[j]:
+                        x += u[j] * response[j, s, r]
+                total += weights[r] * x * x
+    return total
+
+
+@njit(cache=True)
+def fit_response(knots, states, interior, free_states, free_interior, t):
+    """Samples of the trajectory as an affine map of its free inputs, for fixed knots.
+
+    free_states (n_s, 2) int64 rows (knot, order) and free_interior (n_i,) int64 indices name
+    the free inputs (states entries first).  Returns (base, response): base (len(t), 4) the
+    P, V, A, J samples with every free input zero, response (n_s + n_i, len(t), 4) the samples
+    of each free input alone, so that the trajectory is base + sum_j u_j response[j].  The
+    entries of states and interior that are not free are used as given.  t must be sorted.
+    """
+    n_phases = _check_knots(knots)
+    n_knots = knots.shape[0]
+    _check_states(states, n_knots, n_phases * N_INTERIOR, interior)
+    _check_times(t)
+    _check_fit(n_knots, interior.shape[0], free_states, free_interior, t,
+               np.zeros((t.shape[0], 4)), np.zeros(4))
+    n_free = free_states.shape[0] + free_interior.shape[0]
+    first = np.empty(n_knots - 1, dtype=np.int64)
+    last = np.empty(n_knots - 1, dtype=np.int64)
+    _sample_ranges(knots, t, first, last)
+    base = np.empty((t.shape[0], 4))
+    response = np.zeros((n_free, t.shape[0], 4))
+    lo = np.empty(n_free, dtype=np.int64)
+    hi = np.empty(n_free, dtype=np.int64)
+    _responses(knots, states.copy(), interior.copy(), free_states, free_interior, n_phases, t,
+               first, last, np.empty((n_knots - 1, MAX_DEGREE + 1)), base, response, lo, hi)
+    return base, response
+
+
+@njit(cache=True, parallel=True)
+def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t, target,
+                    weights, solution_b):
+    """Score many candidate knot sets, the free inputs solved by least squares for each.
+
+    For each trajectory b, the free inputs u (named as in fit_response) minimise
+    E = sum_r weights[r] * sum_s (x[s, r] - target[s, r])**2 over the samples x (len(t), 4)
+    of P, V, A, J at the sorted times t, the other inputs taken from states_b[b] and
+    interior_b[b].  Writes u into solution_b (n_traj, n_free) and returns E (n_traj,).
+    Parallel over trajectories; every input is checked before any work starts.
+    """
+    n_phases = _check_batch(knots_b, states_b, interior_b, t)
+    n_traj = knots_b.shape[0]
+    n_knots = knots_b.shape[1]
+    _check_fit(n_knots, interior_b.shape[1], free_states, free_interior, t, target, weights)
+    n_free = free_states.shape[0] + free_interior.shape[0]
+    if solution_b.shape[0] != n_traj or solution_b.shape[1] != n_free:
+        raise ValueError(
+            "solution_b: expected shape (" + str(n_traj) + ", " + str(n_free) + ")"
+        )
+    error = np.empty(n_traj)
+    n_chunks = min(n_traj, FIT_CHUNKS)
+    for chunk in prange(n_chunks):
+        states = np.empty((states_b.shape[1], states_b.shape[2]))
+        interior = np.empty(interior_b.shape[1])
+        coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
+        first = np.empty(n_knots - 1, dtype=np.int64)
+        last = np.empty(n_knots - 1, dtype=np.int64)
+        base = np.empty((t.shape[0], 4))
+        response = np.empty((n_free, t.shape[0], 4))
+        lo = np.empty(n_free, dtype=np.int64)
+        hi = np.empty(n_free, dtype=np.int64)
+        gram = np.empty((n_free, n_free))
+        rhs = np.empty(n_free)
+        scale = np.empty(n_free)
+        for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+            states[:, :] = states_b[b]
+            interior[:] = interior_b[b]
+            _sample_ranges(knots_b[b], t, first, last)
+            _responses(knots_b[b], states, interior, free_states, free_interior, n_phases, t,
+                       first, last, coeffs, base, response, lo, hi)
+            error[b] = _project(base, response, lo, hi, target, weights, gram, rhs, scale,
+                                solution_b[b])
+    return error

@@ -1,0 +1,223 @@
+"""The search behind ``fit``: knot times found globally, free inputs by least squares.
+
+For fixed knots the samples of a trajectory are an affine function of its
+inputs (the closed forms are linear in them), so the free derivative states
+are a linear least-squares problem (variable projection): only the knot
+times are searched.  A :class:`FitProblem` holds everything one candidate
+needs; its :meth:`~FitProblem.score` sends a whole population of knot sets to
+the generated batch kernel ``fit_batch_error`` (``templates/numba_fit.py.j2``),
+which solves the inner least squares of every candidate and returns its
+error.  :func:`search` runs SciPy's ``differential_evolution`` (vectorized,
+seeded) over the knots, then polishes the best with Nelder–Mead.
+
+Knots are searched in a unit box: the moving knots between two fixed ones
+(cycle start, toe-off, end) are ``start + m·j + slack·u_(j)``, with ``u`` the
+sorted box coordinates of that stretch, ``m`` the shortest allowed segment and
+``slack`` what is left of the stretch.  Every point of the box is therefore a
+valid knot set, in order and with every segment at least ``m`` long.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gait import FourierReference
+from .planning import Plan
+
+#: Differential evolution: population per dimension, generations, relative tolerance.
+POPSIZE = 15
+MAX_GENERATIONS = 300
+TOLERANCE = 1e-6
+#: Nelder–Mead polish: tolerances on the box coordinates and on the objective.
+POLISH_XATOL = 1e-9
+POLISH_FATOL = 1e-16
+POLISH_MAXFEV = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class FitProblem:
+    """One table on one reference: what is free, what is fixed, what is minimised.
+
+    Attributes
+    ----------
+    plan : Plan
+        The starting plan (the timing's knots, every input read off the
+        reference); its table, kernel and reference are the fit's.
+    moving : tuple of int
+        Indices of the knots that move (all but cycle start, toe-off, end);
+        empty when only the derivatives are free.
+    stretches : tuple of (int, int, tuple of int)
+        ``(first fixed knot, next fixed knot, moving knots between them)``.
+    min_segment : float
+        Shortest allowed segment, s.
+    free_states : ndarray
+        ``(n, 2)`` int64 ``(knot, order)`` of the free derivative states.
+    free_interior : ndarray
+        ``(n,)`` int64 indices of the free interior values.
+    grid, target : ndarray
+        The report's sample times and the reference's P, V, A, J there.
+    weights : ndarray
+        ``(4,)``: the objective is ``Σ_r weights[r] Σ_s (x − target)[s, r]²``.
+    interior_spec : tuple of (int, float, int)
+        Per interior value: its segment, its place in it (0..1), its order.
+    """
+
+    plan: Plan
+    moving: tuple[int, ...]
+    stretches: tuple[tuple[int, int, tuple[int, ...]], ...]
+    min_segment: float
+    free_states: np.ndarray
+    free_interior: np.ndarray
+    grid: np.ndarray
+    target: np.ndarray
+    weights: np.ndarray
+    interior_spec: tuple[tuple[int, float, int], ...]
+
+    @property
+    def n_free(self) -> int:
+        """Number of free inputs solved by least squares."""
+        return len(self.free_states) + len(self.free_interior)
+
+    def knots(self, box: np.ndarray) -> np.ndarray:
+        """``(S, n_knots)`` knot sets of ``(S, len(moving))`` box coordinates."""
+        box = np.atleast_2d(box)
+        out = np.repeat(self.plan.knots[None, :], len(box), axis=0)
+        column = 0
+        for a, b, inner in self.stretches:
+            q = len(inner)
+            if not q:
+                continue
+            start, stop = self.plan.knots[a], self.plan.knots[b]
+            slack = (stop - start) - (q + 1) * self.min_segment
+            u = np.sort(np.clip(box[:, column:column + q], 0.0, 1.0), axis=1)
+            out[:, list(inner)] = start + self.min_segment * np.arange(1, q + 1) + slack * u
+            column += q
+        return out
+
+    def box(self, knots: np.ndarray) -> np.ndarray:
+        """The box coordinates of one knot set (the inverse of :meth:`knots`; may leave the box)."""
+        out = []
+        for a, b, inner in self.stretches:
+            q = len(inner)
+            start, stop = self.plan.knots[a], self.plan.knots[b]
+            slack = (stop - start) - (q + 1) * self.min_segment
+            for j, index in enumerate(inner, 1):
+                out.append((knots[index] - start - self.min_segment * j) / slack if slack > 0
+                           else 0.0)
+        return np.array(out)
+
+    def inputs(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States ``(S, n_knots, columns)`` and interior values ``(S, n)`` off the reference.
+
+        Derivative ``r`` at every knot, and every interior constraint at its
+        (moved) time, as :func:`~pspb_codegen.gait.plan_inputs` reads them;
+        the kernel replaces the free entries by their least-squares solution.
+        """
+        columns = self.plan.states.shape[1]
+        states = reference_derivatives(self.plan.reference.model, knots_b, range(columns))
+        interior = np.empty((len(knots_b), len(self.interior_spec)))
+        for e, (i, at, order) in enumerate(self.interior_spec):
+            t = knots_b[:, i] + at * (knots_b[:, i + 1] - knots_b[:, i])
+            interior[:, e] = reference_derivatives(self.plan.reference.model, t, (order,))[..., 0]
+        return states, interior
+
+    def score(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
+        knots_b = np.ascontiguousarray(knots_b, dtype=float)
+        states, interior = self.inputs(knots_b)
+        solution = np.empty((len(knots_b), self.n_free))
+        error = self.plan.kernel.fit_batch_error(
+            knots_b, states, interior, self.free_states, self.free_interior, self.grid,
+            self.target, self.weights, solution)
+        return error, solution
+
+    def plan_at(self, knots: np.ndarray) -> Plan:
+        """The plan of one knot set, its free inputs solved."""
+        knots_b = np.ascontiguousarray(knots, dtype=float)[None, :]
+        states, interior = self.inputs(knots_b)
+        _, solution = self.score(knots_b)
+        states, interior = states[0], interior[0]
+        for j, (row, column) in enumerate(self.free_states):
+            states[row, column] = solution[0, j]
+        for j, index in enumerate(self.free_interior):
+            interior[index] = solution[0, len(self.free_states) + j]
+        return self.plan.with_inputs(knots=knots_b[0], states=states, interior=interior)
+
+
+def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.ndarray:
+    """``(*t.shape, len(orders))``: derivatives of the reference model at ``t``.
+
+    :meth:`~pspb_codegen.gait.FourierReference.derivative` for several orders
+    at once, the cosines and sines computed once: the derivative of order
+    ``r`` turns each harmonic by ``r·π/2``.
+    """
+    t = np.asarray(t, dtype=float)
+    h = np.arange(1, model.harmonics + 1)
+    w = 2 * np.pi * h / model.duration
+    phase = np.multiply.outer(t, w)
+    cos, sin = np.cos(phase), np.sin(phase)
+    out = np.empty((*t.shape, len(orders)))
+    for k, r in enumerate(orders):
+        scale = w**r
+        c, s = model.cosines * scale, model.sines * scale
+        # cos(θ + rπ/2), sin(θ + rπ/2) for r mod 4 = 0, 1, 2, 3
+        turned = ((cos, sin), (-sin, cos), (-cos, -sin), (sin, -cos))[r % 4]
+        out[..., k] = turned[0] @ c + turned[1] @ s
+        if r == 0:
+            out[..., k] += model.mean + model.drift * (t / model.duration - 0.5)
+        elif r == 1:
+            out[..., k] += model.drift / model.duration
+    return out
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """What :func:`search` found: the knots, the objective, the candidates it scored, its time."""
+
+    knots: np.ndarray
+    objective: float
+    evaluations: int
+    seconds: float
+
+
+def search(problem: FitProblem, seed: int) -> SearchResult:
+    """Minimise the objective over the moving knots; the free inputs solved inside.
+
+    Differential evolution over the unit box (``vectorized=True``: each call
+    scores a whole population in one kernel call), seeded, then a
+    Nelder–Mead polish of its best point.  Without moving knots, one
+    evaluation at the plan's knots.
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    problem.score(problem.plan.knots[None, :])  # load the compiled kernel before the clock
+    evaluations = 0
+
+    def population(box_t: np.ndarray) -> np.ndarray:
+        nonlocal evaluations
+        box = np.atleast_2d(box_t.T)
+        evaluations += len(box)
+        return problem.score(problem.knots(box))[0]
+
+    start = time.perf_counter()
+    if not problem.moving:
+        best = problem.plan.knots
+        objective = float(population(np.zeros((0, 1)))[0])
+    else:
+        dimension = len(problem.moving)
+        bounds = [(0.0, 1.0)] * dimension
+        result = differential_evolution(
+            population, bounds, rng=seed, popsize=POPSIZE, maxiter=MAX_GENERATIONS,
+            tol=TOLERANCE, polish=False, vectorized=True, updating="deferred")
+        polished = minimize(lambda z: float(population(z[:, None])[0]), result.x,
+                            method="Nelder-Mead", bounds=bounds,
+                            options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
+                                     "maxfev": POLISH_MAXFEV})
+        x = polished.x if polished.fun <= result.fun else result.x
+        best = problem.knots(x[None, :])[0]
+        objective = float(min(polished.fun, result.fun))
+    seconds = time.perf_counter() - start
+    return SearchResult(best, objective, evaluations, seconds)
