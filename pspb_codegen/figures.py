@@ -25,7 +25,8 @@ SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
 PLOT_SAMPLES = 60
 
 
-def _pyplot():
+def pyplot():
+    """Matplotlib's pyplot, off-screen, with the figures' common style."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -38,7 +39,7 @@ def _pyplot():
 
 def draw_figures(analysis: Analysis, out: Path) -> list[Path]:
     """Draw every figure of the report into ``out``; return the paths written."""
-    plt = _pyplot()
+    plt = pyplot()
     written = [_profile_figure(plt, analysis, r, out) for r in range(len(QUANTITIES))]
     written.append(_via_point_figure(plt, analysis, out))
     return written
@@ -129,7 +130,7 @@ def _via_point_figure(plt, analysis: Analysis, out: Path) -> Path:
 
 def draw_simulation(sim: Simulation, table: str, path: Path) -> Path:
     """Desired vs actual angle, joint torque and tracking error of one simulation."""
-    plt = _pyplot()
+    plt = pyplot()
     degrees = 180.0 / math.pi
     mode = sim.parameters["controller"]["mode"]
     fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)

@@ -1,9 +1,10 @@
 """JSON records: the typed results as the files write them (the edge, and only the edge).
 
 ``metrics.json`` is :func:`metrics_record`, ``simulation.json`` is
-:func:`simulation_record`; :func:`plan_record` is a plan's inputs and
-coefficients.  Every value is a plain ``float``/``int``/``str``/list/dict;
-nothing reads these dicts back to compute.
+:func:`simulation_record`, ``fit.json`` is :func:`fit_record`;
+:func:`plan_record` is a plan's inputs and coefficients.  Every value is a
+plain ``float``/``int``/``str``/list/dict; nothing reads these dicts back to
+compute.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from . import metrics
 from .dynamics import Simulation
+from .fit import FitResult
 from .gait import REFERENCE_MODEL
 from .planning import GRID_SAMPLES, Plan, Reference
 from .report_analysis import Analysis, TableAnalysis
@@ -71,11 +73,40 @@ def table_record(result: TableAnalysis) -> dict:
 
 
 def metrics_record(analysis: Analysis) -> dict:
-    """The content of ``metrics.json``."""
-    return {"generator": analysis.generator,
-            "reference": reference_record(analysis.reference, analysis.samples),
-            "tables": {name: table_record(r) for name, r in analysis.tables.items()},
-            "paper_checks": analysis.paper_checks}
+    """The content of ``metrics.json`` (with ``report --fit``, a ``fit`` entry per table)."""
+    record = {"generator": analysis.generator,
+              "reference": reference_record(analysis.reference, analysis.samples),
+              "tables": {name: table_record(r) for name, r in analysis.tables.items()},
+              "paper_checks": analysis.paper_checks}
+    if analysis.fits:
+        record["fit"] = {name: fit_record(f) for name, f in analysis.fits.items()}
+    return record
+
+
+def plan_errors(plan: Plan, samples: int = GRID_SAMPLES) -> dict:
+    """RMSE, ADE, MAE, max of P, V, A, J against the plan's reference on the report's grid."""
+    grid = plan.reference.grid(samples)
+    return metrics.error_summary(plan.evaluate(grid), plan.reference.model.pvaj(grid))
+
+
+def fit_record(result: FitResult) -> dict:
+    """The content of ``fit.json``: the starting and fitted inputs, their errors, the cost.
+
+    ``states[i][r]`` is derivative ``r`` at knot ``i`` for every column the
+    table uses (entries the table does not read are the reference's values).
+    """
+    def side(plan: Plan) -> dict:
+        return {"knots_s": plan.knots.tolist(),
+                "states": plan.states[:, :plan.table.state_columns].tolist(),
+                "interior": plan.interior.tolist()}
+
+    return {"table": result.fitted.name, "free": result.free, "objective": result.objective,
+            "seed": result.seed, "reference": reference_record(result.initial.reference),
+            "initial": {**side(result.initial), "metrics": plan_errors(result.initial)},
+            "fitted": {**side(result.fitted),
+                       "coefficients": result.fitted.coefficients.tolist(),
+                       "metrics": plan_errors(result.fitted)},
+            "evaluations": result.evaluations, "seconds": result.seconds}
 
 
 def simulation_record(sim: Simulation, plan: Plan) -> dict:

@@ -9,7 +9,7 @@ draws, :mod:`pspb_codegen.records` makes ``metrics.json``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from . import __version__, metrics, paper_checks
 from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
+from .fit import FitResult, fit_plan
 from .paper import PAPER_RESULTS
 from .planning import Plan, PlanSettings, Reference, load_reference, plan_builtin
 from .toml_tables import tables as builtin_names
@@ -26,7 +27,8 @@ from .toml_tables import tables as builtin_names
 class ReportSettings(PlanSettings):
     """What the report compares: the plan settings, and which built-in tables.
 
-    ``tables`` empty means every built-in table.
+    ``tables`` empty means every built-in table.  ``fit`` also fits each
+    table (:func:`~.fit.fit_plan` with its defaults) for ``report --fit``.
 
     Raises
     ------
@@ -35,6 +37,7 @@ class ReportSettings(PlanSettings):
     """
 
     tables: tuple[str, ...] = ()
+    fit: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -111,7 +114,8 @@ class Analysis:
     """The whole report: the reference and each table's scores, in settings order.
 
     ``paper_checks`` is :func:`.paper_checks.paper_checks` of the scored
-    tables: what the paper's published numbers can be (issue 16).
+    tables: what the paper's published numbers can be (issue 16).  ``fits``
+    (``report --fit``) holds each table's :class:`~.fit.FitResult`, else is empty.
     """
 
     generator: str
@@ -119,6 +123,7 @@ class Analysis:
     samples: int
     tables: Mapping[str, TableAnalysis]
     paper_checks: Mapping[str, Mapping]
+    fits: Mapping[str, FitResult] = field(default_factory=dict)
 
 
 def analyse(settings: ReportSettings,
@@ -136,7 +141,12 @@ def analyse(settings: ReportSettings,
         {name: t.plan.evaluate(grid) for name, t in tables.items()},
         {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
          for name, t in tables.items()}, PAPER_RESULTS)
-    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks)
+    fits = {}
+    for name, result in tables.items() if settings.fit else ():
+        if progress:
+            progress(f"fitting {name}")
+        fits[name] = fit_plan(result.plan)
+    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks, fits)
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:

@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from . import metrics, paper_checks
+from .fit_output import report_section
 from .gait import REFERENCE_MODEL
 from .paper import PAPER_RESULTS
 from .report_analysis import Analysis, TableAnalysis
@@ -112,6 +113,8 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
                      f"{result.pd_position_rmse:.3f} |")
     lines += ["", *paper_checks.render_section(analysis.paper_checks, analysis.reference.knots,
                                                analysis.samples, PAPER_RESULTS)]
+    if analysis.fits:
+        lines += ["", *report_section(analysis.fits)]
     lines += ["", "## Findings", "", *findings(analysis), "",
               "## What differs from the paper, and why", "", *differences(analysis)]
     if figures:

@@ -9,7 +9,7 @@ command is a new module here plus one entry in :data:`COMMANDS`.
 
 from __future__ import annotations
 
-from . import bench, build, report, simulate, tables
+from . import bench, build, fit, report, simulate, tables
 
 #: Registration order is the order ``--help`` lists the commands in.
-COMMANDS = (build, tables, report, simulate, bench)
+COMMANDS = (build, tables, report, fit, simulate, bench)

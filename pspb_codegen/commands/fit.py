@@ -1,0 +1,97 @@
+"""``fit``: choose the via-point times and free derivatives that best follow a stride."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import EXIT_OK
+from .options import STRIDE_HELP, add_stride_options, stride_settings
+
+EPILOG = f"""\
+examples:
+  python -m pspb_codegen fit --table 656-1                 Winter's stride, paper timing
+  python -m pspb_codegen fit --table 545-2 --reference csu --timing data --out fit_csu
+  python -m pspb_codegen fit --table 434-1 --free knots --objective pvaj --min-segment 0.05
+  python -m pspb_codegen fit --table 767-s --file my.toml --kernels kernels/
+
+what moves:
+  The knots at the cycle's start, toe-off and end stay where the timing puts them; the
+  others move, in order, every segment at least --min-segment of the cycle long. P at
+  every knot (and every position-order interior constraint) is read off the reference at
+  its moved time, so the trajectory passes through the stride there.
+  --free derivatives|both: every derivative state the table reads, and every interior
+  constraint of order >= 1, is solved by least squares for each candidate (not searched).
+  --free knots: they are read off the reference at the moved knots.
+  Continuity-coupled tables (434-c, ...) fit their knot times only.
+
+objectives (on the report's 101 samples, against the report's reference model):
+  position  the position RMSE
+  pvaj      the sum over P, V, A, J of (RMSE / RMS of that derivative of the reference)^2
+
+writes DIR/fit.json (inputs before and after, coefficients, errors, candidates scored,
+seconds), DIR/fit.png (P, V, A, J: reference, paper knots, fitted) and DIR/fit.md.
+
+{STRIDE_HELP}"""
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    """Add the ``fit`` parser."""
+    fit = commands.add_parser(
+        "fit", help="fit a table's via-point times and derivatives to a stride",
+        description="Design a trajectory from the data: move the via-point knots and solve "
+        "the free derivative states so that a table follows a hip stride as closely as it "
+        "can. A global search (SciPy's differential evolution, seeded, each generation "
+        "scored in one call of the table's batch fit kernel) over the knot times, then a "
+        "Nelder-Mead polish; the derivatives by linear least squares inside it.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EPILOG,
+    )
+    fit.add_argument("--table", required=True, metavar="NAME",
+                     help="table to fit: built-in (see `list`), or one of --file")
+    fit.add_argument("--file", type=Path, metavar="TABLE.toml",
+                     help="look the table up in this file (built with `build TABLE.toml "
+                     "--out DIR`)")
+    fit.add_argument("--kernels", type=Path, metavar="DIR",
+                     help="the folder --file's tables were built into")
+    fit.add_argument("--free", choices=("knots", "derivatives", "both"), default="both",
+                     help="what is fitted (default: both)")
+    fit.add_argument("--objective", choices=("position", "pvaj"), default="position",
+                     help="what is minimised (default: position)")
+    fit.add_argument("--min-segment", type=float, default=0.02, metavar="FRACTION",
+                     help="shortest segment, as a fraction of the cycle (default: 0.02)")
+    fit.add_argument("--seed", type=int, default=0, metavar="N",
+                     help="seed of the global search (default: 0)")
+    fit.add_argument("--out", type=Path, default=Path("fit"), metavar="DIR",
+                     help="output folder (default: fit/)")
+    add_stride_options(fit)
+    fit.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check everything, fit, write fit.json/.png/.md; return the exit status."""
+    from ..files import check_output_dir
+    from ..fit import FitSettings, fit_plan, prepare
+    from ..fit_output import write_fit
+    from ..records import plan_errors
+
+    settings = FitSettings(table=args.table, file=args.file, kernels=args.kernels,
+                           free=args.free, objective=args.objective,
+                           min_segment=args.min_segment, seed=args.seed,
+                           **stride_settings(args))
+    check_output_dir(args.out)
+    plan = prepare(settings)
+    if plan.table.coupled and settings.free != "knots":
+        print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
+              file=sys.stderr)
+    result = fit_plan(plan, free=settings.free, objective=settings.objective,
+                      min_segment=settings.min_segment, seed=settings.seed)
+    for path in write_fit(result, args.out):
+        print(f"{path}: written", file=sys.stderr)
+    before = plan_errors(result.initial)["position"]["rmse"]
+    after = plan_errors(result.fitted)["position"]["rmse"]
+    print(f"{plan.name}: position RMSE {before:.4g}° at the paper's knots, {after:.4g}° fitted "
+          f"(knots {', '.join(f'{k:.4f}' for k in result.fitted.knots)} s); "
+          f"{result.evaluations} candidates in {result.seconds:.2f} s")
+    return EXIT_OK
