@@ -11,6 +11,10 @@ Pipeline, one module per stage, data flowing one way:
    stages 2-4 and writes the files;
 5. :mod:`pspb_codegen.runtime` -- :func:`load` imports a generated module.
 
+Consumers plan a table on a hip stride (:mod:`pspb_codegen.planning`), score it
+(``report``), simulate it, or fit its via points and derivatives to the stride
+(:func:`fit`, :mod:`pspb_codegen.fit`).
+
 Importing this package is cheap: SymPy and numba are imported only by the
 stages that need them.
 """
@@ -18,6 +22,7 @@ stages that need them.
 __version__ = "0.1.0"
 
 from .errors import PathError, SettingError, UserError
+from .fit import fit
 from .interop import to_ppoly
 from .runtime import KernelNotBuiltError, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
@@ -33,6 +38,7 @@ __all__ = [
     "TableError",
     "UserError",
     "__version__",
+    "fit",
     "load",
     "parse_tables",
     "read_table_file",

@@ -15,6 +15,7 @@ examples:
   python -m pspb_codegen report --reference csu --timing data
   python -m pspb_codegen report --reference my.csv --column hip_deg --toe-off 0.62
   python -m pspb_codegen report --reference pct.csv --cycle-duration 1.1
+  python -m pspb_codegen report --fit                    also fit each table (docs/fitting.md)
 
 {STRIDE_HELP}"""
 
@@ -34,6 +35,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     report.add_argument("--tables", nargs="+", metavar="NAME",
                         help="tables to score (default: all built-in ones, the paper's six "
                         "and the four coupled)")
+    report.add_argument("--fit", action="store_true",
+                        help="also fit every table (as `fit --table NAME` with its defaults) "
+                        "and add a section with each fitted result beside its paper-knot one "
+                        "(about 0.3 s per table)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
     add_stride_options(report)
@@ -46,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
     from ..report import write_report
     from ..report_analysis import ReportSettings, analyse
 
-    settings = ReportSettings(tables=tuple(args.tables or ()), **stride_settings(args))
+    settings = ReportSettings(tables=tuple(args.tables or ()), fit=args.fit,
+                              **stride_settings(args))
     check_output_dir(args.out)
     result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr))
     for path in write_report(result, args.out):
