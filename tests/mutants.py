@@ -25,6 +25,7 @@ REPORT = ["tests/test_pinned_report.py"]
 SIMULATE = ["tests/test_pinned_dynamics.py", "tests/test_pinned_report.py::"
             "test_winter_dynamics_match_an_independent_integration"]
 BOTH = [*REPORT, "tests/test_pinned_dynamics.py"]
+FIT = ["tests/test_fit.py"]
 
 #: name -> (file, old text, new text, tests to run, what the bug is)
 PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
@@ -113,6 +114,30 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "mismatch-sign": ("pspb_codegen/cli.py", "believed=model.scaled(1.0 + args.mismatch)",
                       "believed=model.scaled(1.0 - args.mismatch)", SIMULATE,
                       "--mismatch believes a lighter thigh"),
+    # ---- fit ----
+    "fit-toe-off-moves": ("pspb_codegen/fit.py", "fixed = sorted({0, toe, len(knots) - 1})",
+                          "fixed = sorted({0, toe - 1, len(knots) - 1})", FIT,
+                          "the fit moves toe-off and keeps the knot before it"),
+    "fit-min-segment": ("pspb_codegen/fit_search.py",
+                        "start + self.min_segment * np.arange(1, q + 1) + slack * u",
+                        "start + self.min_segment * np.arange(0, q) + slack * u", FIT,
+                        "the first segment of each phase may be shorter than --min-segment"),
+    "fit-p-free": ("pspb_codegen/fit.py",
+                   "states |= {(i, c.order) for c in segment.start if c.order >= 1}",
+                   "states |= {(i, c.order) for c in segment.start if c.order >= 0}", FIT,
+                   "P at the segment starts is fitted, not read off the reference"),
+    "fit-interior-at": ("pspb_codegen/fit_search.py",
+                        "t = knots_b[:, i] + at * (knots_b[:, i + 1] - knots_b[:, i])",
+                        "t = self.plan.knots[i] + at * (knots_b[:, i + 1] - knots_b[:, i])",
+                        FIT, "interior positions read at the unmoved segment start"),
+    "fit-metric-grid": ("pspb_codegen/records.py", "grid = plan.reference.grid(samples)",
+                        "grid = plan.reference.grid(samples + 1)", FIT,
+                        "fit.json metrics on 102 samples"),
+    "fit-ridge": ("generated/pspb_656_1.py", "FIT_RIDGE = 1e-10", "FIT_RIDGE = 1e-2", FIT,
+                  "the inner least squares over-regularised (656-1's kernel)"),
+    "fit-gram-overlap": ("generated/pspb_545_2.py", "b = min(hi[j], hi[k])",
+                         "b = min(hi[j], hi[k]) - 1", FIT,
+                         "the normal equations miss one sample of each overlap (545-2)"),
 }
 
 
