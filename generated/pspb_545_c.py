@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: e6293bb9761e037a69e282e3db84fbd723ff328ae4a8205ff50d6503161d6af2
+# content-sha256: f9288241f4f82cc431f640bbadfa297f50d38e4b29478d4640c31fdb45fa6dbb
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -695,20 +695,43 @@ def _unit_input(states, interior, free_states, free_interior, j, value):
         interior[free_interior[j - n_fs]] = value
 
 
+@njit(cache=True, fastmath={"contract"})
+def _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, out):
+    # The leading `orders` of P, V, A, J at the samples of segments a..b into out[r, s]
+    # (samples contiguous per order, the fit's layout); the Horner forms of _evaluate.
+    for i in range(a, b + 1):
+        start = knots[i]
+        c0 = coeffs[i, 0]
+        c1 = coeffs[i, 1]
+        c2 = coeffs[i, 2]
+        c3 = coeffs[i, 3]
+        c4 = coeffs[i, 4]
+        c5 = coeffs[i, 5]
+        for s in range(first[i], last[i]):
+            tau = t[s] - start
+            out[0, s] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))))
+            if orders > 1:
+                out[1, s] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)))
+            if orders > 2:
+                out[2, s] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau))
+            if orders > 3:
+                out[3, s] = 6*c3 + tau*(24*c4 + 60*c5*tau)
+
+
 @njit(cache=True)
 def _responses(knots, states, interior, free_states, free_interior, n_phases, t, first, last,
-               coeffs, base, response, lo, hi):
-    # base: the samples with every free input zero.  response[j]: the samples of free input j
-    # alone (all other inputs zero), filled only on [lo[j], hi[j]), the samples of the
+               orders, coeffs, base, response, lo, hi):
+    # base[r]: the samples with every free input zero.  response[j, r]: the samples of free
+    # input j alone (all other inputs zero), filled only on [lo[j], hi[j]), the samples of the
     # segments it touches; the trajectory is base + sum_j u_j response[j].
     n_free = free_states.shape[0] + free_interior.shape[0]
+    n_seg = knots.shape[0] - 1
     for j in range(n_free):
         _unit_input(states, interior, free_states, free_interior, j, 0.0)
     _solve(knots, states, interior, n_phases, coeffs)
-    _evaluate(coeffs, knots, t, base)
+    _fit_evaluate(coeffs, knots, t, first, last, 0, n_seg - 1, orders, base)
     unit_states = np.zeros_like(states)
     unit_interior = np.zeros_like(interior)
-    n_seg = knots.shape[0] - 1
     for j in range(n_free):
         _unit_input(unit_states, unit_interior, free_states, free_interior, j, 1.0)
         _solve(knots, unit_states, unit_interior, n_phases, coeffs)
@@ -720,38 +743,45 @@ def _responses(knots, states, interior, free_states, free_interior, n_phases, t,
                 if coeffs[i, c] != 0.0:
                     a = min(a, i)
                     b = max(b, i)
-        if b < a:
+        if b < a:  # an input no segment reads
             lo[j] = 0
             hi[j] = 0
-            continue
-        lo[j] = first[a]
-        hi[j] = last[b]
-        if hi[j] > lo[j]:
-            _evaluate(coeffs, knots, t[lo[j]:hi[j]], response[j, lo[j]:hi[j]])
+        else:
+            lo[j] = first[a]
+            hi[j] = last[b]
+            _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, response[j])
 
 
-@njit(cache=True, fastmath={"contract"})
-def _project(base, response, lo, hi, target, weights, gram, rhs, scale, u):
-    # Minimise sum_r weights[r] sum_s (base + response u - target)[s, r]^2 over u by the
-    # normal equations, equilibrated to a unit diagonal plus FIT_RIDGE, solved by Cholesky.
-    # Response columns are zero outside [lo, hi), so only overlaps are summed.  Returns the
-    # minimum (evaluated from the samples, not from the normal equations).
-    n = u.shape[0]
-    n_t = base.shape[0]
+@njit(cache=True, fastmath={"contract", "reassoc"})
+def _normal_equations(base, response, lo, hi, target, weights, orders, gram, rhs):
+    # gram = R^T W R and rhs = R^T W (target - base) over the weighted orders; response
+    # columns are zero outside [lo, hi), so only their overlaps are summed.
+    n = rhs.shape[0]
     for j in range(n):
         acc = 0.0
-        for s in range(lo[j], hi[j]):
-            for r in range(4):
-                acc += weights[r] * response[j, s, r] * (target[s, r] - base[s, r])
+        for r in range(orders):
+            w = weights[r]
+            for s in range(lo[j], hi[j]):
+                acc += w * response[j, r, s] * (target[r, s] - base[r, s])
         rhs[j] = acc
         for k in range(j + 1):
             a = max(lo[j], lo[k])
             b = min(hi[j], hi[k])
             acc = 0.0
-            for s in range(a, b):
-                for r in range(4):
-                    acc += weights[r] * response[j, s, r] * response[k, s, r]
+            for r in range(orders):
+                w = weights[r]
+                for s in range(a, b):
+                    acc += w * response[j, r, s] * response[k, r, s]
             gram[j, k] = acc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _project(base, response, lo, hi, target, weights, orders, gram, rhs, scale, u, residual):
+    # Minimise sum_r weights[r] sum_s (base + sum_j u_j response[j] - target)[r, s]^2 over u:
+    # the normal equations, equilibrated to a unit diagonal plus FIT_RIDGE, by Cholesky.
+    # Returns the minimum, evaluated from the samples (not from the normal equations).
+    n = u.shape[0]
+    _normal_equations(base, response, lo, hi, target, weights, orders, gram, rhs)
     for j in range(n):
         scale[j] = 1.0 / np.sqrt(gram[j, j]) if gram[j, j] > 0.0 else 1.0
     for j in range(n):
@@ -781,16 +811,30 @@ def _project(base, response, lo, hi, target, weights, gram, rhs, scale, u):
         u[j] = acc / gram[j, j]
     for j in range(n):
         u[j] *= scale[j]
+    for r in range(orders):
+        for s in range(base.shape[1]):
+            residual[r, s] = base[r, s] - target[r, s]
+    for j in range(n):
+        for r in range(orders):
+            for s in range(lo[j], hi[j]):
+                residual[r, s] += u[j] * response[j, r, s]
     total = 0.0
-    for s in range(n_t):
-        for r in range(4):
-            if weights[r] != 0.0:
-                x = base[s, r] - target[s, r]
-                for j in range(n):
-                    if lo[j] <= s < hi[j]:
-                        x += u[j] * response[j, s, r]
-                total += weights[r] * x * x
+    for r in range(orders):
+        acc = 0.0
+        for s in range(base.shape[1]):
+            acc += residual[r, s] * residual[r, s]
+        total += weights[r] * acc
     return total
+
+
+@njit(cache=True)
+def _weighted_orders(weights):
+    # 1 + the highest order with a non-zero weight (P only: 1).
+    orders = 1
+    for r in range(4):
+        if weights[r] != 0.0:
+            orders = r + 1
+    return orders
 
 
 @njit(cache=True)
@@ -810,16 +854,23 @@ def fit_response(knots, states, interior, free_states, free_interior, t):
     _check_fit(n_knots, interior.shape[0], free_states, free_interior, t,
                np.zeros((t.shape[0], 4)), np.zeros(4))
     n_free = free_states.shape[0] + free_interior.shape[0]
+    n_t = t.shape[0]
     first = np.empty(n_knots - 1, dtype=np.int64)
     last = np.empty(n_knots - 1, dtype=np.int64)
     _sample_ranges(knots, t, first, last)
-    base = np.empty((t.shape[0], 4))
-    response = np.zeros((n_free, t.shape[0], 4))
-    lo = np.empty(n_free, dtype=np.int64)
-    hi = np.empty(n_free, dtype=np.int64)
+    base = np.empty((4, n_t))
+    response = np.zeros((n_free, 4, n_t))
     _responses(knots, states.copy(), interior.copy(), free_states, free_interior, n_phases, t,
-               first, last, np.empty((n_knots - 1, MAX_DEGREE + 1)), base, response, lo, hi)
-    return base, response
+               first, last, 4, np.empty((n_knots - 1, MAX_DEGREE + 1)), base, response,
+               np.empty(n_free, dtype=np.int64), np.empty(n_free, dtype=np.int64))
+    base_out = np.empty((n_t, 4))
+    response_out = np.empty((n_free, n_t, 4))
+    for s in range(n_t):
+        for r in range(4):
+            base_out[s, r] = base[r, s]
+            for j in range(n_free):
+                response_out[j, s, r] = response[j, r, s]
+    return base_out, response_out
 
 
 @njit(cache=True, parallel=True)
@@ -831,17 +882,24 @@ def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t
     E = sum_r weights[r] * sum_s (x[s, r] - target[s, r])**2 over the samples x (len(t), 4)
     of P, V, A, J at the sorted times t, the other inputs taken from states_b[b] and
     interior_b[b].  Writes u into solution_b (n_traj, n_free) and returns E (n_traj,).
-    Parallel over trajectories; every input is checked before any work starts.
+    Orders whose weight is 0 are not evaluated.  Parallel over trajectories; every input is
+    checked before any work starts.
     """
     n_phases = _check_batch(knots_b, states_b, interior_b, t)
     n_traj = knots_b.shape[0]
     n_knots = knots_b.shape[1]
+    n_t = t.shape[0]
     _check_fit(n_knots, interior_b.shape[1], free_states, free_interior, t, target, weights)
     n_free = free_states.shape[0] + free_interior.shape[0]
     if solution_b.shape[0] != n_traj or solution_b.shape[1] != n_free:
         raise ValueError(
             "solution_b: expected shape (" + str(n_traj) + ", " + str(n_free) + ")"
         )
+    orders = _weighted_orders(weights)
+    target_rs = np.empty((4, n_t))  # the fit's layout: samples contiguous per order
+    for s in range(n_t):
+        for r in range(4):
+            target_rs[r, s] = target[s, r]
     error = np.empty(n_traj)
     n_chunks = min(n_traj, FIT_CHUNKS)
     for chunk in prange(n_chunks):
@@ -850,8 +908,9 @@ def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t
         coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
         first = np.empty(n_knots - 1, dtype=np.int64)
         last = np.empty(n_knots - 1, dtype=np.int64)
-        base = np.empty((t.shape[0], 4))
-        response = np.empty((n_free, t.shape[0], 4))
+        base = np.empty((4, n_t))
+        residual = np.empty((4, n_t))
+        response = np.empty((n_free, 4, n_t))
         lo = np.empty(n_free, dtype=np.int64)
         hi = np.empty(n_free, dtype=np.int64)
         gram = np.empty((n_free, n_free))
@@ -862,7 +921,7 @@ def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t
             interior[:] = interior_b[b]
             _sample_ranges(knots_b[b], t, first, last)
             _responses(knots_b[b], states, interior, free_states, free_interior, n_phases, t,
-                       first, last, coeffs, base, response, lo, hi)
-            error[b] = _project(base, response, lo, hi, target, weights, gram, rhs, scale,
-                                solution_b[b])
+                       first, last, orders, coeffs, base, response, lo, hi)
+            error[b] = _project(base, response, lo, hi, target_rs, weights, orders, gram, rhs,
+                                scale, solution_b[b], residual)
     return error

@@ -109,15 +109,21 @@ class FitProblem:
                            else 0.0)
         return np.array(out)
 
-    def inputs(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def inputs(self, knots_b: np.ndarray,
+               scoring: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """States ``(S, n_knots, columns)`` and interior values ``(S, n)`` off the reference.
 
         Derivative ``r`` at every knot, and every interior constraint at its
         (moved) time, as :func:`~pspb_codegen.gait.plan_inputs` reads them;
         the kernel replaces the free entries by their least-squares solution.
+        ``scoring``: when the derivatives are free, only P is read (the
+        kernel reads no other column), the rest left zero.
         """
         columns = self.plan.states.shape[1]
-        states = reference_derivatives(self.plan.reference.model, knots_b, range(columns))
+        read = 1 if scoring and len(self.free_states) else columns
+        states = np.zeros((*knots_b.shape, columns))
+        states[..., :read] = reference_derivatives(self.plan.reference.model, knots_b,
+                                                   range(read))
         interior = np.empty((len(knots_b), len(self.interior_spec)))
         for e, (i, at, order) in enumerate(self.interior_spec):
             t = knots_b[:, i] + at * (knots_b[:, i + 1] - knots_b[:, i])
@@ -127,7 +133,7 @@ class FitProblem:
     def score(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
         knots_b = np.ascontiguousarray(knots_b, dtype=float)
-        states, interior = self.inputs(knots_b)
+        states, interior = self.inputs(knots_b, scoring=True)
         solution = np.empty((len(knots_b), self.n_free))
         error = self.plan.kernel.fit_batch_error(
             knots_b, states, interior, self.free_states, self.free_interior, self.grid,
