@@ -6,8 +6,8 @@ them → the inner least squares of the free derivatives → the position error 
 the report's 101 samples.  The plain route (:func:`plain_error`) does it as one
 would without the kernels: one ``numpy.linalg.solve`` per segment for the map
 from its constraint values to its coefficients, the 101 × n design matrix
-assembled in NumPy, ``scipy.linalg.lstsq``.  Both score the same 60 candidates
-(one population of the fit's differential evolution) and are checked to agree
+assembled in NumPy, ``scipy.linalg.lstsq``.  Both score the same 40 candidates
+(one population of the fit's differential evolution, 10 × 4) and are checked to agree
 before they are timed; pytest-benchmark prints their ratio in the group's table.
 The whole fit of 656-1 is timed against Nelder–Mead from the paper's knots (and,
 with timing enabled, against differential evolution on the plain route) and its
@@ -28,7 +28,7 @@ from pspb_codegen.fit import fit_plan, fit_problem
 from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
 
 NAME = "656-1"
-POPULATION = 60
+POPULATION = 40
 
 
 @pytest.fixture(scope="module")
@@ -62,15 +62,19 @@ def plain_error(plan, knots: np.ndarray) -> float:
     model, table = plan.reference.model, plan.table
     grid = plan.reference.grid()
     target = model.derivative(grid, 0)
-    position = model.derivative(knots, 0)
     segment_of = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, len(knots) - 2)
-    free = sorted({(i + (c.kind == "end"), c.order) for i in range(len(knots) - 1)
-                   for c in table.segments[i % 3].constraints if c.order >= 1})
-    column = {key: j for j, key in enumerate(free)}
+
+    def key(i: int, c) -> tuple:  # a knot state (shared by both sides), or an interior value
+        return (i + (c.at == 1), c.order) if c.kind != "interior" else (i, c.at, c.order)
+
+    n = len(table.segments)
+    free = sorted({key(i, c) for i in range(len(knots) - 1)
+                   for c in table.segments[i % n].constraints if c.order >= 1})
+    column = {k: j for j, k in enumerate(free)}
     design = np.zeros((len(grid), len(free)))
     base = np.zeros(len(grid))
     for i in range(len(knots) - 1):
-        segment = table.segments[i % 3]
+        segment = table.segments[i % n]
         duration = knots[i + 1] - knots[i]
         matrix = np.vstack([powers(segment.degree, float(c.at) * duration, c.order)
                             for c in segment.constraints])
@@ -78,11 +82,11 @@ def plain_error(plan, knots: np.ndarray) -> float:
         rows = segment_of == i
         samples = powers(segment.degree, grid[rows] - knots[i], 0) @ inverse
         for k, c in enumerate(segment.constraints):
-            knot = i + (c.kind == "end")
-            if c.order == 0:
-                base[rows] += samples[:, k] * position[knot]
+            if c.order == 0:  # P off the reference where the constraint sits
+                base[rows] += samples[:, k] * model.derivative(knots[i] + float(c.at)
+                                                               * duration, 0)
             else:
-                design[rows, column[knot, c.order]] += samples[:, k]
+                design[rows, column[key(i, c)]] += samples[:, k]
     u = scipy.linalg.lstsq(design, target - base)[0]
     return float(np.mean((design @ u + base - target) ** 2))
 
@@ -133,6 +137,20 @@ def nelder_mead_from_paper_knots(plan) -> tuple[float, int]:
     result = scipy.optimize.minimize(objective, plan.knots[moving], method="Nelder-Mead",
                                      options={"xatol": 1e-9, "fatol": 1e-14, "maxfev": 4000})
     return math.sqrt(result.fun), result.nfev
+
+
+@pytest.mark.benchmark(group="Nelder–Mead from the paper's knots, plain route (RMSE check)")
+@pytest.mark.parametrize("name", ["545-2", "434-1"])
+def test_fit_beats_nelder_mead_from_the_paper_knots(benchmark, name):
+    other = plan_builtin(load_reference(PlanSettings()), name)
+    assert plain_error(other, other.knots) == pytest.approx(
+        fit_problem(other).score(other.knots[None, :])[0][0], rel=1e-7)
+    rmse, evaluations = benchmark.pedantic(nelder_mead_from_paper_knots, args=(other,),
+                                           rounds=1, iterations=1)
+    ours = math.sqrt(fit_plan(other).fitted_objective)
+    benchmark.extra_info.update({"rmse_deg": rmse, "evaluations": evaluations,
+                                 "fit_rmse_deg": ours})
+    assert ours <= rmse * (1 + 1e-9), (ours, rmse)
 
 
 GROUP_WHOLE = f"whole fit of {NAME} (position objective, free knots and derivatives, 1 thread)"

@@ -27,8 +27,14 @@ import numpy as np
 from .gait import FourierReference
 from .planning import Plan
 
-#: Differential evolution: population per dimension, generations, relative tolerance.
-POPSIZE = 15
+#: Differential evolution: strategy, population per dimension, generations, relative
+#: tolerance.  ``rand1bin`` explores more than SciPy's default ``best1bin``, which on these
+#: objectives (flat valleys with a kink wherever a knot crosses a sample) converged into the
+#: wrong one of two nearly equal minima in 5 of 36 fits (six tables × two strides × three
+#: seeds), once 3 % above the best; ``rand1bin`` found the best in all 36 (to 2e-12) for about
+#: 2.3 times the candidates.
+STRATEGY = "rand1bin"
+POPSIZE = 10
 MAX_GENERATIONS = 300
 TOLERANCE = 1e-6
 #: Nelder–Mead polish: tolerances on the box coordinates and on the objective.
@@ -216,7 +222,8 @@ def search(problem: FitProblem, seed: int) -> SearchResult:
         dimension = len(problem.moving)
         bounds = [(0.0, 1.0)] * dimension
         result = differential_evolution(
-            population, bounds, rng=seed, popsize=POPSIZE, maxiter=MAX_GENERATIONS,
+            population, bounds, rng=seed, strategy=STRATEGY, popsize=POPSIZE,
+            maxiter=MAX_GENERATIONS,
             tol=TOLERANCE, polish=False, vectorized=True, updating="deferred")
         polished = minimize(lambda z: float(population(z[:, None])[0]), result.x,
                             method="Nelder-Mead", bounds=bounds,

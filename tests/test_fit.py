@@ -232,8 +232,8 @@ def test_the_record_has_the_documented_schema(fits):
         == ("656-1", "both", "position", 0)
     assert np.array(record["fitted"]["states"]).shape == (7, 4)
     assert np.array(record["fitted"]["coefficients"]).shape == (6, 7)
-    # a global search: well beyond one population of differential evolution (15 × 4)
-    assert record["evaluations"] > 10 * 60 and 0 < record["seconds"] < 30
+    # a global search: well beyond one population of differential evolution (10 × 4)
+    assert record["evaluations"] > 10 * 40 and 0 < record["seconds"] < 30
     png = (folder / "fit.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     markdown = (folder / "fit.md").read_text("utf-8")
