@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 119d1b9adc1309f0b74aaa2725c47eabd2cfca7f429225a22cca1776e08d1723
+# content-sha256: 8aede3e3e3a44444b14ee21d1bb144f66e9edfdbb92465a1c2e4179c8d677e0f
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -513,7 +513,7 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
     return sums
 
 
-# Batches of candidate fits are split into this many chunks (scratch buffers per chunk).
+# fit_batch_error_parallel splits a batch into this many chunks (scratch buffers per chunk).
 FIT_CHUNKS = 16
 # Ridge added to the equilibrated normal equations (unit diagonal): keeps a free input that
 # the samples barely see from running away, and is far below anything the samples determine.
@@ -752,7 +752,59 @@ def fit_response(knots, states, interior, free_states, free_interior, t):
     return base_out, response_out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
+def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, n_phases, t,
+                     target_rs, weights, orders, solution_b, error, begin, end):
+    # Trajectories begin..end - 1 of a checked batch, with their own scratch buffers.
+    n_knots = knots_b.shape[1]
+    n_t = t.shape[0]
+    n_free = free_states.shape[0] + free_interior.shape[0]
+    states = np.empty((states_b.shape[1], states_b.shape[2]))
+    interior = np.empty(interior_b.shape[1])
+    coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
+    first = np.empty(n_knots - 1, dtype=np.int64)
+    last = np.empty(n_knots - 1, dtype=np.int64)
+    base = np.empty((4, n_t))
+    residual = np.empty((4, n_t))
+    response = np.empty((n_free, 4, n_t))
+    lo = np.empty(n_free, dtype=np.int64)
+    hi = np.empty(n_free, dtype=np.int64)
+    gram = np.empty((n_free, n_free))
+    rhs = np.empty(n_free)
+    scale = np.empty(n_free)
+    for b in range(begin, end):
+        states[:, :] = states_b[b]
+        interior[:] = interior_b[b]
+        _sample_ranges(knots_b[b], t, first, last)
+        _responses(knots_b[b], states, interior, free_states, free_interior, n_phases, t,
+                   first, last, orders, coeffs, base, response, lo, hi)
+        error[b] = _project(base, response, lo, hi, target_rs, weights, orders, gram, rhs,
+                            scale, solution_b[b], residual)
+
+
+@njit(cache=True)
+def _fit_batch_setup(knots_b, states_b, interior_b, free_states, free_interior, t, target,
+                     weights, solution_b):
+    # Check everything before any work; the target in the fit's layout (samples contiguous
+    # per order), the weighted orders and the output.
+    n_phases = _check_batch(knots_b, states_b, interior_b, t)
+    n_traj = knots_b.shape[0]
+    n_t = t.shape[0]
+    _check_fit(knots_b.shape[1], interior_b.shape[1], free_states, free_interior, t, target,
+               weights)
+    n_free = free_states.shape[0] + free_interior.shape[0]
+    if solution_b.shape[0] != n_traj or solution_b.shape[1] != n_free:
+        raise ValueError(
+            "solution_b: expected shape (" + str(n_traj) + ", " + str(n_free) + ")"
+        )
+    target_rs = np.empty((4, n_t))
+    for s in range(n_t):
+        for r in range(4):
+            target_rs[r, s] = target[s, r]
+    return n_phases, _weighted_orders(weights), target_rs, np.empty(n_traj)
+
+
+@njit(cache=True)
 def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t, target,
                     weights, solution_b):
     """Score many candidate knot sets, the free inputs solved by least squares for each.
@@ -761,46 +813,33 @@ def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t
     E = sum_r weights[r] * sum_s (x[s, r] - target[s, r])**2 over the samples x (len(t), 4)
     of P, V, A, J at the sorted times t, the other inputs taken from states_b[b] and
     interior_b[b].  Writes u into solution_b (n_traj, n_free) and returns E (n_traj,).
-    Orders whose weight is 0 are not evaluated.  Parallel over trajectories; every input is
-    checked before any work starts.
+    Orders whose weight is 0 are not evaluated.  Every input is checked before any work
+    starts.  Runs on the calling thread; fit_batch_error_parallel is the same in parallel.
     """
-    n_phases = _check_batch(knots_b, states_b, interior_b, t)
+    n_phases, orders, target_rs, error = _fit_batch_setup(
+        knots_b, states_b, interior_b, free_states, free_interior, t, target, weights,
+        solution_b)
+    _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, n_phases, t,
+                     target_rs, weights, orders, solution_b, error, 0, knots_b.shape[0])
+    return error
+
+
+@njit(cache=True, parallel=True)
+def fit_batch_error_parallel(knots_b, states_b, interior_b, free_states, free_interior, t,
+                             target, weights, solution_b):
+    """``fit_batch_error`` in parallel over trajectories (numba prange), for large batches.
+
+    The fit's own batches (one population, a few hundred microseconds of work) use the
+    serial kernel: a parallel region per call gained 2x on two idle cores but lost 5-9x when
+    the cores were shared (the threads of numba's OpenMP layer wait for each other).
+    """
+    n_phases, orders, target_rs, error = _fit_batch_setup(
+        knots_b, states_b, interior_b, free_states, free_interior, t, target, weights,
+        solution_b)
     n_traj = knots_b.shape[0]
-    n_knots = knots_b.shape[1]
-    n_t = t.shape[0]
-    _check_fit(n_knots, interior_b.shape[1], free_states, free_interior, t, target, weights)
-    n_free = free_states.shape[0] + free_interior.shape[0]
-    if solution_b.shape[0] != n_traj or solution_b.shape[1] != n_free:
-        raise ValueError(
-            "solution_b: expected shape (" + str(n_traj) + ", " + str(n_free) + ")"
-        )
-    orders = _weighted_orders(weights)
-    target_rs = np.empty((4, n_t))  # the fit's layout: samples contiguous per order
-    for s in range(n_t):
-        for r in range(4):
-            target_rs[r, s] = target[s, r]
-    error = np.empty(n_traj)
     n_chunks = min(n_traj, FIT_CHUNKS)
     for chunk in prange(n_chunks):
-        states = np.empty((states_b.shape[1], states_b.shape[2]))
-        interior = np.empty(interior_b.shape[1])
-        coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
-        first = np.empty(n_knots - 1, dtype=np.int64)
-        last = np.empty(n_knots - 1, dtype=np.int64)
-        base = np.empty((4, n_t))
-        residual = np.empty((4, n_t))
-        response = np.empty((n_free, 4, n_t))
-        lo = np.empty(n_free, dtype=np.int64)
-        hi = np.empty(n_free, dtype=np.int64)
-        gram = np.empty((n_free, n_free))
-        rhs = np.empty(n_free)
-        scale = np.empty(n_free)
-        for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
-            states[:, :] = states_b[b]
-            interior[:] = interior_b[b]
-            _sample_ranges(knots_b[b], t, first, last)
-            _responses(knots_b[b], states, interior, free_states, free_interior, n_phases, t,
-                       first, last, orders, coeffs, base, response, lo, hi)
-            error[b] = _project(base, response, lo, hi, target_rs, weights, orders, gram, rhs,
-                                scale, solution_b[b], residual)
+        _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, n_phases,
+                         t, target_rs, weights, orders, solution_b, error,
+                         chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks)
     return error
