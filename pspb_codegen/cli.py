@@ -38,6 +38,7 @@ examples:
   python -m pspb_codegen list                  the tables and their constraint layouts
   python -m pspb_codegen show 656-1            closed forms and via-point continuity
   python -m pspb_codegen report --out report   the paper's Tables VIII-XIII on Winter's stride
+  python -m pspb_codegen fit --table 656-1       via-point times and derivatives fitted to a stride
   python -m pspb_codegen simulate --table 656-1
   python -m pspb_codegen bench --quick
 
