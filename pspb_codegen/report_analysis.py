@@ -9,7 +9,7 @@ draws, :mod:`pspb_codegen.records` makes ``metrics.json``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from . import __version__, metrics, paper_checks
 from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
+from .fit import FitResult, fit_plan
 from .paper import PAPER_RESULTS
 from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from .toml_tables import tables as builtin_names
@@ -29,6 +30,8 @@ class ReportSettings(PlanSettings):
     ``tables`` empty means every built-in table and every table of
     ``files``; ``files`` and ``kernels`` are ``--file`` and ``--kernels``
     (:func:`~.planning.resolve_tables`).
+    ``fit`` also fits each table (:func:`~.fit.fit_plan` with its defaults) for
+    ``report --fit``.
 
     Raises
     ------
@@ -41,6 +44,7 @@ class ReportSettings(PlanSettings):
     tables: tuple[str, ...] = ()
     files: tuple[str, ...] = ()
     kernels: str | None = None
+    fit: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -124,7 +128,8 @@ class Analysis:
     """The whole report: the reference and each table's scores, in settings order.
 
     ``paper_checks`` is :func:`.paper_checks.paper_checks` of the scored
-    tables: what the paper's published numbers can be (issue 16).
+    tables: what the paper's published numbers can be (issue 16).  ``fits``
+    (``report --fit``) holds each table's :class:`~.fit.FitResult`, else is empty.
     """
 
     generator: str
@@ -132,6 +137,7 @@ class Analysis:
     samples: int
     tables: Mapping[str, TableAnalysis]
     paper_checks: Mapping[str, Mapping]
+    fits: Mapping[str, FitResult] = field(default_factory=dict)
 
 
 def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = None, *,
@@ -157,7 +163,12 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
         {name: t.plan.evaluate(grid) for name, t in tables.items()},
         {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
          for name, t in tables.items()}, PAPER_RESULTS)
-    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks)
+    fits = {}
+    for name, result in tables.items() if settings.fit else ():
+        if progress:
+            progress(f"fitting {name}")
+        fits[name] = fit_plan(result.plan)
+    return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks, fits)
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:

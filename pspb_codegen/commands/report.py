@@ -25,6 +25,7 @@ examples:
   python -m pspb_codegen report --reference rad.csv --units rad
   python -m pspb_codegen build my.toml --out k/
   python -m pspb_codegen report --tables 565-u 656-1 --file my.toml --kernels k/
+  python -m pspb_codegen report --fit                    also fit each table (docs/fitting.md)
 
 {STRIDE_HELP}
 
@@ -46,6 +47,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     report.add_argument("--tables", nargs="+", metavar="NAME",
                         help="tables to score, built-in or from --file (default: all built-in "
                         "ones, the paper's six and the four coupled, and every --file table)")
+    report.add_argument("--fit", action="store_true",
+                        help="also fit every table (as `fit --table NAME` with its defaults) "
+                        "and add a section with each fitted result beside its paper-knot one "
+                        "(about 0.3 s per table)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
     add_table_options(report)
@@ -60,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from ..report import write_report
     from ..report_analysis import ReportSettings, analyse
 
-    settings = ReportSettings(tables=tuple(args.tables or ()),
+    settings = ReportSettings(tables=tuple(args.tables or ()), fit=args.fit,
                               files=tuple(str(f) for f in args.file),
                               kernels=None if args.kernels is None else str(args.kernels),
                               **stride_settings(args))
