@@ -20,7 +20,7 @@ import argparse
 
 import numpy as np
 
-from pspb_codegen.fit import fit_plan, fit_problem
+from pspb_codegen.fitting import fit_plan, fit_problem
 from pspb_codegen.planning import Plan, PlanSettings, load_reference, make_plan, plan_builtin
 from pspb_codegen.records import plan_errors
 from pspb_codegen.toml_tables import tables

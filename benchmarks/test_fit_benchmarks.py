@@ -24,7 +24,7 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-from pspb_codegen.fit import fit_plan, fit_problem
+from pspb_codegen.fitting import fit_plan, fit_problem
 from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
 
 NAME = "656-1"

@@ -13,7 +13,7 @@ Pipeline, one module per stage, data flowing one way:
 
 Consumers plan a table on a hip stride (:mod:`pspb_codegen.planning`), score it
 (``report``), simulate it, or fit its via points and derivatives to the stride
-(:func:`fit`, :mod:`pspb_codegen.fit`).
+(:func:`fit`, :mod:`pspb_codegen.fitting`).
 
 Importing this package is cheap: SymPy and numba are imported only by the
 stages that need them.
@@ -22,7 +22,6 @@ stages that need them.
 __version__ = "0.1.0"
 
 from .errors import PathError, SettingError, UserError
-from .fit import fit
 from .interop import to_ppoly
 from .runtime import KernelNotBuiltError, load
 from .spec import Constraint, ConstraintTable, Segment, TableError
@@ -46,3 +45,13 @@ __all__ = [
     "tables",
     "to_ppoly",
 ]
+
+
+def __getattr__(name: str):
+    # ``fit`` needs NumPy, SciPy and the planning stack: import it on first use
+    # so that ``import pspb_codegen`` (and a cached ``build --check``) stays cheap.
+    if name == "fit":
+        from .fitting import fit
+
+        return fit
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

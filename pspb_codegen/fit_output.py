@@ -15,7 +15,7 @@ import numpy as np
 from . import __version__, metrics
 from .figures import SYMBOLS, pyplot, segment_curves
 from .files import ensure_dir, json_text, save_figure, write_atomically
-from .fit import FitResult
+from .fitting import FitResult
 from .planning import Plan
 from .records import fit_record, plan_errors
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import metrics
 from .dynamics import Simulation
-from .fit import FitResult
+from .fitting import FitResult
 from .gait import REFERENCE_MODEL
 from .limits import QUANTITIES as LIMITED
 from .limits import CyclePeaks, LimitsResult

@@ -17,7 +17,7 @@ from . import __version__, metrics, paper_checks
 from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
-from .fit import FitResult, fit_plan
+from .fitting import FitResult, fit_plan
 from .paper import PAPER_RESULTS
 from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from .toml_tables import tables as builtin_names

@@ -308,7 +308,7 @@ def test_a_stride_that_is_not_one_stride_in_degrees(make, message, tmp_path, cap
 
 
 def _refused(args, message, tmp_path, capsys, monkeypatch):
-    fit_module = importlib.import_module("pspb_codegen.fit")
+    fit_module = importlib.import_module("pspb_codegen.fitting")
 
     def no_search(*_args, **_kwargs):
         raise AssertionError("the search started")

@@ -72,8 +72,8 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Check everything, fit, write fit.json/.png/.md; return the exit status."""
     from ..files import check_output_dir
-    from ..fit import FitSettings, fit_plan, prepare
     from ..fit_output import write_fit
+    from ..fitting import FitSettings, fit_plan, prepare
     from ..records import plan_errors
 
     settings = FitSettings(table=args.table, file=args.file, kernels=args.kernels,
