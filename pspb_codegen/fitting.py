@@ -39,14 +39,11 @@ from types import ModuleType
 
 import numpy as np
 
-from .errors import SettingError, TableError
+from .errors import SettingError
 from .fit_search import FitProblem, search
-from .planning import Plan, PlanSettings, load_reference, make_plan
-from .runtime import KernelNotBuiltError, load
+from .planning import Plan, PlanSettings, load_reference, make_plan, resolve_tables
+from .runtime import KernelNotBuiltError
 from .spec import ConstraintTable
-from .toml_tables import read_table_file
-from .toml_tables import table as builtin_table
-from .toml_tables import tables as builtin_names
 
 FREE = ("knots", "derivatives", "both")
 OBJECTIVES = ("position", "pvaj")
@@ -111,33 +108,17 @@ class FitSettings(PlanSettings):
 
 def resolve_table(name: str, file: Path | None = None,
                   kernels: Path | None = None) -> tuple[ConstraintTable, ModuleType]:
-    """The table ``name`` and its kernel module: built-in, or from ``file`` built into ``kernels``.
-
-    Kept in one function so that the shared ``--file/--kernels`` resolver
-    can replace it.
+    """The table ``name`` and its kernel module, as every command resolves them
+    (:func:`~.planning.resolve_tables`), checked to carry the fit kernels.
 
     Raises
     ------
-    TableError
-        For an unknown table, or a file that cannot be read or is invalid.
-    KernelNotBuiltError
-        If the kernel module is missing or predates the fit kernels.
+    UserError
+        As :func:`~.planning.resolve_tables`; :class:`KernelNotBuiltError` if the
+        kernel module predates the fit kernels.
     """
-    if file is None:
-        known = builtin_names()
-        if name not in known:
-            raise TableError(f"unknown table {name!r}; known: {', '.join(known)} "
-                             "(or give --file TABLE.toml --kernels DIR)")
-        table, kernel = builtin_table(name), load(name)
-    else:
-        tables = {t.name: t for t in read_table_file(file)}
-        if name not in tables:
-            raise TableError(f"no table {name!r} in the file; it defines "
-                             f"{', '.join(tables)}", source=Path(file).as_posix())
-        if kernels is None:
-            raise SettingError(f"--file {file} needs --kernels DIR, the folder it was built "
-                               f"into (`python -m pspb_codegen build {file} --out DIR`)")
-        table, kernel = tables[name], load(name, kernels)
+    (choice,) = resolve_tables([name], [file] if file is not None else (), kernels)
+    table, kernel = choice.table, choice.kernel
     if not hasattr(kernel, "fit_batch_error"):
         raise KernelNotBuiltError(f"the kernel module of {name} has no fit kernels: rebuild "
                                   "it with `python -m pspb_codegen build`")

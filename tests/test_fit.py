@@ -276,7 +276,7 @@ def half_stride_csv(path):
 
 
 BAD = {
-    "unknown table": (["--table", "999-9"], "unknown table '999-9'"),
+    "unknown table": (["--table", "999-9"], "unknown table(s) 999-9"),
     "min segment too long": (["--table", "656-1", "--min-segment", "0.26"],
                              "--min-segment 0.26 cannot fit the knots: stance"),
     "min segment zero": (["--table", "656-1", "--min-segment", "0"], "--min-segment"),
@@ -286,10 +286,9 @@ BAD = {
     "coupled derivatives": (["--table", "545-c", "--free", "derivatives"],
                             "continuity-coupled"),
     "kernels without file": (["--table", "656-1", "--kernels", "."], "--kernels DIR"),
-    "file without kernels": (["--table", "434-1", "--file", "pspb_codegen/presets/paper.toml"],
-                             "needs --kernels"),
-    "not in file": (["--table", "nope", "--file", "pspb_codegen/presets/paper.toml",
-                     "--kernels", "generated"], "no table 'nope'"),
+    "file table named like a built-in": (["--table", "434-1", "--file",
+                                          "pspb_codegen/presets/paper.toml"],
+                                         "has the name of a built-in table"),
 }
 
 

@@ -315,8 +315,9 @@ BAD = {
     "negative": (["--max-velocity", "-5"], "--max-velocity must be a positive finite number"),
     "nan": (["--max-jerk", "nan"], "--max-jerk must be a positive finite number"),
     "infinite": (["--max-power", "inf"], "--max-power must be a positive finite number"),
-    "unknown table": (["--table", "nope", "--max-jerk", "1"], "unknown table 'nope'"),
-    "no kernel": (["--max-jerk", "1", "--kernels", "{tmp}"], "no kernel module for table"),
+    "unknown table": (["--table", "nope", "--max-jerk", "1"], "unknown table(s) nope"),
+    "kernels without file": (["--max-jerk", "1", "--kernels", "{tmp}"],
+                             "--kernels names the folder of the kernels of --file tables"),
     "bad toe-off": (["--max-jerk", "1", "--toe-off", "1.5"], "--toe-off must be a fraction"),
 }
 
@@ -359,15 +360,13 @@ def test_a_table_from_a_file_with_its_kernels(user_kernel_dir):
         dynamic_peak(trajectory, "torque"), rel=1e-8)
 
 
-def test_a_file_table_needs_a_kernel_built_from_it(tmp_path):
-    """--file with a table whose kernel in --kernels (here the built-in 656-1) differs."""
+def test_a_file_table_may_not_take_a_builtin_name(tmp_path):
+    """--file with a table named like a built-in one (whose kernel it would take)."""
     toml = tmp_path / "t.toml"
     toml.write_text('[[table]]\nname = "656-1"\n[[table.segment]]\ndegree = 3\n'
                     'start = ["P", "V"]\nend = ["P", "V"]\n', encoding="utf-8")
     status, _, stderr = limits_cli("--table", TABLE, "--file", str(toml), "--max-jerk", "1")
-    assert status == 2 and "built from another table" in stderr
-    status, _, stderr = limits_cli("--table", "other", "--file", str(toml), "--max-jerk", "1")
-    assert status == 2 and "no table 'other'; it defines 656-1" in stderr
+    assert status == 2 and "has the name of a built-in table" in stderr
 
 
 def test_help_teaches_the_options_and_the_definition():

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from types import ModuleType
 
-from ..errors import EXIT_OK, SettingError
+from ..errors import EXIT_OK
 from .options import STRIDE_HELP, add_stride_options, stride_settings
 
 EPILOG = f"""\
@@ -64,46 +63,6 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=run)
 
 
-def resolve_table(name: str, file: Path | None, kernels: Path | None):
-    """The table ``name`` and its kernel module: from ``file`` or the built-ins, the kernel
-    from ``kernels`` or ``generated/``.
-
-    Kept to this one function so that the shared ``--file/--kernels``
-    resolution of :mod:`pspb_codegen.planning` can replace it.
-
-    Raises
-    ------
-    UserError
-        Unknown table, unreadable or invalid file, kernel not built, or a
-        kernel built from another table of that name.
-    """
-    from ..runtime import load
-    from ..toml_tables import read_table_file
-    from ..toml_tables import table as builtin_table
-    from ..toml_tables import tables as builtin_names
-
-    if file is not None:
-        found = {t.name: t for t in read_table_file(file)}
-        if name not in found:
-            raise SettingError(f"--file {file}: no table {name!r}; it defines "
-                               f"{', '.join(found)}")
-        table = found[name]
-    elif name in builtin_names():
-        table = builtin_table(name)
-    else:
-        raise SettingError(f"unknown table {name!r}; known: {', '.join(builtin_names())} "
-                           "(or give --file TABLE.toml)")
-    kernel: ModuleType = load(name, kernels)
-    labels = tuple(tuple(c.label() for c in s.constraints) for s in table.segments)
-    if (tuple(kernel.SEGMENT_DEGREES) != tuple(s.degree for s in table.segments)
-            or tuple(map(tuple, kernel.CONSTRAINTS)) != labels):
-        source = file if file is not None else "the built-in presets"
-        raise SettingError(f"the kernel of {name!r} in {Path(kernel.__file__).parent} was "
-                           f"built from another table than the one in {source}; rebuild it "
-                           "(python -m pspb_codegen build ... --out DIR)")
-    return table, kernel
-
-
 def run(args: argparse.Namespace) -> int:
     """Validate, plan, solve, print (and write the JSON); return the exit status."""
     from ..dynamics import HipModel
@@ -117,7 +76,10 @@ def run(args: argparse.Namespace) -> int:
     settings = PlanSettings(**stride_settings(args))
     if args.json is not None:
         check_output_file(args.json)
-    table, kernel = resolve_table(args.table, args.file, args.kernels)
+    from ..planning import resolve_tables
+
+    (choice,) = resolve_tables([args.table], [args.file] if args.file else (), args.kernels)
+    table, kernel = choice.table, choice.kernel
     plan = make_plan(load_reference(settings), table, kernel)
     model = HipModel()
     check_achievable(plan, limits, model)  # before the search
