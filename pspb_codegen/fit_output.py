@@ -16,6 +16,7 @@ from . import __version__, metrics
 from .figures import SYMBOLS, pyplot, segment_curves
 from .files import ensure_dir, json_text, save_figure, write_atomically
 from .fitting import FitResult
+from .limits import UNITS, check_limits, option
 from .planning import Plan
 from .records import fit_record, plan_errors
 
@@ -75,6 +76,7 @@ def fit_markdown(result: FitResult) -> str:
                      f"{_number(a['max'])} |")
     lines += ["", f"Objective ({result.objective}): {_number(result.initial_objective)} at the "
               f"paper's knots, {_number(result.fitted_objective)} fitted.", "",
+              *limits_lines(result),
               "## Knots", "",
               "Fractions are of the knot's phase (stance: heel strike to toe-off; swing: toe-off "
               "to heel strike).", "",
@@ -100,6 +102,25 @@ def fit_markdown(result: FitResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+def limits_lines(result: FitResult) -> list[str]:
+    """fit.md's limits section: each limit, the fitted and the paper-knot peaks (none: ``[]``)."""
+    if result.limit_check is None:
+        return []
+    fitted = result.limit_check.peaks
+    initial = check_limits(result.initial, result.limits).peaks
+    lines = ["## Actuator limits on the planned cycle", "",
+             f"`{' '.join(f'{option(q)} {v:g}' for q, v in result.limits.given().items())}`: "
+             f"the fit is the best candidate whose trajectory respects them on the "
+             f"{result.fitted.cycle_duration:.4g} s cycle (exact peaks; torque, torque rate "
+             "and power of the hip model in motion mode, docs/dynamics.md).", "",
+             "| quantity | limit | peak, fitted | margin, fitted | peak, paper knots |",
+             "| --- | ---: | ---: | ---: | ---: |"]
+    for q, value in result.limits.given().items():
+        lines.append(f"| {q.replace('_', ' ')} ({UNITS[q]}) | {_number(value)} | "
+                     f"{fitted.of(q):.6g} | {value - fitted.of(q):.4g} | {initial.of(q):.6g} |")
+    return [*lines, ""]
+
+
 def draw_fit(result: FitResult, path: Path) -> Path:
     """``fit.png``: P, V, A, J of the reference, the paper-knot plan and the fitted one."""
     plt = pyplot()
@@ -121,9 +142,15 @@ def draw_fit(result: FitResult, path: Path) -> Path:
                 ax.plot(plan.knots, ref.model.derivative(plan.knots, 0), "s" if plan is initial
                         else "o", color=colour, ms=4.5, mfc="none" if plan is initial else colour,
                         label=f"{label}: knots (dotted lines)")
+        limit = None if result.limits is None or r == 0 else getattr(result.limits, q)
+        if limit is not None:
+            for sign in (1, -1):
+                ax.axhline(sign * limit, color="tab:orange", lw=1.1, ls="-.")
         ax.set_ylabel(f"{SYMBOLS[q]} ({metrics.UNITS[q]})")
         ax.set_title(f"{q}: RMSE {_number(before[q]['rmse'])} {metrics.UNITS[q]} at the paper's "
-                     f"knots, {_number(after[q]['rmse'])} fitted", loc="left")
+                     f"knots, {_number(after[q]['rmse'])} fitted"
+                     + ("" if limit is None else f"; {option(q)} ±{_number(limit)} "
+                        "(orange dash-dot)"), loc="left")
     axes[-1].set_xlabel("time in the gait cycle (s)")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=5, frameon=False,

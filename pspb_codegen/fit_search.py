@@ -146,17 +146,23 @@ class FitProblem:
             self.target, self.weights, solution)
         return error, solution
 
+    def completed_inputs(self, knots_b: np.ndarray,
+                         solution: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States and interior values of each knot set (as :meth:`inputs`) with the free
+        entries set to their least-squares ``solution`` (``(S, n_free)``, from :meth:`score`)."""
+        states, interior = self.inputs(knots_b)
+        n_states = len(self.free_states)
+        if n_states:
+            states[:, self.free_states[:, 0], self.free_states[:, 1]] = solution[:, :n_states]
+        if len(self.free_interior):
+            interior[:, self.free_interior] = solution[:, n_states:]
+        return states, interior
+
     def plan_at(self, knots: np.ndarray) -> Plan:
         """The plan of one knot set, its free inputs solved."""
         knots_b = np.ascontiguousarray(knots, dtype=float)[None, :]
-        states, interior = self.inputs(knots_b)
-        _, solution = self.score(knots_b)
-        states, interior = states[0], interior[0]
-        for j, (row, column) in enumerate(self.free_states):
-            states[row, column] = solution[0, j]
-        for j, index in enumerate(self.free_interior):
-            interior[index] = solution[0, len(self.free_states) + j]
-        return self.plan.with_inputs(knots=knots_b[0], states=states, interior=interior)
+        states, interior = self.completed_inputs(knots_b, self.score(knots_b)[1])
+        return self.plan.with_inputs(knots=knots_b[0], states=states[0], interior=interior[0])
 
 
 def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.ndarray:
@@ -187,50 +193,133 @@ def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.
 
 @dataclass(frozen=True)
 class SearchResult:
-    """What :func:`search` found: the knots, the objective, the candidates it scored, its time."""
+    """What :func:`search` found.
+
+    Attributes
+    ----------
+    knots : ndarray
+        The best knot set (with limits: the best one they accepted; if none,
+        the one that came closest).
+    objective : float
+        Its objective.
+    evaluations : int
+        Candidate knot sets scored.
+    seconds : float
+        The search's time.
+    feasible : bool
+        Whether the limits accepted ``knots`` (always, without limits).
+    """
 
     knots: np.ndarray
     objective: float
     evaluations: int
     seconds: float
+    feasible: bool = True
 
 
-def search(problem: FitProblem, seed: int) -> SearchResult:
+class Scores:
+    """Objective and limit violations of box points, each point scored once.
+
+    Differential evolution asks for a population's constraint violations,
+    then for the objective of its feasible members: both come from one call
+    of the batch kernel per new point (kept for the last :data:`MEMORY` points).
+    """
+
+    MEMORY = 4096
+
+    def __init__(self, problem: FitProblem, screen=None) -> None:
+        self.problem, self.screen = problem, screen
+        self.evaluations = 0
+        self._seen: dict[bytes, tuple[float, np.ndarray]] = {}
+
+    def __call__(self, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(S,)`` objective and ``(n_limits, S)`` violations (≤ 0: accepted) of ``(S, N)``."""
+        box = np.ascontiguousarray(np.atleast_2d(box), dtype=float)
+        keys = [row.tobytes() for row in box]
+        new = [i for i, key in enumerate(keys) if key not in self._seen]
+        if new:
+            if len(self._seen) > self.MEMORY:
+                self._seen.clear()
+            knots_b = self.problem.knots(box[new]) if box.shape[1] else np.repeat(
+                self.problem.plan.knots[None, :], len(new), axis=0)
+            error, solution = self.problem.score(knots_b)
+            violation = (self.screen.violations(knots_b, solution) if self.screen is not None
+                         else np.zeros((0, len(new))))
+            self.evaluations += len(new)
+            for j, i in enumerate(new):
+                self._seen[keys[i]] = (float(error[j]), violation[:, j])
+        found = [self._seen[key] for key in keys]
+        n_limits = 0 if self.screen is None else len(self.screen.limits.given())
+        violation = np.empty((n_limits, len(found)))
+        for j, (_, column) in enumerate(found):
+            violation[:, j] = column
+        return np.array([f[0] for f in found]), violation
+
+    def penalised(self, z: np.ndarray) -> float:
+        """The objective of one point, ``inf`` where a limit rejects it (for the polish)."""
+        error, violation = self(z[None, :])
+        return float(error[0]) if (violation <= 0).all() else np.inf
+
+
+def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     """Minimise the objective over the moving knots; the free inputs solved inside.
 
     Differential evolution over the unit box (``vectorized=True``: each call
     scores a whole population in one kernel call), seeded, then a
     Nelder–Mead polish of its best point.  Without moving knots, one
     evaluation at the plan's knots.
+
+    ``screen`` (a :class:`~.fit_limits.LimitScreen`, optional) constrains the
+    search; the answer is then the best point its exact check accepts, tried
+    in order of objective: the polished point, then the final population.
     """
-    from scipy.optimize import differential_evolution, minimize
+    from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
     problem.score(problem.plan.knots[None, :])  # load the compiled kernel before the clock
-    evaluations = 0
-
-    def population(box_t: np.ndarray) -> np.ndarray:
-        nonlocal evaluations
-        box = np.atleast_2d(box_t.T)
-        evaluations += len(box)
-        return problem.score(problem.knots(box))[0]
-
+    scores = Scores(problem, screen)
     start = time.perf_counter()
     if not problem.moving:
-        best = problem.plan.knots
-        objective = float(population(np.zeros((0, 1)))[0])
-    else:
-        dimension = len(problem.moving)
-        bounds = [(0.0, 1.0)] * dimension
-        result = differential_evolution(
-            population, bounds, rng=seed, strategy=STRATEGY, popsize=POPSIZE,
-            maxiter=MAX_GENERATIONS,
-            tol=TOLERANCE, polish=False, vectorized=True, updating="deferred")
-        polished = minimize(lambda z: float(population(z[:, None])[0]), result.x,
-                            method="Nelder-Mead", bounds=bounds,
-                            options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
-                                     "maxfev": POLISH_MAXFEV})
-        x = polished.x if polished.fun <= result.fun else result.x
-        best = problem.knots(x[None, :])[0]
-        objective = float(min(polished.fun, result.fun))
-    seconds = time.perf_counter() - start
-    return SearchResult(best, objective, evaluations, seconds)
+        objective, _ = scores(np.zeros((1, 0)))
+        feasible = screen is None or screen.accepts(problem.plan_at(problem.plan.knots))
+        return SearchResult(problem.plan.knots, float(objective[0]), scores.evaluations,
+                            time.perf_counter() - start, feasible)
+    dimension = len(problem.moving)
+    bounds = [(0.0, 1.0)] * dimension
+    options = {"rng": seed, "strategy": STRATEGY, "popsize": POPSIZE, "polish": False,
+               "maxiter": MAX_GENERATIONS, "vectorized": True, "updating": "deferred"}
+    init, constraints = "latinhypercube", ()
+    if screen is not None:
+        # First find the limits' feasible region (SciPy's rule alone, which ranks infeasible
+        # points by their violation only among themselves, stalled there on 656-1 with two
+        # limits), then start the constrained search from that population.
+        found = differential_evolution(
+            lambda x: np.clip(scores(np.atleast_2d(x.T))[1], 0.0, None).sum(axis=0), bounds,
+            tol=0.0, callback=lambda intermediate_result: intermediate_result.fun <= 0,
+            **options)
+        if found.fun > 0:  # the limits rejected every candidate: return the closest
+            return SearchResult(problem.knots(found.x[None, :])[0],
+                                float(scores(found.x[None, :])[0][0]), scores.evaluations,
+                                time.perf_counter() - start, False)
+        init = found.population
+        constraints = NonlinearConstraint(lambda x: scores(np.atleast_2d(x.T))[1], -np.inf, 0.0)
+    result = differential_evolution(lambda x: scores(np.atleast_2d(x.T))[0], bounds,
+                                    tol=TOLERANCE, init=init, constraints=constraints,
+                                    **options)
+    error, violation = scores(result.population)
+    accepted = np.flatnonzero((violation <= 0).all(axis=0))
+    ranked = list(result.population[accepted[np.argsort(error[accepted], kind="stable")]])
+    polished = minimize(scores.penalised, ranked[0], method="Nelder-Mead", bounds=bounds,
+                        options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
+                                 "maxfev": POLISH_MAXFEV})
+    if polished.fun <= scores(ranked[0][None, :])[0][0]:
+        ranked.insert(0, polished.x)
+    # The screen under-reads dynamic peaks by a hair: the first candidate the exact check
+    # accepts is the answer (almost always the first one).
+    for point in ranked if screen is not None else ranked[:1]:
+        knots = problem.knots(point[None, :])[0]
+        if screen is None or screen.accepts(problem.plan_at(knots)):
+            return SearchResult(knots, float(scores(point[None, :])[0][0]), scores.evaluations,
+                                time.perf_counter() - start, True)
+    return SearchResult(problem.knots(ranked[0][None, :])[0],
+                        float(scores(ranked[0][None, :])[0][0]), scores.evaluations,
+                        time.perf_counter() - start, False)

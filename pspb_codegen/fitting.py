@@ -15,6 +15,10 @@ and read every derivative off the reference.  ``fit`` instead chooses them:
   them); ``"knots"`` reads them off the reference at the moved knots;
 * continuity-coupled tables fit their knot times only (their inner
   derivatives are solved by continuity, not given);
+* ``limits`` (:class:`~.limits.Limits`, ``fit --max-velocity …``): the best
+  fit whose trajectory respects them on the stride's own cycle
+  (:mod:`pspb_codegen.fit_limits`), or a :class:`~.errors.SettingError` if no
+  candidate does;
 * ``objective="position"`` minimises the position RMSE on the report's
   101-sample grid against the report's reference model; ``"pvaj"`` the sum
   over P, V, A, J of (RMSE ÷ RMS of that derivative of the reference)².
@@ -36,6 +40,7 @@ from itertools import pairwise
 from numbers import Integral
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,6 +49,10 @@ from .fit_search import FitProblem, search
 from .planning import Plan, PlanSettings, load_reference, make_plan, resolve_tables
 from .runtime import KernelNotBuiltError
 from .spec import ConstraintTable
+
+if TYPE_CHECKING:  # limits imports SciPy: only when a fit has limits
+    from .dynamics import HipModel
+    from .limits import LimitCheck, Limits
 
 FREE = ("knots", "derivatives", "both")
 OBJECTIVES = ("position", "pvaj")
@@ -70,6 +79,8 @@ class FitSettings(PlanSettings):
         Shortest segment as a fraction of the cycle, in (0, 1).
     seed : int
         Seed of the global search.
+    limits : Limits or None
+        Actuator limits the fit must respect on the planned cycle.
 
     Raises
     ------
@@ -85,6 +96,7 @@ class FitSettings(PlanSettings):
     objective: str = "position"
     min_segment: float = DEFAULT_MIN_SEGMENT
     seed: int = 0
+    limits: Limits | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -101,6 +113,9 @@ class FitSettings(PlanSettings):
                                f"got {self.min_segment}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, Integral) or self.seed < 0:
             raise SettingError(f"--seed must be a non-negative integer, got {self.seed}")
+        if self.limits is not None and type(self.limits).__name__ != "Limits":
+            raise SettingError(f"limits must be a pspb_codegen.limits.Limits, got "
+                               f"{type(self.limits).__name__}")
         if self.kernels is not None and self.file is None:
             raise SettingError("--kernels DIR goes with --file TABLE.toml (the built-in "
                                "tables' kernels are in the package)")
@@ -222,6 +237,10 @@ class FitResult:
         Candidate knot sets scored (each one trajectory, its free inputs solved).
     seconds : float
         The search's own time (the compiled kernel loaded before the clock starts).
+    limits : Limits or None
+        The limits the fit respects.
+    limit_check : LimitCheck or None
+        The fitted plan's exact peaks against them (``feasible`` is true).
     """
 
     initial: Plan
@@ -234,19 +253,48 @@ class FitResult:
     fitted_objective: float
     evaluations: int
     seconds: float
+    limits: Limits | None = None
+    limit_check: LimitCheck | None = None
 
 
 def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
-             min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0) -> FitResult:
-    """Fit ``plan``'s table on its reference, starting from ``plan`` (see :func:`fit_problem`)."""
+             min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
+             limits: Limits | None = None, model: HipModel | None = None) -> FitResult:
+    """Fit ``plan``'s table on its reference, starting from ``plan`` (see :func:`fit_problem`).
+
+    With ``limits``, the best fit that respects them on the plan's cycle
+    (``model``: the hip model of torque, torque rate and power; default
+    :class:`~.dynamics.HipModel`).
+
+    Raises
+    ------
+    SettingError
+        As :func:`fit_problem`; with limits, one no fit can meet (before the
+        search when it is provable, else after it, naming the closest peak).
+    """
     problem = fit_problem(plan, free, objective, min_segment)
-    found = search(problem, seed)
+    screen = None
+    if limits is not None:
+        from .dynamics import HipModel
+        from .fit_limits import LimitScreen, check_reachable, unmet_message
+
+        model = model or HipModel()
+        check_reachable(problem, limits)
+        screen = LimitScreen(problem, limits, model)
+    found = search(problem, seed, screen)
     fitted = problem.plan_at(found.knots)
+    if not found.feasible:
+        raise SettingError(unmet_message(fitted, limits, model, found.evaluations))
     grid = problem.grid
     sq = ((plan.evaluate(grid) - problem.target) ** 2).sum(axis=0)
+    check = None
+    if limits is not None:
+        from .limits import check_limits
+
+        check = check_limits(fitted, limits, model)
     return FitResult(plan, fitted, effective_free(plan.table, free), objective, min_segment, seed,
                      float(problem.weights @ sq), found.objective, found.evaluations,
-                     found.seconds)
+                     found.seconds, limits, check)
 
 
 def prepare(settings: FitSettings) -> Plan:
@@ -257,25 +305,32 @@ def prepare(settings: FitSettings) -> Plan:
         harmonics=settings.harmonics, column=settings.column,
         cycle_duration=settings.cycle_duration))
     plan = make_plan(reference, table, kernel)
-    fit_problem(plan, settings.free, settings.objective, settings.min_segment)
+    problem = fit_problem(plan, settings.free, settings.objective, settings.min_segment)
+    if settings.limits is not None:
+        from .fit_limits import check_reachable
+
+        check_reachable(problem, settings.limits)
     return plan
 
 
 def fit_result(settings: FitSettings) -> FitResult:
     """Run the fit the settings describe (:func:`prepare`, then :func:`fit_plan`)."""
     return fit_plan(prepare(settings), free=settings.free, objective=settings.objective,
-                    min_segment=settings.min_segment, seed=settings.seed)
+                    min_segment=settings.min_segment, seed=settings.seed,
+                    limits=settings.limits)
 
 
 def fit(table: str, *, reference: str = "winter", timing: str = "paper",
         toe_off: float | None = None, column: str | None = None,
         cycle_duration: float | None = None, harmonics: int = 8, free: str = "both",
         objective: str = "position", min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
-        file: str | Path | None = None, kernels: str | Path | None = None) -> Plan:
+        file: str | Path | None = None, kernels: str | Path | None = None,
+        limits: Limits | None = None) -> Plan:
     """Fit a table's via-point times and free derivatives to a stride; the fitted plan.
 
     The arguments are those of ``python -m pspb_codegen fit`` (see
-    :class:`FitSettings` and :class:`~.planning.PlanSettings`).  The plan's
+    :class:`FitSettings` and :class:`~.planning.PlanSettings`); ``limits``
+    (:class:`~pspb_codegen.limits.Limits`) are its ``--max-*`` options.  The plan's
     ``knots``, ``states``, ``interior`` and ``coefficients`` go to its
     kernel, :func:`~pspb_codegen.to_ppoly` or the C target as they are.
 
@@ -283,10 +338,12 @@ def fit(table: str, *, reference: str = "winter", timing: str = "paper",
     --------
     >>> plan = pspb_codegen.fit("656-1")                       # doctest: +SKIP
     >>> plan.evaluate(plan.reference.grid())[:, 0]             # doctest: +SKIP
+    >>> from pspb_codegen.limits import Limits
+    >>> pspb_codegen.fit("656-1", limits=Limits(velocity=190))  # doctest: +SKIP
     """
     return fit_result(FitSettings(
         reference=reference, timing=timing, toe_off=toe_off, column=column,
         cycle_duration=cycle_duration, harmonics=harmonics, table=table,
         file=None if file is None else Path(file), kernels=None if kernels is None
         else Path(kernels), free=free, objective=objective, min_segment=min_segment,
-        seed=seed)).fitted
+        seed=seed, limits=limits)).fitted

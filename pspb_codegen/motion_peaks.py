@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.polynomial import polynomial as npoly
 
 from .dynamics import HipModel, inverse_dynamics
 from .planning import Plan
@@ -66,13 +65,7 @@ class MotionPeaks:
     @classmethod
     def of(cls, plan: Plan, model: HipModel) -> MotionPeaks:
         """Sample the plan's segments (its own time, ``s = 1``)."""
-        coeffs = np.asarray(plan.coefficients, dtype=float) * _RAD
-        width = coeffs.shape[1]
-        derivatives = np.zeros((4, coeffs.shape[0], width))
-        for r in range(4):
-            for i, row in enumerate(coeffs):
-                d = npoly.polyder(row, r) if r else row
-                derivatives[r, i, :len(d)] = d
+        derivatives = segment_derivatives(np.asarray(plan.coefficients, dtype=float) * _RAD)
         durations = np.diff(np.asarray(plan.knots, dtype=float))
         tau = np.linspace(0.0, 1.0, SAMPLES_PER_SEGMENT)[None, :] * durations[:, None]
         tau[:, -1] = durations  # the segment's own end: its left limit at the next knot
@@ -132,6 +125,40 @@ class MotionPeaks:
             c, fc, d, fd = (np.where(left, x, d), np.where(left, fx, fd),
                             np.where(left, c, x), np.where(left, fc, fx))
         return np.maximum(fc, fd)
+
+
+def segment_derivatives(coefficients: np.ndarray) -> np.ndarray:
+    """``(4, *coefficients.shape)``: coefficients of the derivatives 0..3 of each
+    segment polynomial (ascending powers of its local time, zero-padded)."""
+    width = coefficients.shape[-1]
+    out = np.zeros((4, *coefficients.shape))
+    power = np.arange(width, dtype=float)
+    for r in range(4):
+        # d^r/dτ^r τ^(j+r) = (j+r)!/j! τ^j
+        falling = np.prod([power[r:] - k for k in range(r)], axis=0) if r else 1.0
+        out[r, ..., :width - r] = coefficients[..., r:] * falling
+    return out
+
+
+def sampled_peaks(coefficients: np.ndarray, knots: np.ndarray, model: HipModel,
+                  samples: int = SAMPLES_PER_SEGMENT) -> np.ndarray:
+    """``(3, S)``: max |torque|, |torque rate|, |power| of ``S`` trajectories at once, over
+    ``samples`` points of every closed segment (no refinement: a lower bound of each peak,
+    short of it by the curvature between samples).
+
+    ``coefficients`` ``(S, n_segments, width)`` in degrees, ``knots`` ``(S, n_knots)``;
+    the trajectories' own time (``s = 1``).
+    """
+    derivatives = segment_derivatives(np.asarray(coefficients, dtype=float) * _RAD)
+    durations = np.diff(np.asarray(knots, dtype=float), axis=1)
+    tau = durations[..., None] * np.linspace(0.0, 1.0, samples)  # (S, n_segments, samples)
+    pvaj = derivatives[..., -1][..., None] * np.ones_like(tau)
+    for j in range(derivatives.shape[-1] - 2, -1, -1):
+        pvaj = pvaj * tau + derivatives[..., j][..., None]
+    torque, rate = inverse_dynamics(pvaj.reshape(4, -1).T, model)
+    power = torque * pvaj.reshape(4, -1)[1]
+    peaks = np.abs(np.stack([torque, rate, power])).reshape(3, len(tau), -1)
+    return peaks.max(axis=2)
 
 
 def _horner(derivatives: np.ndarray, segments: np.ndarray, tau: np.ndarray) -> np.ndarray:

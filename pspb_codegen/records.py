@@ -19,7 +19,7 @@ from .dynamics import Simulation
 from .fitting import FitResult
 from .gait import REFERENCE_MODEL
 from .limits import QUANTITIES as LIMITED
-from .limits import CyclePeaks, LimitsResult
+from .limits import CyclePeaks, Limits, LimitsResult
 from .planning import GRID_SAMPLES, Plan, Reference
 from .report_analysis import Analysis, TableAnalysis
 from .spec import order_name
@@ -99,6 +99,8 @@ def fit_record(result: FitResult) -> dict:
 
     ``states[i][r]`` is derivative ``r`` at knot ``i`` for every column the
     table uses (entries the table does not read are the reference's values).
+    ``limits`` and ``at_planned`` (the fitted cycle's peaks, as in ``limits
+    --json``) are ``null`` for a fit without limits.
     """
     def side(plan: Plan) -> dict:
         return {"knots_s": plan.knots.tolist(),
@@ -111,7 +113,11 @@ def fit_record(result: FitResult) -> dict:
             "fitted": {**side(result.fitted),
                        "coefficients": result.fitted.coefficients.tolist(),
                        "metrics": plan_errors(result.fitted)},
-            "evaluations": result.evaluations, "seconds": result.seconds}
+            "evaluations": result.evaluations, "seconds": result.seconds,
+            "limits": None if result.limits is None else limit_values_record(result.limits),
+            "at_planned": None if result.limit_check is None else {
+                **cycle_peaks_record(result.limit_check.peaks),
+                "feasible": result.limit_check.feasible}}
 
 
 def simulation_record(sim: Simulation, plan: Plan) -> dict:
@@ -146,11 +152,16 @@ def cycle_peaks_record(peaks: CyclePeaks) -> dict:
     return {"cycle_s": peaks.cycle, **{f"peak_{LIMIT_KEYS[q]}": peaks.of(q) for q in LIMITED}}
 
 
+def limit_values_record(limits: Limits) -> dict:
+    """``{"velocity_deg_s": …, …}`` of every limit; ``null`` where not given."""
+    return {LIMIT_KEYS[q]: getattr(limits, q) for q in LIMITED}
+
+
 def limits_record(result: LimitsResult) -> dict:
     """The content of ``limits --json``; a limit not given is ``null``."""
     return {
         "table": result.plan.name,
-        "limits": {LIMIT_KEYS[q]: getattr(result.limits, q) for q in LIMITED},
+        "limits": limit_values_record(result.limits),
         "shortest_cycle_s": result.shortest_cycle,
         "binding": result.binding,
         "at_shortest": cycle_peaks_record(result.at_shortest.peaks),

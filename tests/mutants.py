@@ -27,6 +27,7 @@ SIMULATE = ["tests/test_pinned_dynamics.py", "tests/test_pinned_report.py::"
 BOTH = [*REPORT, "tests/test_pinned_dynamics.py"]
 LIMITS = ["tests/test_limits.py"]
 FIT = ["tests/test_fit.py"]
+FIT_LIMITS = ["tests/test_fit_limits.py"]
 
 #: name -> (file, old text, new text, tests to run, what the bug is)
 PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
@@ -174,6 +175,20 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "fit-gram-overlap": ("generated/pspb_545_2.py", "b = min(hi[j], hi[k])",
                          "b = min(hi[j], hi[k]) - 1", FIT,
                          "the normal equations miss one sample of each overlap (545-2)"),
+    # ---- fit --max-* ----
+    "fit-limit-margin": ("pspb_codegen/fit_limits.py", "(1.0 - SCREEN_MARGIN)",
+                         "(1.0 + SCREEN_MARGIN)", FIT_LIMITS,
+                         "dynamic limits screened 1e-4 above the limit instead of below"),
+    "fit-limit-order": ("pspb_codegen/fit_limits.py", "kinematic[:, KINEMATIC[quantity]]",
+                        "kinematic[:, KINEMATIC[quantity] - 1]", FIT_LIMITS,
+                        "a kinematic limit checked against the derivative below it"),
+    "fit-slope-min": ("pspb_codegen/fit_limits.py", "slope, a, b = max(slopes)",
+                      "slope, a, b = min(slopes)", FIT_LIMITS,
+                      "the mean-slope refusal takes the gentlest stretch"),
+    "fit-polish-unconstrained": ("pspb_codegen/fit_search.py",
+                                 "return float(error[0]) if (violation <= 0).all() else np.inf",
+                                 "return float(error[0])", FIT_LIMITS,
+                                 "the polish ignores the limits"),
 }
 
 

@@ -24,11 +24,11 @@ import json
 import math
 
 import independent as ind
-import numpy as np
 import pytest
 from conftest import run_cli
-from independent_dynamics import INERTIA, MGC, RAD
-from scipy.optimize import brentq, minimize_scalar
+from independent_dynamics import MGC, RAD
+from independent_limits import dynamic_peak, kinematic_peak
+from scipy.optimize import brentq
 
 from pspb_codegen.cli import main
 
@@ -58,39 +58,6 @@ def planned(cycle: float = 1.0, table: str | dict = TABLE) -> ind.Piecewise:
     knots = ind.gait_knots(cycle, 0.6)
     spec = ind.preset_tables()[table] if isinstance(table, str) else table
     return ind.Piecewise(knots, ind.solve_table(spec, knots, reference))
-
-
-def kinematic_peak(trajectory: ind.Piecewise, order: int) -> float:
-    return float(np.abs(ind.exact_peaks(trajectory)[order]).max())
-
-
-def dynamic(trajectory: ind.Piecewise, quantity: str, i: int, tau):
-    """Motion-mode torque (N·m), its rate (N·m/s) or power (W) on segment ``i``."""
-    p, v, a, j = (trajectory.on(i, tau, r) * RAD for r in range(4))
-    torque = INERTIA * a + MGC * np.sin(p)
-    if quantity == "torque":
-        return torque
-    if quantity == "torque_rate":
-        return INERTIA * j + MGC * np.cos(p) * v
-    return torque * v
-
-
-def dynamic_peak(trajectory: ind.Piecewise, quantity: str) -> float:
-    """max |quantity|: dense samples (segment ends included), local maxima refined."""
-    best = 0.0
-    for i in range(len(trajectory.knots) - 1):
-        duration = trajectory.knots[i + 1] - trajectory.knots[i]
-        tau = np.linspace(0.0, duration, 20001)
-        size = np.abs(dynamic(trajectory, quantity, i, tau))
-        best = max(best, float(size.max()))
-        inner = np.flatnonzero((size[1:-1] >= size[:-2]) & (size[1:-1] >= size[2:])) + 1
-        for k in inner:
-            found = minimize_scalar(lambda x, i=i: -abs(float(dynamic(trajectory, quantity, i,
-                                                                      x))),
-                                    bounds=(tau[k - 1], tau[k + 1]), method="bounded",
-                                    options={"xatol": 1e-13 * duration})
-            best = max(best, -found.fun)
-    return best
 
 
 def all_peaks(trajectory: ind.Piecewise) -> dict[str, float]:

@@ -7,7 +7,13 @@ import sys
 from pathlib import Path
 
 from ..errors import EXIT_OK
-from .options import STRIDE_HELP, add_stride_options, stride_settings
+from .options import (
+    STRIDE_HELP,
+    add_limit_options,
+    add_stride_options,
+    limit_values,
+    stride_settings,
+)
 
 EPILOG = f"""\
 examples:
@@ -15,6 +21,7 @@ examples:
   python -m pspb_codegen fit --table 545-2 --reference csu --timing data --out fit_csu
   python -m pspb_codegen fit --table 434-1 --free knots --objective pvaj --min-segment 0.05
   python -m pspb_codegen fit --table 767-s --file my.toml --kernels kernels/
+  python -m pspb_codegen fit --table 656-1 --max-velocity 195 --max-torque 70
 
 what moves:
   The knots at the cycle's start, toe-off and end stay where the timing puts them; the
@@ -25,6 +32,15 @@ what moves:
   constraint of order >= 1, is solved by least squares for each candidate (not searched).
   --free knots: they are read off the reference at the moved knots.
   Continuity-coupled tables (434-c, ...) fit their knot times only.
+
+actuator limits (--max-*, any of them):
+  The fit returns the best candidate whose trajectory respects every limit on the
+  stride's own cycle (the free derivatives stay each candidate's least-squares ones).
+  Velocity, acceleration and jerk are checked with the exact peaks of every
+  candidate; torque, torque rate and power (the hip model of docs/dynamics.md, motion
+  mode) on 256 samples per segment held 1e-4 inside the limit, and the answer with the
+  refined peaks. If none does, one line names the closest peak, exit status 2; run
+  `limits` for the shortest cycle the table can follow. See docs/limits.md.
 
 objectives (on the report's 101 samples, against the report's reference model):
   position  the position RMSE
@@ -65,6 +81,8 @@ def register(commands: argparse._SubParsersAction) -> None:
                      help="seed of the global search (default: 0)")
     fit.add_argument("--out", type=Path, default=Path("fit"), metavar="DIR",
                      help="output folder (default: fit/)")
+    add_limit_options(fit, "actuator limits on the planned cycle (optional; magnitudes, "
+                      "positive)")
     add_stride_options(fit)
     fit.set_defaults(handler=run)
 
@@ -76,9 +94,15 @@ def run(args: argparse.Namespace) -> int:
     from ..fitting import FitSettings, fit_plan, prepare
     from ..records import plan_errors
 
+    given = {q: v for q, v in limit_values(args).items() if v is not None}
+    limits = None
+    if given:
+        from ..limits import Limits
+
+        limits = Limits(**given)
     settings = FitSettings(table=args.table, file=args.file, kernels=args.kernels,
                            free=args.free, objective=args.objective,
-                           min_segment=args.min_segment, seed=args.seed,
+                           min_segment=args.min_segment, seed=args.seed, limits=limits,
                            **stride_settings(args))
     check_output_dir(args.out)
     plan = prepare(settings)
@@ -86,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
               file=sys.stderr)
     result = fit_plan(plan, free=settings.free, objective=settings.objective,
-                      min_segment=settings.min_segment, seed=settings.seed)
+                      min_segment=settings.min_segment, seed=settings.seed, limits=limits)
     for path in write_fit(result, args.out):
         print(f"{path}: written", file=sys.stderr)
     before = plan_errors(result.initial)["position"]["rmse"]
@@ -94,4 +118,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"{plan.name}: position RMSE {before:.4g}° at the paper's knots, {after:.4g}° fitted "
           f"(knots {', '.join(f'{k:.4f}' for k in result.fitted.knots)} s); "
           f"{result.evaluations} candidates in {result.seconds:.2f} s")
+    if result.limit_check is not None:
+        from ..limits import UNITS, option
+
+        peaks = result.limit_check.peaks
+        print("limits met on the planned cycle: " + "; ".join(
+            f"{option(q)} {value:g}: peak {peaks.of(q):.6g} {UNITS[q]}"
+            for q, value in result.limits.given().items()))
     return EXIT_OK

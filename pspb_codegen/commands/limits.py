@@ -7,7 +7,13 @@ import sys
 from pathlib import Path
 
 from ..errors import EXIT_OK
-from .options import STRIDE_HELP, add_stride_options, stride_settings
+from .options import (
+    STRIDE_HELP,
+    add_limit_options,
+    add_stride_options,
+    limit_values,
+    stride_settings,
+)
 
 EPILOG = f"""\
 The whole cycle is uniformly time-scaled (knots × s, derivative r ÷ s^r: the same
@@ -25,18 +31,6 @@ examples:
 
 {STRIDE_HELP}"""
 
-#: (option destination, quantity, metavar, help)
-LIMIT_OPTIONS = (
-    ("max_velocity", "velocity", "DEG_S", "peak |angular velocity|, deg/s"),
-    ("max_acceleration", "acceleration", "DEG_S2", "peak |angular acceleration|, deg/s²"),
-    ("max_jerk", "jerk", "DEG_S3", "peak |jerk|, deg/s³"),
-    ("max_torque", "torque", "NM", "peak |hip torque|, N·m (must exceed the static gravity "
-     "torque along the stride)"),
-    ("max_torque_rate", "torque_rate", "NM_S", "peak |torque rate| between torque steps, N·m/s"),
-    ("max_power", "power", "W", "peak |mechanical power| τ·θ', W"),
-)
-
-
 def register(commands: argparse._SubParsersAction) -> None:
     """Add the ``limits`` parser."""
     parser = commands.add_parser(
@@ -53,10 +47,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--kernels", type=Path, metavar="DIR",
                         help="folder the table's kernel was built into (`build --out DIR`; "
                         "default: the built-in generated/)")
-    group = parser.add_argument_group("limits (at least one; magnitudes, positive)")
-    for dest, _, metavar, text in LIMIT_OPTIONS:
-        group.add_argument("--" + dest.replace("_", "-"), dest=dest, type=float,
-                           metavar=metavar, help=text)
+    add_limit_options(parser, "limits (at least one; magnitudes, positive)")
     parser.add_argument("--json", type=Path, metavar="FILE",
                         help="also write the result as JSON (schema in docs/limits.md)")
     add_stride_options(parser)
@@ -72,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from ..planning import PlanSettings, load_reference, make_plan
     from ..records import limits_record
 
-    limits = Limits(**{quantity: getattr(args, dest) for dest, quantity, _, _ in LIMIT_OPTIONS})
+    limits = Limits(**limit_values(args))
     settings = PlanSettings(**stride_settings(args))
     if args.json is not None:
         check_output_file(args.json)

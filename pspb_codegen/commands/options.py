@@ -70,3 +70,29 @@ def table_choices(args: argparse.Namespace, names) -> tuple:
     from ..planning import resolve_tables
 
     return resolve_tables(names, args.file, args.kernels)
+
+
+#: (option destination, quantity, metavar, help)
+LIMIT_OPTIONS = (
+    ("max_velocity", "velocity", "DEG_S", "peak |angular velocity|, deg/s"),
+    ("max_acceleration", "acceleration", "DEG_S2", "peak |angular acceleration|, deg/s²"),
+    ("max_jerk", "jerk", "DEG_S3", "peak |jerk|, deg/s³"),
+    ("max_torque", "torque", "NM", "peak |hip torque|, N·m (must exceed the static gravity "
+     "torque along the stride)"),
+    ("max_torque_rate", "torque_rate", "NM_S", "peak |torque rate| between torque steps, N·m/s"),
+    ("max_power", "power", "W", "peak |mechanical power| τ·θ', W"),
+)
+
+
+def add_limit_options(parser: argparse.ArgumentParser, title: str) -> None:
+    """The ``--max-velocity`` … ``--max-power`` options, in one group named ``title``."""
+    group = parser.add_argument_group(title)
+    for dest, _, metavar, text in LIMIT_OPTIONS:
+        group.add_argument("--" + dest.replace("_", "-"), dest=dest, type=float,
+                           metavar=metavar, help=text)
+
+
+def limit_values(args: argparse.Namespace) -> dict:
+    """The keyword arguments of :class:`~pspb_codegen.limits.Limits` the options give
+    (``None`` where not given)."""
+    return {quantity: getattr(args, dest) for dest, quantity, _, _ in LIMIT_OPTIONS}
