@@ -14,6 +14,7 @@ import contextlib
 import io
 import json
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -131,8 +132,7 @@ def test_a_velocity_limit_below_the_mean_slope_is_refused_before_the_search(tmp_
     them its velocity reaches the mean slope (mean value theorem)."""
     model, knots, _, _ = reference("winter")
     fixed = [knots[0], knots[3], knots[-1]]
-    slope = max(abs(model(b) - model(a)) / (b - a) for a, b in zip(fixed, fixed[1:],
-                                                                        strict=False))
+    slope = max(abs(model(b) - model(a)) / (b - a) for a, b in pairwise(fixed))
     out = tmp_path / "out"
     status, stdout, stderr = fit_cli("--table", TABLE, "--max-velocity", "20", "--out", str(out))
     assert status == 2 and stdout == "" and len(stderr.splitlines()) == 1
@@ -181,7 +181,7 @@ def test_python_api_takes_limits():
     plan = pspb_codegen.fit(TABLE, limits=Limits(acceleration=2000.0))
     independent = solve_inputs(TABLE, plan.knots, plan.states, plan.interior)
     assert kinematic_peak(independent, 2) <= 2000.0 * (1 + 1e-9)
-    with pytest.raises(SettingError, match="pspb_codegen.limits.Limits"):
+    with pytest.raises(SettingError, match=r"pspb_codegen\.limits\.Limits"):
         pspb_codegen.fit(TABLE, limits={"velocity": 100})
 
 
@@ -194,3 +194,13 @@ def test_help_teaches_the_limit_options():
                    "--max-torque-rate", "--max-power"):
         assert option in text
     assert "actuator limits" in text and "`limits`" in text
+
+
+def test_documentation_quotes_the_mean_slope_refusal():
+    """docs/limits.md quotes the refusal of `--max-velocity 20`; its slope, recomputed."""
+    from pathlib import Path
+
+    model, knots, _, _ = reference("winter")
+    slope = abs(model(knots[-1]) - model(knots[3])) / (knots[-1] - knots[3])
+    text = (Path(__file__).resolve().parent.parent / "docs" / "limits.md").read_text("utf-8")
+    assert f"at least {float(slope):.4g} deg/s between them" in text
