@@ -50,8 +50,11 @@ of the IR (``show``, a report) calls
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 from .build_cache import BuildCache
 from .build_files import recorded_sympy_version, stale_files, write_files
@@ -63,8 +66,8 @@ from .spec import ConstraintTable
 from .target_c import C99
 from .target_numba import NUMBA
 
-__all__ = ["TARGETS", "compile_table", "plan_build", "recorded_sympy_version", "resolve_target",
-           "stale_files", "write_files"]
+__all__ = ["TARGETS", "compile_table", "compile_tables", "plan_build", "recorded_sympy_version",
+           "resolve_target", "stale_files", "write_files"]
 
 #: Every target the compiler knows, by ``build --target`` name.
 TARGETS: tuple[Target, ...] = (NUMBA, C99)
@@ -93,29 +96,100 @@ def compile_table(table: ConstraintTable,
 def plan_build(tables: Iterable[ConstraintTable],
                progress: Callable[[int, int, ConstraintTable, float, bool], None] | None = None,
                target: str | Target = "python",
-               cache: BuildCache | None = None) -> dict[str, str]:
+               cache: BuildCache | None = None, jobs: int = 1) -> dict[str, str]:
     """Render every file of a build in memory: ``{file name: text}``.
 
     ``target`` is ``"python"`` (numba kernel modules and the package's
     ``__init__.py``) or ``"c"`` (a C99 header and source per table), or a
     :class:`Target`.  ``progress(index, total, table, seconds, cached)`` is
-    called after each table.  With a ``cache``
+    called after each table, in the order they finish.  With a ``cache``
     (:class:`~pspb_codegen.build_cache.BuildCache`), a table whose files are
-    in it is not derived again, and the others are stored in it.  Nothing is
-    written to the output folder; a failure here leaves it untouched.
+    in it is not derived again, and the others are stored in it.  ``jobs``
+    > 1 derives the tables the cache lacks in that many forked processes
+    (:func:`compile_tables`).  Nothing is written to the output folder; a
+    failure here leaves it untouched.  The result does not depend on ``jobs``
+    or on the cache (tested).
     """
     chosen = resolve_target(target)
     tables = list(tables)
     files = _cached(cache, cache.key(chosen.name) if cache else "",
                     lambda: render_package_files(chosen))[0]
-    for index, table in enumerate(tables, 1):
-        started = time.perf_counter()
-        rendered, hit = _cached(cache, cache.key(chosen.name, table) if cache else "",
-                                lambda t=table: compile_table(t, (chosen,))[chosen.name])
-        files.update(rendered)
+    finished = 0
+
+    def done(table: ConstraintTable, seconds: float, hit: bool) -> None:
+        nonlocal finished
+        finished += 1
         if progress is not None:
-            progress(index, len(tables), table, time.perf_counter() - started, hit)
+            progress(finished, len(tables), table, seconds, hit)
+
+    rendered: dict[int, dict[str, str]] = {}
+    missing = []
+    for index, table in enumerate(tables):
+        started = time.perf_counter()
+        found = cache.load(cache.key(chosen.name, table)) if cache is not None else None
+        if found is None:
+            missing.append(index)
+            continue
+        rendered[index] = dict(found)
+        done(table, time.perf_counter() - started, True)
+    for index, table_files, seconds in compile_tables([tables[i] for i in missing], chosen,
+                                                      jobs):
+        index = missing[index]
+        if cache is not None:
+            cache.store(cache.key(chosen.name, tables[index]), table_files)
+        rendered[index] = table_files
+        done(tables[index], seconds, False)
+    for index in range(len(tables)):
+        files.update(rendered[index])
     return files
+
+
+def compile_tables(tables: Sequence[ConstraintTable], target: Target,
+                   jobs: int = 1) -> Iterator[tuple[int, dict[str, str], float]]:
+    """Compile tables for one target: ``(index in tables, files, seconds)`` as each finishes.
+
+    With ``jobs`` > 1 and more than one table, in up to ``jobs`` processes
+    forked from this one (they inherit its imported SymPy), the most costly
+    tables (coupled, then by total degree) first.  Forking is skipped, and
+    the tables compiled here one after the other, where it is not safe: no
+    ``os.fork``, or numba already imported (its thread pools do not survive
+    a fork).
+    """
+    if jobs <= 1 or len(tables) <= 1 or not _fork_is_safe():
+        for index, table in enumerate(tables):
+            started = time.perf_counter()
+            files = compile_table(table, (target,))[target.name]
+            yield index, files, time.perf_counter() - started
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    order = sorted(range(len(tables)), key=lambda i: _cost(tables[i]), reverse=True)
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tables)), mp_context=context) as pool:
+        futures = {pool.submit(_compile_timed, tables[i], target.name): i for i in order}
+        try:
+            for future in as_completed(futures):
+                files, seconds = future.result()
+                yield futures[future], files, seconds
+        finally:
+            pool.shutdown(cancel_futures=True)
+
+
+def _compile_timed(table: ConstraintTable, target: str) -> tuple[dict[str, str], float]:
+    """One table in a worker process: its files for ``target`` and the seconds it took."""
+    started = time.perf_counter()
+    chosen = resolve_target(target)
+    return compile_table(table, (chosen,))[chosen.name], time.perf_counter() - started
+
+
+def _cost(table: ConstraintTable) -> tuple[bool, int]:
+    """How costly a table is to derive, to start the costly ones first."""
+    return table.coupled, sum(segment.degree for segment in table.segments)
+
+
+def _fork_is_safe() -> bool:
+    return hasattr(os, "fork") and "numba" not in sys.modules and threading.active_count() == 1
 
 
 def _cached(cache: BuildCache | None, key: str,

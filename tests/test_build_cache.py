@@ -219,3 +219,42 @@ def test_a_cached_check_imports_neither_sympy_nor_jinja2(tmp_path):
                             env={**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg")},
                             cwd=REPO)
     assert result.stdout.split("\n")[0] == "0 []", result.stdout + result.stderr
+
+
+def test_forked_jobs_build_what_one_process_builds(tmp_path):
+    """plan_build with jobs=2 (forked workers, in a fresh process without numba) returns
+    the files of jobs=1, in the same order, with some tables from the cache and the
+    others derived; progress names each table once."""
+    probe = textwrap.dedent("""
+        import json, sys
+        from pathlib import Path
+        from pspb_codegen import compiler
+        from pspb_codegen.build_cache import BuildCache, generator_fingerprint
+        from pspb_codegen.toml_tables import presets
+        tables = list(presets())
+        serial = compiler.plan_build(tables, jobs=1)
+        cache = BuildCache(Path(sys.argv[1]), generator_fingerprint())
+        compiler.plan_build(tables[::3], cache=cache)
+        seen = []
+        forked = compiler.plan_build(tables, lambda i, n, t, s, hit: seen.append([i, t.name, hit]),
+                                     cache=cache, jobs=2)
+        print(json.dumps({"safe": compiler._fork_is_safe(), "same": forked == serial,
+                          "order": list(forked) == list(serial), "seen": seen,
+                          "names": [t.name for t in tables]}))
+    """)
+    result = subprocess.run([sys.executable, "-c", probe, str(tmp_path / "cache")],
+                            capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["safe"] and report["same"] and report["order"]
+    names = report["names"]
+    assert [i for i, _, _ in report["seen"]] == list(range(1, len(names) + 1))
+    assert sorted(name for _, name, _ in report["seen"]) == sorted(names)
+    assert {name for _, name, hit in report["seen"] if hit} == set(names[::3])
+
+
+def test_jobs_must_be_positive(tmp_path):
+    result = _build(tmp_path, "--jobs", "0")
+    assert result.returncode == 2 and result.stderr.strip().splitlines() == [
+        "error: --jobs must be a positive integer, got 0"]
+    assert not (tmp_path / "out").exists()

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK, EXIT_STALE, PathError, TableError
+from ..errors import EXIT_OK, EXIT_STALE, PathError, SettingError, TableError
 from ..listing import tables_from
 from ..spec import ConstraintTable
 from ..toml_tables import presets
@@ -42,8 +43,18 @@ def register(commands: argparse._SubParsersAction) -> None:
                        help="derive every table again instead of reusing the build cache "
                        "($XDG_CACHE_HOME/pspb_codegen, default ~/.cache/pspb_codegen; "
                        "PSPB_CODEGEN_CACHE=off does the same)")
+    build.add_argument("--jobs", type=int, default=None, metavar="N",
+                       help="derive up to N tables at once in forked processes (default: "
+                       "the CPUs this process may use; 1: one after the other)")
     build.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     build.set_defaults(handler=run)
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the OS tells it)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +63,9 @@ def run(args: argparse.Namespace) -> int:
     from ..build_files import stale_files, write_files
     from ..runtime import default_directory, installed_directory
 
+    jobs = args.jobs if args.jobs is not None else usable_cpus()
+    if jobs < 1:
+        raise SettingError(f"--jobs must be a positive integer, got {args.jobs}")
     tables = tables_from(args.files)
     default = default_directory() / ("c" if args.target == "c" else "")
     out = args.out if args.out is not None else default
@@ -87,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         from ..compiler import plan_build
 
-        files = plan_build(tables, progress, target=args.target, cache=cache)
+        files = plan_build(tables, progress, target=args.target, cache=cache, jobs=jobs)
     if args.check:
         problems = stale_files(files, out)
         for name, status in problems:
