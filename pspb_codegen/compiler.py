@@ -50,17 +50,16 @@ of the IR (``show``, a report) calls
 
 from __future__ import annotations
 
-import os
-import sys
-import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from functools import partial
 
 from .build_cache import BuildCache
 from .build_files import recorded_sympy_version, stale_files, write_files
 from .cse import reduce_table
 from .derive import derive_coefficients
 from .errors import SettingError
+from .forking import run_forked
 from .render import Target, render_package_files, render_table
 from .spec import ConstraintTable
 from .target_c import C99
@@ -148,48 +147,20 @@ def compile_tables(tables: Sequence[ConstraintTable], target: Target,
                    jobs: int = 1) -> Iterator[tuple[int, dict[str, str], float]]:
     """Compile tables for one target: ``(index in tables, files, seconds)`` as each finishes.
 
-    With ``jobs`` > 1 and more than one table, in up to ``jobs`` processes
-    forked from this one (they inherit its imported SymPy), the most costly
-    tables (coupled, then by total degree) first.  Forking is skipped, and
-    the tables compiled here one after the other, where it is not safe: no
-    ``os.fork``, or numba already imported (its thread pools do not survive
-    a fork).
+    The most costly tables (coupled, then by total degree) start first; with
+    ``jobs`` > 1, in up to ``jobs`` processes forked from this one (they
+    inherit its imported SymPy; :func:`~pspb_codegen.forking.run_forked`,
+    which falls back to this process where forking is not safe).
     """
-    if jobs <= 1 or len(tables) <= 1 or not _fork_is_safe():
-        for index, table in enumerate(tables):
-            started = time.perf_counter()
-            files = compile_table(table, (target,))[target.name]
-            yield index, files, time.perf_counter() - started
-        return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     order = sorted(range(len(tables)), key=lambda i: _cost(tables[i]), reverse=True)
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tables)), mp_context=context) as pool:
-        futures = {pool.submit(_compile_timed, tables[i], target.name): i for i in order}
-        try:
-            for future in as_completed(futures):
-                files, seconds = future.result()
-                yield futures[future], files, seconds
-        finally:
-            pool.shutdown(cancel_futures=True)
-
-
-def _compile_timed(table: ConstraintTable, target: str) -> tuple[dict[str, str], float]:
-    """One table in a worker process: its files for ``target`` and the seconds it took."""
-    started = time.perf_counter()
-    chosen = resolve_target(target)
-    return compile_table(table, (chosen,))[chosen.name], time.perf_counter() - started
+    tasks = [partial(compile_table, tables[i], (target,)) for i in order]
+    for k, files, seconds in run_forked(tasks, jobs):
+        yield order[k], files[target.name], seconds
 
 
 def _cost(table: ConstraintTable) -> tuple[bool, int]:
     """How costly a table is to derive, to start the costly ones first."""
     return table.coupled, sum(segment.degree for segment in table.segments)
-
-
-def _fork_is_safe() -> bool:
-    return hasattr(os, "fork") and "numba" not in sys.modules and threading.active_count() == 1
 
 
 def _cached(cache: BuildCache | None, key: str,

@@ -9,13 +9,15 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 
 from .dynamics import Simulation
-from .files import save_figure
+from .files import figure_png, save_figure, write_atomically
+from .forking import run_forked
 from .metrics import QUANTITIES, UNITS, WINDOW
 from .planning import Plan
 from .report_analysis import Analysis
@@ -37,11 +39,22 @@ def pyplot():
     return plt
 
 
-def draw_figures(analysis: Analysis, out: Path) -> list[Path]:
-    """Draw every figure of the report into ``out``; return the paths written."""
+def draw_figures(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:
+    """Draw every figure of the report into ``out``; return the paths written.
+
+    The figures are rendered in memory first (with ``jobs`` > 1, in forked
+    processes: :func:`~pspb_codegen.forking.run_forked`), then written, each
+    atomically: a failure while drawing writes none of them.
+    """
     plt = pyplot()
-    written = [_profile_figure(plt, analysis, r, out) for r in range(len(QUANTITIES))]
-    written.append(_via_point_figure(plt, analysis, out))
+    tasks = [*(partial(_profile_figure, plt, analysis, r) for r in range(len(QUANTITIES))),
+             partial(_via_point_figure, plt, analysis)]
+    rendered = {index: figure for index, figure, _ in run_forked(tasks, jobs)}
+    written = []
+    for index in range(len(tasks)):
+        name, png = rendered[index]
+        write_atomically(out / name, png)
+        written.append(out / name)
     return written
 
 
@@ -59,7 +72,7 @@ def segment_curves(plan: Plan) -> list[tuple[np.ndarray, np.ndarray]]:
     return segments
 
 
-def _profile_figure(plt, analysis: Analysis, r: int, out: Path) -> Path:
+def _profile_figure(plt, analysis: Analysis, r: int) -> tuple[str, bytes]:
     quantity = QUANTITIES[r]
     tables = analysis.tables
     ref = analysis.reference
@@ -94,13 +107,12 @@ def _profile_figure(plt, analysis: Analysis, r: int, out: Path) -> Path:
     fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref.stride.name} reference "
                  f"({ref.timing} timing)")
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    path = out / f"{quantity}.png"
-    save_figure(fig, path)
+    png = figure_png(fig)
     plt.close(fig)
-    return path
+    return f"{quantity}.png", png
 
 
-def _via_point_figure(plt, analysis: Analysis, out: Path) -> Path:
+def _via_point_figure(plt, analysis: Analysis) -> tuple[str, bytes]:
     tables = analysis.tables
     names = list(tables)
     first = tables[names[0]].via_points
@@ -122,10 +134,9 @@ def _via_point_figure(plt, analysis: Analysis, out: Path) -> Path:
     fig.suptitle("Accuracy at the via points (log scale; values below 1e-12 drawn at 1e-12)",
                  y=0.995)
     fig.tight_layout()
-    path = out / "via_point_rmse.png"
-    save_figure(fig, path)
+    png = figure_png(fig)
     plt.close(fig)
-    return path
+    return "via_point_rmse.png", png
 
 
 def draw_simulation(sim: Simulation, table: str, path: Path) -> Path:

@@ -62,11 +62,16 @@ def write_json(path: Path, value: Any) -> None:
     write_atomically(path, json_text(value).encode("utf-8"))
 
 
-def save_figure(figure, path: Path) -> Path:
-    """Render a Matplotlib figure to PNG in memory, then write it atomically."""
+def figure_png(figure) -> bytes:
+    """A Matplotlib figure rendered to PNG, in memory."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
-    write_atomically(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def save_figure(figure, path: Path) -> Path:
+    """Render a Matplotlib figure to PNG in memory, then write it atomically."""
+    write_atomically(path, figure_png(figure))
     return path
 
 

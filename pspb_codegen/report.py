@@ -22,10 +22,13 @@ from .report_analysis import Analysis
 from .report_text import render_markdown
 
 
-def write_report(analysis: Analysis, out: Path) -> list[Path]:
-    """Write ``report.md``, ``metrics.json`` and the PNG figures into ``out``."""
+def write_report(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:
+    """Write ``report.md``, ``metrics.json`` and the PNG figures into ``out``.
+
+    ``jobs`` > 1 draws the figures in that many forked processes.
+    """
     ensure_dir(out)
-    figures = draw_figures(analysis, out)
+    figures = draw_figures(analysis, out, jobs)
     written = [*figures]
     for name, text in (("metrics.json", json_text(metrics_record(analysis))),
                        ("report.md", render_markdown(analysis, [f.name for f in figures]))):

@@ -228,7 +228,7 @@ def test_forked_jobs_build_what_one_process_builds(tmp_path):
     probe = textwrap.dedent("""
         import json, sys
         from pathlib import Path
-        from pspb_codegen import compiler
+        from pspb_codegen import compiler, forking
         from pspb_codegen.build_cache import BuildCache, generator_fingerprint
         from pspb_codegen.toml_tables import presets
         tables = list(presets())
@@ -238,7 +238,7 @@ def test_forked_jobs_build_what_one_process_builds(tmp_path):
         seen = []
         forked = compiler.plan_build(tables, lambda i, n, t, s, hit: seen.append([i, t.name, hit]),
                                      cache=cache, jobs=2)
-        print(json.dumps({"safe": compiler._fork_is_safe(), "same": forked == serial,
+        print(json.dumps({"safe": forking.fork_is_safe(), "same": forked == serial,
                           "order": list(forked) == list(serial), "seen": seen,
                           "names": [t.name for t in tables]}))
     """)

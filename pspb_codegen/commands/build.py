@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 from ..errors import EXIT_OK, EXIT_STALE, PathError, SettingError, TableError
+from ..forking import usable_cpus
 from ..listing import tables_from
 from ..spec import ConstraintTable
 from ..toml_tables import presets
@@ -48,13 +48,6 @@ def register(commands: argparse._SubParsersAction) -> None:
                        "the CPUs this process may use; 1: one after the other)")
     build.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     build.set_defaults(handler=run)
-
-
-def usable_cpus() -> int:
-    """The CPUs this process may run on (its affinity where the OS tells it)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
 
 
 def run(args: argparse.Namespace) -> int:

@@ -61,6 +61,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Plan, score and write the report; return the exit status."""
     from ..files import check_output_dir
+    from ..forking import usable_cpus
     from ..planning import load_reference
     from ..report import write_report
     from ..report_analysis import ReportSettings, analyse
@@ -74,6 +75,6 @@ def run(args: argparse.Namespace) -> int:
     reference = load_reference(settings)
     result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr),
                      choices=choices, reference=reference)
-    for path in write_report(result, args.out):
+    for path in write_report(result, args.out, jobs=usable_cpus()):
         print(f"{path}: written", file=sys.stderr)
     return EXIT_OK
