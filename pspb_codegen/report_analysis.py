@@ -9,7 +9,8 @@ draws, :mod:`pspb_codegen.records` makes ``metrics.json``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
 from .fitting import FitResult, fit_plan
+from .forking import run_forked
 from .paper import PAPER_RESULTS
 from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from .toml_tables import tables as builtin_names
@@ -142,22 +144,35 @@ class Analysis:
 
 def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = None, *,
             choices: Sequence[TableChoice] | None = None,
-            reference: Reference | None = None) -> Analysis:
+            reference: Reference | None = None, jobs: int = 1) -> Analysis:
     """Plan and score every table of the settings (default: all built-in ones).
 
     ``choices`` and ``reference`` are :func:`~.planning.resolve_tables` and
     :func:`~.planning.load_reference` of the settings, when the caller has
     already made them (the CLI does, to check everything before any work).
+    ``progress(message)`` is called as each table is scored.  ``jobs`` > 1
+    scores the tables in that many forked processes
+    (:func:`~pspb_codegen.forking.run_forked`): the first report after a
+    build compiles each table's kernels there, in parallel, into numba's
+    cache, from which this process then loads them.  The scores do not
+    depend on ``jobs`` (tested).
     """
     if choices is None:
         choices = resolve_tables(settings.tables, settings.files, settings.kernels)
     reference = reference or load_reference(settings)
     grid = reference.grid()
-    tables = {}
-    for choice in choices:
+    # The costliest to compile first (coupled tables, then higher degrees), for load balance.
+    order = sorted(range(len(choices)), key=lambda i: _compile_cost(choices[i].table),
+                   reverse=True)
+    tasks = [partial(_portable_scores, choices[i], reference, grid) for i in order]
+    scored = {}
+    for k, result, _ in run_forked(tasks, jobs):
+        scored[order[k]] = result
         if progress:
-            progress(choice.name)
-        tables[choice.name] = analyse_table(choice.plan(reference), grid)
+            progress(f"scored {choices[order[k]].name} ({len(scored)}/{len(choices)})")
+    # The plans again, here: the kernels load from numba's cache the workers filled.
+    tables = {choice.name: replace(scored[i], plan=choice.plan(reference))
+              for i, choice in enumerate(choices)}
     checks = paper_checks.paper_checks(
         reference.knots, reference.model.pvaj(grid),
         {name: t.plan.evaluate(grid) for name, t in tables.items()},
@@ -169,6 +184,17 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
             progress(f"fitting {name}")
         fits[name] = fit_plan(result.plan)
     return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks, fits)
+
+
+def _compile_cost(table) -> tuple[bool, int]:
+    return table.coupled, sum(segment.degree for segment in table.segments)
+
+
+def _portable_scores(choice: TableChoice, reference: Reference,
+                     grid: np.ndarray) -> TableAnalysis:
+    """:func:`analyse_table` of one table without its plan (which holds a module, and so
+    cannot be pickled back from a worker process); :func:`analyse` puts the plan back."""
+    return replace(analyse_table(choice.plan(reference), grid), plan=None)
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:

@@ -73,8 +73,9 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(args.out)
     choices = table_choices(args, settings.tables)
     reference = load_reference(settings)
-    result = analyse(settings, progress=lambda name: print(f"scoring {name}", file=sys.stderr),
-                     choices=choices, reference=reference)
-    for path in write_report(result, args.out, jobs=usable_cpus()):
+    jobs = usable_cpus()
+    result = analyse(settings, progress=lambda message: print(message, file=sys.stderr),
+                     choices=choices, reference=reference, jobs=jobs)
+    for path in write_report(result, args.out, jobs=jobs):
         print(f"{path}: written", file=sys.stderr)
     return EXIT_OK
