@@ -109,3 +109,31 @@ def test_report_figures_drawn_in_children_are_the_serial_ones(tmp_path):
     assert list(report["1"]) == ["position.png", "velocity.png", "acceleration.png",
                                  "jerk.png", "via_point_rmse.png"]
     assert report["1"] == report["2"]
+
+
+def test_report_scores_from_workers_are_the_serial_ones():
+    """analyse(jobs=2) scores the tables in forked workers; metrics.json is byte-identical."""
+    report = run_probe("""
+        import json
+        from pspb_codegen.files import json_text
+        from pspb_codegen.forking import fork_is_safe
+        from pspb_codegen.planning import load_reference, resolve_tables
+        from pspb_codegen.records import metrics_record
+        from pspb_codegen.report_analysis import ReportSettings, analyse
+        names = ("434-1", "656-c", "545-2")
+        settings = ReportSettings(tables=names, fit=False, files=(), kernels=None)
+        reference = load_reference(settings)
+        safe = fork_is_safe()
+        seen = []
+        texts = [json_text(metrics_record(analyse(
+            settings, seen.append if jobs == 2 else None,
+            choices=resolve_tables(names, [], None), reference=reference, jobs=jobs)))
+            for jobs in (1, 2)]
+        print(json.dumps({"safe": safe, "same": texts[0] == texts[1], "seen": seen,
+                          "tables": list(json.loads(texts[1])["tables"])}))
+    """)
+    assert report["safe"] is True and report["same"] is True
+    assert report["tables"] == ["434-1", "656-c", "545-2"]  # the settings' order
+    # progress: one line per table as it finishes, counted in that order
+    assert [m.rsplit(" ", 1)[1] for m in report["seen"]] == ["(1/3)", "(2/3)", "(3/3)"]
+    assert sorted(m.split()[1] for m in report["seen"]) == ["434-1", "545-2", "656-c"]
