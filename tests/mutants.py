@@ -189,6 +189,15 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                  "return float(error[0]) if (violation <= 0).all() else np.inf",
                                  "return float(error[0])", FIT_LIMITS,
                                  "the polish ignores the limits"),
+    # ---- work in forked processes ----
+    "report-worker-order": ("pspb_codegen/report_analysis.py",
+                            "        scored[order[k]] = result", "        scored[k] = result",
+                            REPORT, "scores filed under the table of another worker's slot"),
+    "build-worker-order": ("pspb_codegen/compiler.py",
+                           "        yield order[k], files[target.name], seconds",
+                           "        yield k, files[target.name], seconds",
+                           ["tests/test_build_cache.py"],
+                           "a derived table's files stored under another table's cache key"),
 }
 
 
