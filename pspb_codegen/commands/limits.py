@@ -21,7 +21,9 @@ motion faster or slower). Velocity, acceleration and jerk limits are met in clos
 form from the exact peaks (peak V ∝ 1/s, A ∝ 1/s², J ∝ 1/s³); torque, torque rate
 and power come from the hip model's inverse dynamics (motion mode, docs/dynamics.md)
 and are found by a search on s solved to 1e-10 relative. "Shortest" is the smallest
-cycle at which the limits hold for it and for every slower cycle. See docs/limits.md.
+cycle at which the limits hold for it and for every slower cycle. A torque limit must
+exceed the static gravity torque along the stride, which no duration removes. See
+docs/limits.md.
 
 examples:
   python -m pspb_codegen limits --table 656-1 --max-velocity 150 --max-acceleration 1500

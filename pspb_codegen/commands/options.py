@@ -77,8 +77,7 @@ LIMIT_OPTIONS = (
     ("max_velocity", "velocity", "DEG_S", "peak |angular velocity|, deg/s"),
     ("max_acceleration", "acceleration", "DEG_S2", "peak |angular acceleration|, deg/s²"),
     ("max_jerk", "jerk", "DEG_S3", "peak |jerk|, deg/s³"),
-    ("max_torque", "torque", "NM", "peak |hip torque|, N·m (must exceed the static gravity "
-     "torque along the stride)"),
+    ("max_torque", "torque", "NM", "peak |hip torque|, N·m"),
     ("max_torque_rate", "torque_rate", "NM_S", "peak |torque rate| between torque steps, N·m/s"),
     ("max_power", "power", "W", "peak |mechanical power| τ·θ', W"),
 )

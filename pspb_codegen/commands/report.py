@@ -74,6 +74,11 @@ def run(args: argparse.Namespace) -> int:
     choices = table_choices(args, settings.tables)
     reference = load_reference(settings)
     jobs = usable_cpus()
+    workers = min(jobs, len(choices))
+    tables = f"{len(choices)} table" + ("s" if len(choices) > 1 else "")
+    place = f" in {workers} worker processes" if workers > 1 else ""
+    print(f"scoring {tables}{place} (the first report after a build compiles each table's "
+          "kernels, seconds per table)", file=sys.stderr)
     result = analyse(settings, progress=lambda message: print(message, file=sys.stderr),
                      choices=choices, reference=reference, jobs=jobs)
     for path in write_report(result, args.out, jobs=jobs):
