@@ -204,3 +204,24 @@ def test_documentation_quotes_the_mean_slope_refusal():
     slope = abs(model(knots[-1]) - model(knots[3])) / (knots[-1] - knots[3])
     text = (Path(__file__).resolve().parent.parent / "docs" / "limits.md").read_text("utf-8")
     assert f"at least {float(slope):.4g} deg/s between them" in text
+
+
+def test_an_answer_the_exact_check_refuses_is_never_returned(monkeypatch):
+    """With the screen let 0.1 % over the torque limit, the best candidates it accepts break
+    the limit; the fit then returns one the exact check accepts, or says none does — never
+    a trajectory over the limit (checked independently)."""
+    import pspb_codegen.fit_limits as fit_limits
+    from pspb_codegen.errors import SettingError
+    from pspb_codegen.fitting import FitSettings, fit_plan, prepare
+    from pspb_codegen.limits import Limits
+
+    monkeypatch.setattr(fit_limits, "SCREEN_MARGIN", -1e-3)
+    plan = prepare(FitSettings(table=TABLE))
+    try:
+        result = fit_plan(plan, limits=Limits(torque=TORQUE_LIMIT))
+    except SettingError as error:
+        assert "no fit of table 656-1 respects the limits" in str(error)
+        return
+    fitted = result.fitted
+    independent = solve_inputs(TABLE, fitted.knots, fitted.states, fitted.interior)
+    assert dynamic_peak(independent, "torque") <= TORQUE_LIMIT * (1 + 1e-9)
