@@ -96,8 +96,9 @@ def _profile_figure(plt, analysis: Analysis, r: int) -> tuple[str, bytes]:
         ax.set_title(f"{name}: RMSE {result.errors[quantity]['rmse']:.4g} {UNITS[quantity]}")
         ax.set_ylabel(f"{SYMBOLS[quantity]} ({UNITS[quantity]})")
     handles, labels = axes.flat[0].get_legend_handles_labels()
+    height = fig.get_size_inches()[1]  # title and legend a fixed distance from the top
     fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False,
-               bbox_to_anchor=(0.5, 0.965))
+               bbox_to_anchor=(0.5, 1 - 0.42 / height))
     for ax in axes.flat[len(tables):]:
         ax.set_visible(False)
     for index, ax in enumerate(axes.flat[:len(tables)]):
@@ -105,11 +106,33 @@ def _profile_figure(plt, analysis: Analysis, r: int) -> tuple[str, bytes]:
             ax.tick_params(labelbottom=True)
             ax.set_xlabel("time in the gait cycle (s)")
     fig.suptitle(f"Hip {quantity}: PSPB trajectories against the {ref.stride.name} reference "
-                 f"({ref.timing} timing)")
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+                 f"({ref.timing} timing)", y=1 - 0.12 / height, va="top")
+    _fixed_layout(fig, rows, columns)
     png = figure_png(fig)
     plt.close(fig)
     return f"{quantity}.png", png
+
+
+#: Margins of a panel figure, inches: left (tick labels and y label), right, top (title and
+#: legend), bottom (x tick labels and label), and between panels (a title above each).
+_MARGINS = {"left": 0.85, "right": 0.15, "top": 0.95, "bottom": 0.55, "between_rows": 0.5,
+            "between_columns": 0.8}
+
+
+def _fixed_layout(fig, rows: int, columns: int) -> None:
+    """Lay the panels out with fixed margins: what ``tight_layout`` finds for these figures,
+    without the extra draw it costs (0.4 s of a figure's 0.95 s).  The y tick labels are
+    kept narrow enough for the margin by scientific notation beyond 1e4."""
+    for ax in fig.axes:
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useMathText=True)
+    width, height = fig.get_size_inches()
+    m = _MARGINS
+    panel_height = (height - m["top"] - m["bottom"] - (rows - 1) * m["between_rows"]) / rows
+    panel_width = (width - m["left"] - m["right"] - (columns - 1) * m["between_columns"]) / columns
+    fig.subplots_adjust(left=m["left"] / width, right=1 - m["right"] / width,
+                        top=1 - m["top"] / height, bottom=m["bottom"] / height,
+                        hspace=m["between_rows"] / panel_height,
+                        wspace=m["between_columns"] / panel_width)
 
 
 def _via_point_figure(plt, analysis: Analysis) -> tuple[str, bytes]:
