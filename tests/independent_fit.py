@@ -20,9 +20,12 @@ def power_row(degree: int, tau: float, order: int) -> np.ndarray:
                      for j in range(degree + 1)])
 
 
-def solve_inputs(name: str, knots, states, interior) -> ind.Piecewise:
-    """The trajectory of an uncoupled table from its knot states and interior values."""
-    segments = ind.preset_tables()[name]["segments"]
+def solve_inputs(name: str, knots, states, interior, spec: dict | None = None) -> ind.Piecewise:
+    """The trajectory of an uncoupled table from its knot states and interior values.
+
+    ``spec``: the table as ``independent.toml_tables`` reads it (default: the preset ``name``).
+    """
+    segments = (spec or ind.preset_tables()[name])["segments"]
     states = np.asarray(states)
     coeffs, slot = [], 0
     for i in range(len(knots) - 1):

@@ -225,3 +225,25 @@ def test_an_answer_the_exact_check_refuses_is_never_returned(monkeypatch):
     fitted = result.fitted
     independent = solve_inputs(TABLE, fitted.knots, fitted.states, fitted.interior)
     assert dynamic_peak(independent, "torque") <= TORQUE_LIMIT * (1 + 1e-9)
+
+
+def test_a_table_from_a_file_fits_within_its_limit(user_kernel_dir, tmp_path):
+    """767-s (degrees 7-6-7, an interior P) from the session's TOML, built with `build --out`:
+    its fit under --max-velocity 195 (its free fit peaks at 197.8 deg/s), checked with an
+    independent solve of the same TOML text."""
+    import independent as ind
+
+    toml = user_kernel_dir.parent / "user_tables.toml"
+    spec = ind.toml_tables(toml.read_text("utf-8"))["767-s"]
+    status, stdout, stderr = fit_cli("--table", "767-s", "--file", str(toml), "--kernels",
+                                     str(user_kernel_dir), "--max-velocity", "195", "--out",
+                                     str(tmp_path / "fit"))
+    assert status == 0, stderr
+    assert "--max-velocity 195: peak 195 deg/s" in stdout
+    record = json.loads((tmp_path / "fit" / "fit.json").read_text("utf-8"))
+    fitted = record["fitted"]
+    trajectory = solve_inputs("767-s", fitted["knots_s"], fitted["states"], fitted["interior"],
+                              spec)
+    velocity = kinematic_peak(trajectory, 1)
+    assert 195.0 * (1 - 1e-6) <= velocity <= 195.0 * (1 + 1e-9)
+    assert record["at_planned"]["peak_velocity_deg_s"] == pytest.approx(velocity, rel=1e-9)
