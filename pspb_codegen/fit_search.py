@@ -270,8 +270,12 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     evaluation at the plan's knots.
 
     ``screen`` (a :class:`~.fit_limits.LimitScreen`, optional) constrains the
-    search; the answer is then the best point its exact check accepts, tried
-    in order of objective: the polished point, then the final population.
+    search: a first differential evolution looks for the feasible region alone
+    (the summed relative excess of the limits), the constrained one starts from
+    its population, and the polish rejects infeasible points.  The answer is
+    the best point the screen's exact check accepts, tried in order of
+    objective: the polished point, then the final population.  If the screen
+    accepts no candidate, the result is the closest one, ``feasible=False``.
     """
     from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
@@ -283,6 +287,11 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
         feasible = screen is None or screen.accepts(problem.plan_at(problem.plan.knots))
         return SearchResult(problem.plan.knots, float(objective[0]), scores.evaluations,
                             time.perf_counter() - start, feasible)
+    def answer(point: np.ndarray, feasible: bool) -> SearchResult:
+        return SearchResult(problem.knots(point[None, :])[0],
+                            float(scores(point[None, :])[0][0]), scores.evaluations,
+                            time.perf_counter() - start, feasible)
+
     dimension = len(problem.moving)
     bounds = [(0.0, 1.0)] * dimension
     options = {"rng": seed, "strategy": STRATEGY, "popsize": POPSIZE, "polish": False,
@@ -297,9 +306,7 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
             tol=0.0, callback=lambda intermediate_result: intermediate_result.fun <= 0,
             **options)
         if found.fun > 0:  # the limits rejected every candidate: return the closest
-            return SearchResult(problem.knots(found.x[None, :])[0],
-                                float(scores(found.x[None, :])[0][0]), scores.evaluations,
-                                time.perf_counter() - start, False)
+            return answer(found.x, False)
         init = found.population
         constraints = NonlinearConstraint(lambda x: scores(np.atleast_2d(x.T))[1], -np.inf, 0.0)
     result = differential_evolution(lambda x: scores(np.atleast_2d(x.T))[0], bounds,
@@ -307,6 +314,8 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
                                     **options)
     error, violation = scores(result.population)
     accepted = np.flatnonzero((violation <= 0).all(axis=0))
+    if not accepted.size:  # cannot happen (a feasible member is never replaced): be safe
+        return answer(result.population[int(np.argmin(violation.max(axis=0)))], False)
     ranked = list(result.population[accepted[np.argsort(error[accepted], kind="stable")]])
     polished = minimize(scores.penalised, ranked[0], method="Nelder-Mead", bounds=bounds,
                         options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
@@ -316,10 +325,6 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     # The screen under-reads dynamic peaks by a hair: the first candidate the exact check
     # accepts is the answer (almost always the first one).
     for point in ranked if screen is not None else ranked[:1]:
-        knots = problem.knots(point[None, :])[0]
-        if screen is None or screen.accepts(problem.plan_at(knots)):
-            return SearchResult(knots, float(scores(point[None, :])[0][0]), scores.evaluations,
-                                time.perf_counter() - start, True)
-    return SearchResult(problem.knots(ranked[0][None, :])[0],
-                        float(scores(ranked[0][None, :])[0][0]), scores.evaluations,
-                        time.perf_counter() - start, False)
+        if screen is None or screen.accepts(problem.plan_at(problem.knots(point[None, :])[0])):
+            return answer(point, True)
+    return answer(ranked[0], False)
