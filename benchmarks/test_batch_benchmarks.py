@@ -36,7 +36,11 @@ def batch(request):
     """Inputs: jittered paper knots and random states, as a batch optimiser would."""
     timing = request.config.getoption("benchmark_enable") or not request.config.getoption(
         "benchmark_disable")
-    n = N_TRAJ if timing else 1000  # the untimed smoke run keeps CI fast
+    return make_batch(N_TRAJ if timing else 1000)  # the untimed smoke run keeps CI fast
+
+
+def make_batch(n: int):
+    """``n`` jittered paper cycles of 656-1: knots_b, states_b, interior_b, t."""
     rng = np.random.default_rng(7)
     base = paper_knots()
     knots_b = base + np.c_[np.zeros(n), rng.uniform(-0.02, 0.02, (n, 5)), np.zeros(n)]
@@ -55,7 +59,12 @@ def kernel():
 def c_reference(tmp_path_factory):
     if shutil.which("gcc") is None:
         pytest.skip("needs gcc")
-    folder = tmp_path_factory.mktemp("c_reference")
+    return build_c_reference(tmp_path_factory.mktemp("c_reference"))
+
+
+def build_c_reference(folder: Path) -> ctypes.CDLL:
+    """The C reference library (generated 656-1 kernel + c_reference/batch.c), built in
+    ``folder`` with gcc -O3 -march=native -fopenmp, its two entry points typed."""
     generated = Path(pspb_codegen.runtime.default_directory()) / "c"
     library = folder / "libbatch.so"
     subprocess.run(["gcc", "-O3", "-march=native", "-fopenmp", "-shared", "-fPIC",
