@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 945d6c1935a4d853535545dfa0ddae226bf2cbfe3622ef6801c113e98434e5d1
+# content-sha256: acb17835fba17e682362864f0e7ba4f13af15f492758f1e8e7d562a2c179d979
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -524,6 +524,39 @@ def _evaluate(coeffs, knots, t, out):
     return out
 
 
+@njit(**_HELPER, fastmath={"contract"})
+def _evaluate_rows(coeffs, knots, t, out):
+    # _evaluate into out[r, s]: each derivative's samples contiguous, so that
+    # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
+    # is what lets it (a signed one keeps the loop scalar).  The same
+    # operations per sample, so the same numbers.
+    n = t.shape[0]
+    i = 0
+    j = 0
+    row0 = out[0]
+    row1 = out[1]
+    row2 = out[2]
+    row3 = out[3]
+    while j < n:
+        i = _find_segment(knots, t[j], i)
+        end = _run_end(knots, t, i, j + 1)
+        start = knots[i]
+        c0 = coeffs[i, 0]
+        c1 = coeffs[i, 1]
+        c2 = coeffs[i, 2]
+        c3 = coeffs[i, 3]
+        c4 = coeffs[i, 4]
+        c5 = coeffs[i, 5]
+        for s in range(np.uint64(j), np.uint64(end)):
+            tau = t[s] - start
+            row0[s] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))))
+            row1[s] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)))
+            row2[s] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau))
+            row3[s] = 6*c3 + tau*(24*c4 + 60*c5*tau)
+        j = end
+    return out
+
+
 @njit(**_HELPER, inline="always")
 def _check_coefficients(coeffs, knots):
     if coeffs.shape[0] != knots.shape[0] - 1 or coeffs.shape[1] != MAX_DEGREE + 1:
@@ -664,20 +697,20 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
     n_chunks = min(n_traj, BATCH_CHUNKS)
     for chunk in prange(n_chunks):
         coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
-        samples = np.empty((t.shape[0], 4))
+        samples = np.empty((4, t.shape[0]))  # rows: the vectorised evaluator's layout
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
-            _evaluate(coeffs, knots_b[b], t, samples)
+            _evaluate_rows(coeffs, knots_b[b], t, samples)
             # Sums in registers, not through out: no store-load chain.
             p = 0.0
             v = 0.0
             a = 0.0
             jerk = 0.0
             for j in range(t.shape[0]):
-                p += samples[j, 0]
-                v += samples[j, 1]
-                a += samples[j, 2]
-                jerk += samples[j, 3]
+                p += samples[0, j]
+                v += samples[1, j]
+                a += samples[2, j]
+                jerk += samples[3, j]
             out[b, 0] = p
             out[b, 1] = v
             out[b, 2] = a

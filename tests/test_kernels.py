@@ -262,11 +262,15 @@ def test_all_entry_points_agree(name, kernels, all_tables):
         excess = np.abs(a - b) - 1e-13 * np.abs(b).max(axis=0)
         assert (excess <= 0).all(), np.argwhere(excess > 0)
 
+    sums = kernel.evaluate_batch_sum(knots_b, states_b, interior_b, t)
     for b in range(n_traj):
         args = knots_b[b], states_b[b], interior_b[b]
         coeffs = kernel.coefficients(*args)
         single = kernel.evaluate(coeffs, knots_b[b], t)
         same(batch[b], single)
+        # the sums come from their own evaluator (rows, vectorised): to rounding of the terms
+        excess = np.abs(sums[b] - single.sum(axis=0)) - 1e-13 * np.abs(single).sum(axis=0)
+        assert (excess <= 0).all(), (sums[b], single.sum(axis=0))
         same(kernel.trajectory(*args, t), single)
         out = np.full((len(t), 4), np.nan)
         kernel.trajectory_into(*args, t, out)
