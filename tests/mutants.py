@@ -189,6 +189,9 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                  "return float(error[0]) if (violation <= 0).all() else np.inf",
                                  "return float(error[0])", FIT_LIMITS,
                                  "the polish ignores the limits"),
+    "sum-rows-jerk": ("generated/pspb_656_1.py", "            row3[s] = 6*c3 + tau",
+                      "            row3[s] = 5*c3 + tau", ["tests/test_kernels.py"],
+                      "the vectorised row evaluator of the batch sums gets J wrong (656-1)"),
     # ---- work in forked processes ----
     "report-worker-order": ("pspb_codegen/report_analysis.py",
                             "        scored[order[k]] = result", "        scored[k] = result",
