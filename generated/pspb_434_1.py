@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: a39d7675172805a019dd15fff677fb473a313e2728c313332cfabde453d6936a
+# content-sha256: 0e2efd9f919d12ee94810278d65ee51b892b0034a832ecf9ca95e12814be6bcf
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -304,8 +304,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b96da449d313e651f416376f110842c436375607ec87e50b802b2dda1254f6ab
+# content-sha256: ebf96421d6a3f921d7de3c8f2583a182ddc349fbdb386ac1c17c5462d4bba91d
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -304,8 +304,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

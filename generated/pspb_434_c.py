@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 3a3ea870d980eaecc33215dab306ca444fba5ae0ad20afa4f87c86bf56869aa7
+# content-sha256: 7a11b91fa75cbda00710ce96a21f6195ded80fe24e689ce3e8aca3edd8f2c288
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -392,8 +392,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

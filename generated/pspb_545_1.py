@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 5ca22b0017bba18c37f5f430ff4ff2a492607e6791961fa9997611ecf9ba1ef0
+# content-sha256: 10c007e725cfc3cf512138d25e6a0fa8b6679b789dd19439a8c58934a3d6f77c
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -316,8 +316,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 709604095ce734090a51a09150257a89552cdc8e0578bdd12ab2d19b17ed2e07
+# content-sha256: a4ce54bec897af0b804e7d5b0e440649dc644efcf5928356c0434fd781c10894
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -319,8 +319,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: acb17835fba17e682362864f0e7ba4f13af15f492758f1e8e7d562a2c179d979
+# content-sha256: 2818da073d06dcf02cd959d4d33cbf8df1e2896e137e0c54f92b091fb582d260
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -528,8 +528,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

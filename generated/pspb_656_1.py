@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: ad5ddfe68fbf120a23f8122ad53af288e2ff30b258b67b46896864b8d3ca5e01
+# content-sha256: 2b59218fe96747153d963449df754764186755f0ab324419da56e85de26adc28
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -330,8 +330,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

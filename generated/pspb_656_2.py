@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 94f91d97416edd9dab03443d67a43d13b56ac777001212e6e17dc5266eade098
+# content-sha256: b0d5b0293bd65dc50b54bcc698f512cc9f53cf6b22211af912f80a3d7d0cf65c
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -329,8 +329,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 18cc5e4287b77792503854ed13eedbfbb6cf969505335e576660b423d96eb960
+# content-sha256: d8ff3e6c3ea103241a1c8ebdea1c35a1797b6fb89f84ecc4e298951b8bfef9ba
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -978,8 +978,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0

@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 78ce7cf4ce33a02e16489c22fc2a20a15e45667ecab1ce314b16176807ad46f2
+# content-sha256: d3f1594c5db6850eb31ef75d61b9cb8fa27c5a8b946ae3c20ea9e4d27c7e36cd
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -359,8 +359,9 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
-    # is what lets it (a signed one keeps the loop scalar).  The same
-    # operations per sample, so the same numbers.
+    # is what lets it (a signed one keeps the loop scalar).  The same Horner
+    # forms; where LLVM contracts them into FMAs differently from the scalar
+    # loop, values differ in the last bits (measured: up to 1e-14 of a column).
     n = t.shape[0]
     i = 0
     j = 0
