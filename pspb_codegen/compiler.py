@@ -152,15 +152,10 @@ def compile_tables(tables: Sequence[ConstraintTable], target: Target,
     inherit its imported SymPy; :func:`~pspb_codegen.forking.run_forked`,
     which falls back to this process where forking is not safe).
     """
-    order = sorted(range(len(tables)), key=lambda i: _cost(tables[i]), reverse=True)
+    order = sorted(range(len(tables)), key=lambda i: tables[i].compile_cost, reverse=True)
     tasks = [partial(compile_table, tables[i], (target,)) for i in order]
     for k, files, seconds in run_forked(tasks, jobs):
         yield order[k], files[target.name], seconds
-
-
-def _cost(table: ConstraintTable) -> tuple[bool, int]:
-    """How costly a table is to derive, to start the costly ones first."""
-    return table.coupled, sum(segment.degree for segment in table.segments)
 
 
 def _cached(cache: BuildCache | None, key: str,

@@ -64,9 +64,11 @@ class LimitScreen:
         kernel = self.problem.plan.kernel
         coefficients = np.empty((len(knots_b), *self.problem.plan.coefficients.shape))
         kinematic = np.empty((len(knots_b), 4))
+        exact = any(q in KINEMATIC for q in given)
         for s, knots in enumerate(knots_b):
             kernel.coefficients_into(knots, states[s], interior[s], coefficients[s])
-            kinematic[s] = np.abs(kernel.peaks(coefficients[s], knots)).max(axis=1)
+            if exact:
+                kinematic[s] = np.abs(kernel.peaks(coefficients[s], knots)).max(axis=1)
         dynamic = (sampled_peaks(coefficients, knots_b, self.model)
                    if any(q in DYNAMIC for q in given) else None)
         rows = []

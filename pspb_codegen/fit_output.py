@@ -107,7 +107,7 @@ def limits_lines(result: FitResult) -> list[str]:
     if result.limit_check is None:
         return []
     fitted = result.limit_check.peaks
-    initial = check_limits(result.initial, result.limits).peaks
+    initial = check_limits(result.initial, result.limits, result.model).peaks
     lines = ["## Actuator limits on the planned cycle", "",
              f"`{' '.join(f'{option(q)} {v:g}' for q, v in result.limits.given().items())}`: "
              f"the fit is the best candidate whose trajectory respects them on the "

@@ -113,9 +113,12 @@ class FitSettings(PlanSettings):
                                f"got {self.min_segment}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, Integral) or self.seed < 0:
             raise SettingError(f"--seed must be a non-negative integer, got {self.seed}")
-        if self.limits is not None and type(self.limits).__name__ != "Limits":
-            raise SettingError(f"limits must be a pspb_codegen.limits.Limits, got "
-                               f"{type(self.limits).__name__}")
+        if self.limits is not None:
+            from .limits import Limits  # SciPy: only for a fit with limits
+
+            if not isinstance(self.limits, Limits):
+                raise SettingError(f"limits must be a pspb_codegen.limits.Limits, got "
+                                   f"{type(self.limits).__name__}")
         if self.kernels is not None and self.file is None:
             raise SettingError("--kernels DIR goes with --file TABLE.toml (the built-in "
                                "tables' kernels are in the package)")
@@ -241,6 +244,8 @@ class FitResult:
         The limits the fit respects.
     limit_check : LimitCheck or None
         The fitted plan's exact peaks against them (``feasible`` is true).
+    model : HipModel or None
+        The hip model of the dynamic limits (``None`` without limits).
     """
 
     initial: Plan
@@ -255,6 +260,7 @@ class FitResult:
     seconds: float
     limits: Limits | None = None
     limit_check: LimitCheck | None = None
+    model: HipModel | None = None
 
 
 def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
@@ -294,7 +300,7 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
         check = check_limits(fitted, limits, model)
     return FitResult(plan, fitted, effective_free(plan.table, free), objective, min_segment, seed,
                      float(problem.weights @ sq), found.objective, found.evaluations,
-                     found.seconds, limits, check)
+                     found.seconds, limits, check, model)
 
 
 def prepare(settings: FitSettings) -> Plan:

@@ -162,7 +162,7 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
     reference = reference or load_reference(settings)
     grid = reference.grid()
     # The costliest to compile first (coupled tables, then higher degrees), for load balance.
-    order = sorted(range(len(choices)), key=lambda i: _compile_cost(choices[i].table),
+    order = sorted(range(len(choices)), key=lambda i: choices[i].table.compile_cost,
                    reverse=True)
     tasks = [partial(_portable_scores, choices[i], reference, grid) for i in order]
     scored = {}
@@ -184,10 +184,6 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
             progress(f"fitting {name}")
         fits[name] = fit_plan(result.plan)
     return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks, fits)
-
-
-def _compile_cost(table) -> tuple[bool, int]:
-    return table.coupled, sum(segment.degree for segment in table.segments)
 
 
 def _portable_scores(choice: TableChoice, reference: Reference,

@@ -207,6 +207,12 @@ class ConstraintTable:
         """Whether the segments of a phase are solved jointly."""
         return bool(self.couplings)
 
+    @property
+    def compile_cost(self) -> tuple[bool, int]:
+        """A sort key of how long the table takes to derive and to compile (coupled tables,
+        then higher total degree, cost more): parallel work starts with the costly ones."""
+        return self.coupled, sum(segment.degree for segment in self.segments)
+
     def continuous_orders(self, knot: int) -> tuple[int, ...]:
         """Orders declared continuous at inner knot ``knot`` of a phase."""
         return next((c.orders for c in self.couplings if c.knot == knot), ())
