@@ -103,18 +103,6 @@ class FitProblem:
             column += q
         return out
 
-    def box(self, knots: np.ndarray) -> np.ndarray:
-        """The box coordinates of one knot set (the inverse of :meth:`knots`; may leave the box)."""
-        out = []
-        for a, b, inner in self.stretches:
-            q = len(inner)
-            start, stop = self.plan.knots[a], self.plan.knots[b]
-            slack = (stop - start) - (q + 1) * self.min_segment
-            for j, index in enumerate(inner, 1):
-                out.append((knots[index] - start - self.min_segment * j) / slack if slack > 0
-                           else 0.0)
-        return np.array(out)
-
     def inputs(self, knots_b: np.ndarray,
                scoring: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """States ``(S, n_knots, columns)`` and interior values ``(S, n)`` off the reference.

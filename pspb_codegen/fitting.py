@@ -306,10 +306,7 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
 def prepare(settings: FitSettings) -> Plan:
     """Load the stride and the table and check them: the starting plan.  No search yet."""
     table, kernel = resolve_table(settings.table, settings.file, settings.kernels)
-    reference = load_reference(PlanSettings(
-        reference=settings.reference, timing=settings.timing, toe_off=settings.toe_off,
-        harmonics=settings.harmonics, column=settings.column,
-        cycle_duration=settings.cycle_duration))
+    reference = load_reference(settings)  # a FitSettings is a PlanSettings
     plan = make_plan(reference, table, kernel)
     problem = fit_problem(plan, settings.free, settings.objective, settings.min_segment)
     if settings.limits is not None:
@@ -328,7 +325,8 @@ def fit_result(settings: FitSettings) -> FitResult:
 
 def fit(table: str, *, reference: str = "winter", timing: str = "paper",
         toe_off: float | None = None, column: str | None = None,
-        cycle_duration: float | None = None, harmonics: int = 8, free: str = "both",
+        cycle_duration: float | None = None, units: str | None = None, harmonics: int = 8,
+        free: str = "both",
         objective: str = "position", min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
         file: str | Path | None = None, kernels: str | Path | None = None,
         limits: Limits | None = None) -> Plan:
@@ -349,7 +347,7 @@ def fit(table: str, *, reference: str = "winter", timing: str = "paper",
     """
     return fit_result(FitSettings(
         reference=reference, timing=timing, toe_off=toe_off, column=column,
-        cycle_duration=cycle_duration, harmonics=harmonics, table=table,
+        cycle_duration=cycle_duration, units=units, harmonics=harmonics, table=table,
         file=None if file is None else Path(file), kernels=None if kernels is None
         else Path(kernels), free=free, objective=objective, min_segment=min_segment,
         seed=seed, limits=limits)).fitted

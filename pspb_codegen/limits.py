@@ -28,7 +28,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .dynamics import HipModel
 from .errors import SettingError
@@ -268,6 +267,8 @@ def _upper_end(bound: list[float], limit: float) -> float:
     def excess(x: float) -> float:
         return float(np.polynomial.polynomial.polyval(x, bound)) - limit
 
+    from scipy.optimize import brentq  # not at import: records imports this module
+
     x = 1.0
     while excess(x) < 0:  # increasing in x = 1/s: double until past the limit
         x *= 2.0
@@ -303,6 +304,8 @@ def search(peak: Callable[[float], float], limit: float, upper: float,
         nonlocal count
         count += 1
         return peak(s) - limit
+
+    from scipy.optimize import brentq
 
     met = upper
     while True:

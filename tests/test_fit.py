@@ -306,6 +306,17 @@ def test_a_stride_that_is_not_one_stride_in_degrees(make, message, tmp_path, cap
              tmp_path, capsys, monkeypatch)
 
 
+def test_a_stride_in_radians_fits_with_units_rad(tmp_path):
+    """--units rad reaches the fit's stride loading: the radians copy of Winter's stride, paper
+    timing, fits the knots the degrees stride fits (same samples, same search)."""
+    csv = radians_csv(tmp_path / "stride.csv")
+    args = ["--table", "434-1", "--free", "knots"]
+    radians = run_fit(tmp_path / "rad", *args, "--reference", csv, "--units", "rad")
+    degrees = run_fit(tmp_path / "deg", *args)
+    np.testing.assert_allclose(radians["fitted"]["knots_s"], degrees["fitted"]["knots_s"],
+                               rtol=0, atol=1e-6)
+
+
 def _refused(args, message, tmp_path, capsys, monkeypatch):
     fit_module = importlib.import_module("pspb_codegen.fitting")
 

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate, plan, solve, print (and write the JSON); return the exit status."""
     from ..dynamics import HipModel
     from ..files import check_output_file, ensure_dir, write_json
-    from ..limits import Limits, check_achievable, shortest_cycle
+    from ..limits import Limits, shortest_cycle
     from ..limits_text import render
     from ..planning import PlanSettings, load_reference, make_plan
     from ..records import limits_record
@@ -75,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
     table, kernel = choice.table, choice.kernel
     plan = make_plan(load_reference(settings), table, kernel)
     model = HipModel()
-    check_achievable(plan, limits, model)  # before the search
     result = shortest_cycle(plan, limits, model)
     sys.stdout.write(render(result))
     if args.json is not None:
