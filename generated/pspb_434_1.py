@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 0e2efd9f919d12ee94810278d65ee51b892b0034a832ecf9ca95e12814be6bcf
+# content-sha256: 7bfa38a2aefed8a21872277b53a3972855e658b5d95426ddb103b389038e2065
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -744,29 +744,29 @@ FIT_RIDGE = 1e-10
 def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weights):
     # The free inputs must name entries the kernels read; t sorted; target and weights sane.
     if free_states.shape[1] != 2:
-        raise ValueError("free_states: expected shape (n, 2) of (knot, derivative order)")
+        raise KernelArgumentError("free_states: expected shape (n, 2) of (knot, derivative order)")
     for j in range(free_states.shape[0]):
         row = free_states[j, 0]
         col = free_states[j, 1]
         if row < 0 or row >= n_knots or col < 0 or col >= STATE_COLUMNS:
-            raise ValueError("free_states: entry " + str(j) + " is outside the states")
+            raise KernelArgumentError("free_states: entry ", j, " is outside the states")
     for j in range(free_interior.shape[0]):
         if free_interior[j] < 0 or free_interior[j] >= n_interior:
-            raise ValueError("free_interior: entry " + str(j) + " is outside interior")
+            raise KernelArgumentError("free_interior: entry ", j, " is outside interior")
     for s in range(t.shape[0] - 1):
         if not t[s] <= t[s + 1]:
-            raise ValueError("t: must be sorted for a fit (entry " + str(s + 1) + ")")
+            raise KernelArgumentError("t: must be sorted for a fit (entry ", s + 1, ")")
     if target.shape[0] != t.shape[0] or target.shape[1] != 4:
-        raise ValueError("target: expected shape (" + str(t.shape[0]) + ", 4)")
+        raise KernelArgumentError("target: expected shape (", t.shape[0], ", 4)")
     for s in range(t.shape[0]):
         for r in range(4):
             if not np.isfinite(target[s, r]):
-                raise ValueError("target: entry [" + str(s) + ", " + str(r) + "] is not finite")
+                raise KernelArgumentError("target: entry [", s, ", ", r, "] is not finite")
     if weights.shape[0] != 4:
-        raise ValueError("weights: expected 4 values (P, V, A, J)")
+        raise KernelArgumentError("weights: expected 4 values (P, V, A, J)")
     for r in range(4):
         if not (np.isfinite(weights[r]) and weights[r] >= 0.0):
-            raise ValueError("weights: entry " + str(r) + " is negative or not finite")
+            raise KernelArgumentError("weights: entry ", r, " is negative or not finite")
 
 
 @njit(cache=True)
@@ -1014,8 +1014,8 @@ def _fit_batch_setup(knots_b, states_b, interior_b, free_states, free_interior, 
                weights)
     n_free = free_states.shape[0] + free_interior.shape[0]
     if solution_b.shape[0] != n_traj or solution_b.shape[1] != n_free:
-        raise ValueError(
-            "solution_b: expected shape (" + str(n_traj) + ", " + str(n_free) + ")"
+        raise KernelArgumentError(
+            "solution_b: expected shape (", n_traj, ", ", n_free, ")"
         )
     target_rs = np.empty((4, n_t))
     for s in range(n_t):
