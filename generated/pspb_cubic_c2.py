@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: f055085dcf456d168ad20dd405a22ea6dd698b155ba2a885b4ea2ded56890151
+# content-sha256: 72d70e87effa76ae1ae645e41913c768c33d2234c8192580c9cad1a9d818d583
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -461,9 +461,11 @@ def _batch_is_clean(knots_b, states_b, interior_b):
     return total == 0.0 and increasing
 
 
-@njit(**_HELPER, inline="always")
+@njit(**_HELPER)
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
+    # Not inlined: numba's parallel passes would analyse all of it again
+    # (first evaluate_batch 2.94 -> 2.73 s, docs/performance.md).
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -474,13 +476,15 @@ def _check_batch(knots_b, states_b, interior_b, t):
     if n_traj == 0:
         return 1
     # Shapes are shared by all trajectories: check them (and the message
-    # they give) on the first one, then the values of all at once.
-    n_phases = _check_knots(knots_b[0])
-    _check_states(states_b[0], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[0])
-    if not _batch_is_clean(knots_b, states_b, interior_b):
-        for b in range(n_traj):  # find the culprit, for the message
-            _check_knots(knots_b[b])
-            _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
+    # they give) on the first one, then the values of all at once; only a
+    # batch that is not clean goes on, trajectory by trajectory, to the
+    # culprit.  One call site of each check: every inlined copy is compiled.
+    n_phases = 1
+    for b in range(n_traj):
+        n_phases = _check_knots(knots_b[b])
+        _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
+        if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
+            break
     return n_phases
 
 
