@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: ce40235552da819a42de67d176e5ad7f891687012fd44bebe37575a09764a4a8
+# content-sha256: b4e2287c6e3eb29ed900cd0f52f581dcf9c7e298b05a8a39c425333157ca424a
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -531,11 +531,6 @@ def _jit_evaluate_batch_sum(knots_b, states_b, interior_b, t):
 # Rows of the scratch tables: every derivative up to the table's degree,
 # and at least q_0 .. q_4 (the extrema of J need the roots of q_4).
 _PEAK_ROWS = 5
-# Enough for full precision: a bisection step at least every second step.
-_MAX_ROOT_STEPS = 200
-# Newton has converged when its step is within 4 ulps of the root: any
-# further step would only follow the rounding noise of the polynomial.
-_RESOLUTION = 8.881784197001252e-16
 
 
 @njit(**_HELPER, inline="always")
@@ -545,6 +540,15 @@ def _check_coefficient_values(coeffs):
             for j in range(coeffs.shape[1]):
                 if not np.isfinite(coeffs[i, j]):
                     raise KernelArgumentError("coeffs: entry [", i, ", ", j, "] is not finite")
+
+
+# From pspb_codegen/peak_roots.py, verbatim: the package's own analyses run the
+# same functions, compiled once per machine (docs/performance.md).
+# Enough for full precision: a bisection step at least every second step.
+_MAX_ROOT_STEPS = 200
+# Newton has converged when its step is within 4 ulps of the root: any
+# further step would only follow the rounding noise of the polynomial.
+_RESOLUTION = 8.881784197001252e-16  # 4 * 2.0 ** -52
 
 
 @njit(**_HELPER, fastmath={"contract"})
@@ -612,6 +616,7 @@ def _refine_root(a, m, lo, hi, f_lo, f_hi):
 def _one_segment_peaks(c, duration, q, roots, counts, out):
     # Normalised derivatives q[k, :] (coefficients of s**i in d^k/ds^k),
     # up to the segment's effective degree d.
+    rows = q.shape[0]
     d = c.shape[0] - 1
     while d > 0 and c[d] == 0.0:
         d -= 1
@@ -619,12 +624,12 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
     for j in range(d + 1):
         q[0, j] = c[j] * scale
         scale *= duration
-    for k in range(1, _PEAK_ROWS):
+    for k in range(1, rows):
         if k > d:
             q[k, 0] = 0.0
         for i in range(d - k + 1):
             q[k, i] = (i + 1) * q[k - 1, i + 1]
-    for k in range(_PEAK_ROWS):
+    for k in range(rows):
         counts[k] = 0
     # Roots of q_k in (0, 1) from those of q_(k+1); q_d is constant.
     for k in range(d - 1, 0, -1):

@@ -33,6 +33,7 @@ from .errors import SettingError
 from .fit_search import FitProblem
 from .limits import KINEMATIC, UNITS, Limits, check_limits, option
 from .motion_peaks import DYNAMIC, sampled_peaks
+from .peak_roots import piecewise_peaks
 from .planning import Plan
 
 #: A dynamic limit is screened against ``limit × (1 − SCREEN_MARGIN)``: above the
@@ -63,12 +64,10 @@ class LimitScreen:
         states, interior = self.problem.completed_inputs(knots_b, solution)
         kernel = self.problem.plan.kernel
         coefficients = np.empty((len(knots_b), *self.problem.plan.coefficients.shape))
-        kinematic = np.empty((len(knots_b), 4))
-        exact = any(q in KINEMATIC for q in given)
         for s, knots in enumerate(knots_b):
             kernel.coefficients_into(knots, states[s], interior[s], coefficients[s])
-            if exact:
-                kinematic[s] = np.abs(kernel.peaks(coefficients[s], knots)).max(axis=1)
+        kinematic = (np.abs(piecewise_peaks(coefficients, knots_b)).max(axis=2)
+                     if any(q in KINEMATIC for q in given) else None)
         dynamic = (sampled_peaks(coefficients, knots_b, self.model)
                    if any(q in DYNAMIC for q in given) else None)
         rows = []

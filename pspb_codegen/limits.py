@@ -33,6 +33,7 @@ from .dynamics import HipModel
 from .errors import SettingError
 from .metrics import knot_jumps
 from .motion_peaks import DYNAMIC, MotionPeaks
+from .peak_roots import piecewise_peaks
 from .planning import Plan
 
 #: Derivative order of each kinematic quantity: its peak scales as 1/s**order.
@@ -199,8 +200,8 @@ class LimitsResult:
 
 
 def kinematic_peaks(plan: Plan) -> np.ndarray:
-    """``(4, 2)`` exact min/max of P, V, A, J of a plan (the kernel's ``peaks``)."""
-    return np.asarray(plan.kernel.peaks(plan.coefficients, plan.knots))
+    """``(4, 2)`` exact min/max of P, V, A, J of a plan (the kernel's ``peaks``, bit for bit)."""
+    return piecewise_peaks(plan.coefficients, plan.knots)
 
 
 def cycle_peaks(plan: Plan, model: HipModel | None = None) -> CyclePeaks:

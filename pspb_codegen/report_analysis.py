@@ -21,6 +21,7 @@ from .errors import SettingError
 from .fitting import FitResult, fit_plan
 from .forking import run_forked
 from .paper import PAPER_RESULTS
+from .peak_roots import piecewise_peaks
 from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from .toml_tables import tables as builtin_names
 
@@ -218,7 +219,7 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
         via_points=tuple(via),
         knot_jumps=metrics.knot_jumps(coeffs, knots),
         integrated_squared_jerk=metrics.integrated_squared_jerk(coeffs, knots),
-        peaks=np.asarray(plan.kernel.peaks(coeffs, knots)),
+        peaks=piecewise_peaks(coeffs, knots),
         continuity=knot_continuity(plan.table),
         motion=demanded.summary(),
         pd=tracked.summary(),

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
+from importlib import resources
 
 from sympy.printing.pycode import PythonCodePrinter
 
@@ -102,6 +103,19 @@ PUBLIC_KERNELS = (
                  "Exact (min, max) of P, V, A, J on each segment: (n_segments, 4, 2)."),
 )
 
+
+
+def shared_peak_roots() -> str:
+    """The peaks algorithm every module copies: the marked block of ``peak_roots.py``.
+
+    Read as text, not imported (that would import numba into every build).
+    """
+    text = resources.files("pspb_codegen").joinpath("peak_roots.py").read_text("utf-8")
+    begin = "# ---- shared with the generated numba modules: begin ----\n"
+    end = "# ---- shared with the generated numba modules: end ----\n"
+    return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
+
+
 NUMBA = Target(
     name="python",
     printer=partial(PythonCodePrinter, {"fully_qualified_modules": False, "standard": "python3"}),
@@ -109,5 +123,5 @@ NUMBA = Target(
     header="header.py.j2",
     package_files=(("__init__.py", "package_init.py.j2"),),
     filters=(("pyrepr", repr),),
-    context=(("public_kernels", PUBLIC_KERNELS),),
+    context=(("public_kernels", PUBLIC_KERNELS), ("peak_roots", shared_peak_roots())),
 )
