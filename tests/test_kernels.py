@@ -366,10 +366,31 @@ def test_bad_batch_inputs_raise_value_error(kernels):
     assert kernel.evaluate_batch(knots_b, states_b, interior_b, t).shape == (3, 5, 4)
     with pytest.raises(ValueError, match="same first dimension"):
         kernel.evaluate_batch(knots_b, states_b[:2], interior_b, t)
-    knots_b[2, 3] = knots_b[2, 2]
-    with pytest.raises(ValueError, match="not strictly increasing at entry 3"):
-        kernel.evaluate_batch(knots_b, states_b, interior_b, t)
-    knots_b[2, 3] = 0.6
-    states_b[1, 4, 1] = np.nan
-    with pytest.raises(ValueError, match=r"states: entry \[4, 1\]"):
-        kernel.evaluate_batch(knots_b, states_b, interior_b, t)
+    # The values are checked chunk by chunk inside the parallel loop, then
+    # the culprit is found for the message: both batch kernels.
+    for batch in (kernel.evaluate_batch, kernel.evaluate_batch_sum):
+        knots_b[2, 3] = knots_b[2, 2]
+        with pytest.raises(ValueError, match="not strictly increasing at entry 3"):
+            batch(knots_b, states_b, interior_b, t)
+        knots_b[2, 3] = 0.6
+        states_b[1, 4, 1] = np.nan
+        with pytest.raises(ValueError, match=r"states: entry \[4, 1\]"):
+            batch(knots_b, states_b, interior_b, t)
+        states_b[1, 4, 1] = 0.0
+        interior_b[2, 1] = np.inf
+        with pytest.raises(ValueError, match="interior: entry 1 is not finite"):
+            batch(knots_b, states_b, interior_b, t)
+        interior_b[2, 1] = 0.0
+
+
+def test_a_bad_trajectory_deep_in_a_large_batch_is_found(kernels):
+    # 1000 trajectories: 256 chunks of 3-4, the culprit in a late one.
+    kernel = kernels["656-1"]
+    n = 1000
+    knots_b = np.tile(np.linspace(0.0, 1.0, 7), (n, 1))
+    states_b, interior_b = np.zeros((n, 7, 4)), np.zeros((n, 0))
+    t = np.linspace(0, 1, 11)
+    states_b[777, 5, 2] = np.nan
+    for batch in (kernel.evaluate_batch, kernel.evaluate_batch_sum):
+        with pytest.raises(ValueError, match=r"states: entry \[5, 2\] is not finite"):
+            batch(knots_b, states_b, interior_b, t)

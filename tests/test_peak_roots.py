@@ -9,6 +9,8 @@ segment, in plain float arithmetic).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -88,5 +90,5 @@ def test_every_module_holds_the_shared_block_verbatim(kernels, all_tables):
     block = shared_peak_roots()
     assert "def _one_segment_peaks(" in block and "def _refine_root(" in block
     for name in all_tables:
-        source = open(kernels[name].__file__, encoding="utf-8").read()
+        source = Path(kernels[name].__file__).read_text(encoding="utf-8")
         assert block in source, name
