@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: efaab5b17fb37144ffdbff328cc745bc110597d88092a44d5d69083236229bc1
+# content-sha256: b4e2287c6e3eb29ed900cd0f52f581dcf9c7e298b05a8a39c425333157ca424a
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -408,12 +408,10 @@ def _batch_is_clean(knots_b, states_b, interior_b):
 
 
 @njit(**_HELPER)
-def _check_batch(knots_b, states_b, interior_b, t, every):
-    # The shapes, t and the first trajectory (whose shapes all share); with
-    # every=True the values of every trajectory too, to raise at the culprit
-    # once the parallel loop found a chunk that is not clean.  Not inlined:
-    # numba's parallel passes would analyse all of it again, and one call
-    # site of each check, as every inlined copy is compiled.
+def _check_batch(knots_b, states_b, interior_b, t):
+    # Everything is checked before any work starts, outside the parallel loop.
+    # Not inlined: numba's parallel passes would analyse all of it again
+    # (first evaluate_batch 2.94 -> 2.73 s, docs/performance.md).
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -421,45 +419,37 @@ def _check_batch(knots_b, states_b, interior_b, t, every):
             n_traj, ", ", states_b.shape[0], " and ", interior_b.shape[0],
         )
     _check_times(t)
+    if n_traj == 0:
+        return 1
+    # Shapes are shared by all trajectories: check them (and the message
+    # they give) on the first one, then the values of all at once; only a
+    # batch that is not clean goes on, trajectory by trajectory, to the
+    # culprit.  One call site of each check: every inlined copy is compiled.
     n_phases = 1
-    for b in range(n_traj if every else min(n_traj, 1)):
+    for b in range(n_traj):
         n_phases = _check_knots(knots_b[b])
         _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
+        if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
+            break
     return n_phases
-
-
-@njit(**_HELPER)
-def _raise_at_culprit(knots_b, states_b, interior_b, t):
-    _check_batch(knots_b, states_b, interior_b, t, True)
-    raise KernelArgumentError("batch: an input is not finite or the knots are not increasing")
 
 
 @njit(**_KERNEL, parallel=True)
 def _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
     """Like ``evaluate_batch``, into ``out`` of shape (n_traj, len(t), 4)."""
-    n_phases = _check_batch(knots_b, states_b, interior_b, t, False)
+    n_phases = _check_batch(knots_b, states_b, interior_b, t)
     n_traj = knots_b.shape[0]
     if out.shape[0] != n_traj or out.shape[1] != t.shape[0] or out.shape[2] != 4:
         raise KernelArgumentError(
             "out: expected shape (", n_traj, ", ", t.shape[0], ", 4), got (", out.shape[0],
             ", ", out.shape[1], ", ", out.shape[2], ")",
         )
-    # Each chunk checks its own trajectories' values first (in parallel, as
-    # the C reference does), then computes them if they are clean.
     n_chunks = min(n_traj, BATCH_CHUNKS)
-    unclean = 0
     for chunk in prange(n_chunks):
-        first = chunk * n_traj // n_chunks
-        stop = (chunk + 1) * n_traj // n_chunks
-        if _batch_is_clean(knots_b[first:stop], states_b[first:stop], interior_b[first:stop]):
-            coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
-            for b in range(first, stop):
-                _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
-                _evaluate(coeffs, knots_b[b], t, out[b])
-        else:
-            unclean += 1
-    if unclean:
-        _raise_at_culprit(knots_b, states_b, interior_b, t)
+        coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
+        for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+            _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
+            _evaluate(coeffs, knots_b[b], t, out[b])
 
 
 @njit(**_KERNEL)
@@ -468,9 +458,7 @@ def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
 
     knots_b (n_traj, n_knots), states_b (n_traj, n_knots, n_cols),
     interior_b (n_traj, n_interior) and a shared t (n_t,) give
-    (n_traj, n_t, 4).  Every input is checked (the values chunk by chunk in
-    the parallel loop, as the C reference does); a bad one raises, and
-    ``evaluate_batch_into`` may then have written part of ``out``.
+    (n_traj, n_t, 4).  All inputs are checked before any work starts.
     """
     out = np.empty((knots_b.shape[0], t.shape[0], 4))
     _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out)
@@ -480,24 +468,17 @@ def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
 @njit(**_KERNEL, parallel=True)
 def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
     """Like ``evaluate_batch_sum``, into ``out`` of shape (n_traj, 4)."""
-    n_phases = _check_batch(knots_b, states_b, interior_b, t, False)
+    n_phases = _check_batch(knots_b, states_b, interior_b, t)
     n_traj = knots_b.shape[0]
     if out.shape[0] != n_traj or out.shape[1] != 4:
         raise KernelArgumentError(
             "out: expected shape (", n_traj, ", 4), got (", out.shape[0], ", ", out.shape[1], ")"
         )
     n_chunks = min(n_traj, BATCH_CHUNKS)
-    unclean = 0
     for chunk in prange(n_chunks):
-        first = chunk * n_traj // n_chunks
-        stop = (chunk + 1) * n_traj // n_chunks
-        if not _batch_is_clean(knots_b[first:stop], states_b[first:stop],
-                               interior_b[first:stop]):
-            unclean += 1
-            continue
         coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
         samples = np.empty((4, t.shape[0]))  # rows: the vectorised evaluator's layout
-        for b in range(first, stop):
+        for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate_rows(coeffs, knots_b[b], t, samples)
             # Sums in registers, not through out: no store-load chain.
@@ -514,8 +495,6 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
             out[b, 1] = v
             out[b, 2] = a
             out[b, 3] = jerk
-    if unclean:
-        _raise_at_culprit(knots_b, states_b, interior_b, t)
 
 
 @njit(**_KERNEL)

@@ -30,10 +30,6 @@ FIT = ["tests/test_fit.py"]
 FIT_LIMITS = ["tests/test_fit_limits.py"]
 
 #: name -> (file, old text, new text, tests to run, what the bug is)
-# The end of the full batch kernel (the sums kernel's is the same up to its name).
-_FULL_BATCH_RAISE = ("    if unclean:\n        _raise_at_culprit(knots_b, states_b, interior_b, t)"
-                     "\n\n\n@njit(**_KERNEL)\ndef _jit_evaluate_batch(")
-
 PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     # ---- the six of issue 15 ----
     "pitch-sign": ("pspb_codegen/dynamics.py", "gravity = math.sin(x + pitch)",
@@ -196,10 +192,11 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "sum-rows-jerk": ("generated/pspb_656_1.py", "            row3[s] = 6*c3 + tau",
                       "            row3[s] = 5*c3 + tau", ["tests/test_kernels.py"],
                       "the vectorised row evaluator of the batch sums gets J wrong (656-1)"),
-    "batch-unclean-ignored": ("generated/pspb_656_1.py", _FULL_BATCH_RAISE,
-                              _FULL_BATCH_RAISE.replace("if unclean:", "if False:"),
-                              ["tests/test_kernels.py"],
-                              "a chunk found not clean in the parallel loop raises nothing"),
+    "batch-unclean-ignored": ("generated/pspb_656_1.py",
+                              "        if b == 0 and _batch_is_clean(knots_b, states_b,"
+                              " interior_b):",
+                              "        if b == 0:", ["tests/test_kernels.py"],
+                              "a batch is taken as clean once its first trajectory is"),
     "peaks-end-dropped": ("pspb_codegen/peak_roots.py", "        low = min(low, end)",
                           "        low = low", ["tests/test_peak_roots.py"],
                           "the shared peaks forget a segment's end in the minimum"),

@@ -366,8 +366,8 @@ def test_bad_batch_inputs_raise_value_error(kernels):
     assert kernel.evaluate_batch(knots_b, states_b, interior_b, t).shape == (3, 5, 4)
     with pytest.raises(ValueError, match="same first dimension"):
         kernel.evaluate_batch(knots_b, states_b[:2], interior_b, t)
-    # The values are checked chunk by chunk inside the parallel loop, then
-    # the culprit is found for the message: both batch kernels.
+    # The values of all trajectories are checked in one pass, then the
+    # culprit is found for the message: both batch kernels.
     for batch in (kernel.evaluate_batch, kernel.evaluate_batch_sum):
         knots_b[2, 3] = knots_b[2, 2]
         with pytest.raises(ValueError, match="not strictly increasing at entry 3"):
@@ -384,7 +384,7 @@ def test_bad_batch_inputs_raise_value_error(kernels):
 
 
 def test_a_bad_trajectory_deep_in_a_large_batch_is_found(kernels):
-    # 1000 trajectories: 256 chunks of 3-4, the culprit in a late one.
+    # 1000 trajectories (256 chunks of 3-4 in the parallel loop), the culprit late.
     kernel = kernels["656-1"]
     n = 1000
     knots_b = np.tile(np.linspace(0.0, 1.0, 7), (n, 1))
