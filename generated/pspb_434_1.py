@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b4e2287c6e3eb29ed900cd0f52f581dcf9c7e298b05a8a39c425333157ca424a
+# content-sha256: 537910c5c1d9f845324c006127c99647e76da847379f246906f670341c6e3e95
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 

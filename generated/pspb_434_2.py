@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: c55166444248644f31af1c61ea0d015ed746c0367f7b040dfc339adfa419d256
+# content-sha256: 2333c169c48ea14fcfdea6332b2fdac0da5a65b2d62538fb0a2c4dcaf092f8e0
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
         m = phase * N_INTERIOR

@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 18926e4597dce4afba8cb6f7622cc87a19ae59730f2a7d5f0118b2b82d106034
+# content-sha256: 78f3fdf7c95f377077c8584c480c93200f61de646bb1560b262ec2d636f032a8
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -162,9 +162,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 

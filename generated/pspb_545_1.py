@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 366222085ef2d64e8ec3f138ea0c880f3c56d62d9add2dd569300fa35e80d272
+# content-sha256: 06b8d0813c5c5f5b1de98732a7a0d83edf3f383a1c0d1ff1691969b3dfa189c7
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 

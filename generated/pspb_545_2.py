@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 63f01dfabeb92e9bc16c0a24c6f1e64d49307ff46e63493e6eb186f4c6f2a3f2
+# content-sha256: 68a39ee90396ad2e690f1d5ad521135a01985c4c5725297cd42a1584d6ab3408
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
         m = phase * N_INTERIOR

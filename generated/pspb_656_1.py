@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b3a2e0e5fa635f2b81684fbb2a0fd7dfb6ba1ef711cc69ea2d49e5e202af4c81
+# content-sha256: 8ee74a49759bdc53b4e7175e733edb3746bf4c27445fe40a01b2f436ca29fbaa
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 

@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: a0616d54c9d46655efc1559b5220cf8967c00b71f9842aa4e72a9a06433b2a58
+# content-sha256: 5997fd51c471ef4f83e0208baabef78a4efbbdd959c23cd30575a7354ef3e0cc
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -160,9 +160,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
         m = phase * N_INTERIOR

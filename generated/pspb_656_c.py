@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 1a6883cb35e6439362fb8fc2141a8ea8e35a589f9f3ee11c943c938ccb53705e
+# content-sha256: 867077d4988aa0d7fbb41ddbff1e9582da665835e83d391667bab1500132762d
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -162,9 +162,13 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
     # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
+    # No FMA contraction here: numba contracted this function differently
+    # when it compiled it and when it loaded it from its cache, so the same
+    # inputs gave coefficients differing in the last bits from one process
+    # to the next (docs/performance.md, "Compiled and cached kernels").
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 
