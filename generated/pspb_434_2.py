@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 2333c169c48ea14fcfdea6332b2fdac0da5a65b2d62538fb0a2c4dcaf092f8e0
+# content-sha256: 1fcf9e89b02bb9e9266940a7c4ae39b9a5b22c3adc58060bdbf30f2067ea71ee
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -654,20 +654,20 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
             a = b
             f_a = f_b
         counts[k] = count
-    # Extrema of derivative r: the ends and the roots of q_(r+1).
+    # Extrema of derivative r: the ends and the roots of q_(r+1).  (Comparisons,
+    # not min/max: numba compiles an implementation of each builtin per type.)
     h = 1.0 / duration
     h_r = 1.0
     for r in range(4):
-        m = max(d - r, 0)
+        m = d - r if d > r else 0
         low = q[r, 0]
         high = low
-        end = _horner(q[r], m, 1.0)
-        low = min(low, end)
-        high = max(high, end)
-        for p in range(counts[r + 1]):
-            value = _horner(q[r], m, roots[r + 1, p])
-            low = min(low, value)
-            high = max(high, value)
+        for p in range(-1, counts[r + 1]):
+            value = _horner(q[r], m, 1.0 if p < 0 else roots[r + 1, p])
+            if value < low:
+                low = value
+            if value > high:
+                high = value
         out[r, 0] = low * h_r
         out[r, 1] = high * h_r
         h_r *= h

@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 78f3fdf7c95f377077c8584c480c93200f61de646bb1560b262ec2d636f032a8
+# content-sha256: 0e7d24a3a82f38fdd9408678de0df248420e9d6247727e8cac9f6e6cb12a100d
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -742,20 +742,20 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
             a = b
             f_a = f_b
         counts[k] = count
-    # Extrema of derivative r: the ends and the roots of q_(r+1).
+    # Extrema of derivative r: the ends and the roots of q_(r+1).  (Comparisons,
+    # not min/max: numba compiles an implementation of each builtin per type.)
     h = 1.0 / duration
     h_r = 1.0
     for r in range(4):
-        m = max(d - r, 0)
+        m = d - r if d > r else 0
         low = q[r, 0]
         high = low
-        end = _horner(q[r], m, 1.0)
-        low = min(low, end)
-        high = max(high, end)
-        for p in range(counts[r + 1]):
-            value = _horner(q[r], m, roots[r + 1, p])
-            low = min(low, value)
-            high = max(high, value)
+        for p in range(-1, counts[r + 1]):
+            value = _horner(q[r], m, 1.0 if p < 0 else roots[r + 1, p])
+            if value < low:
+                low = value
+            if value > high:
+                high = value
         out[r, 0] = low * h_r
         out[r, 1] = high * h_r
         h_r *= h

@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 8453056a9236989e43c5425ae52e187e1f0dd53027ef650a0420a6dfc35224c4
+# content-sha256: e469f0e832a95fc3320c83e990fed96675e4b37608860208c0e25be294ae28a5
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -879,20 +879,20 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
             a = b
             f_a = f_b
         counts[k] = count
-    # Extrema of derivative r: the ends and the roots of q_(r+1).
+    # Extrema of derivative r: the ends and the roots of q_(r+1).  (Comparisons,
+    # not min/max: numba compiles an implementation of each builtin per type.)
     h = 1.0 / duration
     h_r = 1.0
     for r in range(4):
-        m = max(d - r, 0)
+        m = d - r if d > r else 0
         low = q[r, 0]
         high = low
-        end = _horner(q[r], m, 1.0)
-        low = min(low, end)
-        high = max(high, end)
-        for p in range(counts[r + 1]):
-            value = _horner(q[r], m, roots[r + 1, p])
-            low = min(low, value)
-            high = max(high, value)
+        for p in range(-1, counts[r + 1]):
+            value = _horner(q[r], m, 1.0 if p < 0 else roots[r + 1, p])
+            if value < low:
+                low = value
+            if value > high:
+                high = value
         out[r, 0] = low * h_r
         out[r, 1] = high * h_r
         h_r *= h

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 8ee74a49759bdc53b4e7175e733edb3746bf4c27445fe40a01b2f436ca29fbaa
+# content-sha256: e43346fa5737a2ae01d3e5f7adcbfdc35e77aed0e231adc0af0795d0cb1894f3
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -682,20 +682,20 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
             a = b
             f_a = f_b
         counts[k] = count
-    # Extrema of derivative r: the ends and the roots of q_(r+1).
+    # Extrema of derivative r: the ends and the roots of q_(r+1).  (Comparisons,
+    # not min/max: numba compiles an implementation of each builtin per type.)
     h = 1.0 / duration
     h_r = 1.0
     for r in range(4):
-        m = max(d - r, 0)
+        m = d - r if d > r else 0
         low = q[r, 0]
         high = low
-        end = _horner(q[r], m, 1.0)
-        low = min(low, end)
-        high = max(high, end)
-        for p in range(counts[r + 1]):
-            value = _horner(q[r], m, roots[r + 1, p])
-            low = min(low, value)
-            high = max(high, value)
+        for p in range(-1, counts[r + 1]):
+            value = _horner(q[r], m, 1.0 if p < 0 else roots[r + 1, p])
+            if value < low:
+                low = value
+            if value > high:
+                high = value
         out[r, 0] = low * h_r
         out[r, 1] = high * h_r
         h_r *= h

@@ -197,9 +197,9 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                               " interior_b):",
                               "        if b == 0:", ["tests/test_kernels.py"],
                               "a batch is taken as clean once its first trajectory is"),
-    "peaks-end-dropped": ("pspb_codegen/peak_roots.py", "        low = min(low, end)",
-                          "        low = low", ["tests/test_peak_roots.py"],
-                          "the shared peaks forget a segment's end in the minimum"),
+    "peaks-end-dropped": ("pspb_codegen/peak_roots.py", "for p in range(-1, counts[r + 1]):",
+                          "for p in range(0, counts[r + 1]):", ["tests/test_peak_roots.py"],
+                          "the shared peaks forget each segment's end value"),
     # ---- work in forked processes ----
     "report-worker-order": ("pspb_codegen/report_analysis.py",
                             "        scored[order[k]] = result", "        scored[k] = result",
