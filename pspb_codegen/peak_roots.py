@@ -1,15 +1,16 @@
 """Exact peaks of piecewise polynomials: the root finding every numba module shares.
 
 The block between the two marker lines below is the peaks algorithm of the
-generated numba modules: the numba target (``target_numba.PEAK_ROOTS``)
-copies it verbatim into every module (which stays self-contained: nothing in it imports this
-package), and this package's own analyses (``report``, ``limits``, the
-limit screen of ``fit``) call :func:`piecewise_peaks`, which runs the same
-functions.  The modules' ``peaks`` and :func:`piecewise_peaks` therefore give
-the same numbers bit for bit (tests/test_peak_roots.py), while numba compiles
-the package's copy once per machine instead of once per table: a ``report``
-of the ten built-in tables used to compile ten copies of these functions,
-1.45 s of CPU each (docs/performance.md).
+generated numba modules: the numba target copies it verbatim into every
+module (``target_numba.shared_peak_roots``; the modules stay self-contained,
+nothing in them imports this package), and this package's own analyses
+(``report``, ``limits``, the limit screen of ``fit``) call
+:func:`piecewise_peaks`, which runs the same functions.  The modules'
+``peaks`` and :func:`piecewise_peaks` therefore give the same numbers bit for
+bit (tests/test_peak_roots.py), while numba compiles the package's copy once
+per machine instead of once per table: a ``report`` of the ten built-in
+tables used to compile ten copies of these functions, 1.45 s of CPU each
+(docs/performance.md).
 
 The algorithm (docs/kernels.md, "Peaks"): each segment is worked in
 normalised time s = tau / T on [0, 1].  Its derivatives q_k (k = d-1 .. 1)
@@ -202,7 +203,7 @@ def piecewise_peaks(coeffs: np.ndarray, knots: np.ndarray) -> np.ndarray:
     """
     coeffs = np.asarray(coeffs, dtype=np.float64)
     knots = np.asarray(knots, dtype=np.float64)
-    if (coeffs.ndim != knots.ndim + 1 or knots.shape[-1] < 2
+    if (knots.ndim < 1 or coeffs.ndim != knots.ndim + 1 or knots.shape[-1] < 2
             or coeffs.shape[:-1] != (*knots.shape[:-1], knots.shape[-1] - 1)):
         raise ValueError(f"piecewise_peaks: coefficients of shape {coeffs.shape} do not fit "
                          f"knots of shape {knots.shape}")

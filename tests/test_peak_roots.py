@@ -78,6 +78,7 @@ def test_many_trajectories_at_once_equal_one_by_one(kernels):
 
 @pytest.mark.parametrize(("coeffs", "knots", "message"), [
     (np.zeros((2, 5)), np.array([0.0, 1.0]), "do not fit"),
+    (np.zeros(5), np.float64(1.0), "do not fit"),
     (np.full((1, 5), np.nan), np.array([0.0, 1.0]), "must be finite"),
     (np.zeros((1, 5)), np.array([1.0, 0.0]), "increasing"),
 ])
