@@ -59,7 +59,7 @@ from .build_files import recorded_sympy_version, stale_files, write_files
 from .cse import reduce_table
 from .derive import derive_coefficients
 from .errors import SettingError
-from .forking import run_forked
+from .forking import run_costliest_first
 from .render import Target, render_package_files, render_table
 from .spec import ConstraintTable
 from .target_c import C99
@@ -149,13 +149,13 @@ def compile_tables(tables: Sequence[ConstraintTable], target: Target,
 
     The most costly tables (coupled, then by total degree) start first; with
     ``jobs`` > 1, in up to ``jobs`` processes forked from this one (they
-    inherit its imported SymPy; :func:`~pspb_codegen.forking.run_forked`,
+    inherit its imported SymPy; :func:`~pspb_codegen.forking.run_costliest_first`,
     which falls back to this process where forking is not safe).
     """
-    order = sorted(range(len(tables)), key=lambda i: tables[i].compile_cost, reverse=True)
-    tasks = [partial(compile_table, tables[i], (target,)) for i in order]
-    for k, files, seconds in run_forked(tasks, jobs):
-        yield order[k], files[target.name], seconds
+    tasks = [partial(compile_table, table, (target,)) for table in tables]
+    costs = [table.compile_cost for table in tables]
+    for index, files, seconds in run_costliest_first(tasks, costs, jobs):
+        yield index, files[target.name], seconds
 
 
 def _cached(cache: BuildCache | None, key: str,

@@ -237,6 +237,7 @@ class Scores:
             for j, i in enumerate(new):
                 self._seen[keys[i]] = (float(error[j]), violation[:, j])
         found = [self._seen[key] for key in keys]
+        # Shaped from the limits, not stacked: SciPy may ask for an empty population.
         n_limits = 0 if self.screen is None else len(self.screen.limits.given())
         violation = np.empty((n_limits, len(found)))
         for j, (_, column) in enumerate(found):

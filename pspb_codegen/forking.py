@@ -120,3 +120,13 @@ def _worker(tasks: Sequence[Callable[[], T]], pipe) -> None:
                 outcome = ("error", traceback.format_exc(), 0.0)
         pipe.send(outcome)
     pipe.close()
+
+
+def run_costliest_first(tasks: Sequence[Callable[[], T]], costs: Sequence,
+                        jobs: int) -> Iterator[tuple[int, T, float]]:
+    """:func:`run_forked` with the costliest tasks started first (``costs``: a sort key
+    per task, e.g. :attr:`~pspb_codegen.spec.ConstraintTable.compile_cost`), so that the
+    long ones do not come last; indices are the positions in ``tasks``."""
+    order = sorted(range(len(tasks)), key=lambda i: costs[i], reverse=True)
+    for k, result, seconds in run_forked([tasks[i] for i in order], jobs):
+        yield order[k], result, seconds

@@ -19,7 +19,7 @@ from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
 from .fitting import FitResult, fit_plan
-from .forking import run_forked
+from .forking import run_costliest_first
 from .paper import PAPER_RESULTS
 from .peak_roots import piecewise_peaks
 from .planning import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
@@ -162,15 +162,13 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
         choices = resolve_tables(settings.tables, settings.files, settings.kernels)
     reference = reference or load_reference(settings)
     grid = reference.grid()
-    # The costliest to compile first (coupled tables, then higher degrees), for load balance.
-    order = sorted(range(len(choices)), key=lambda i: choices[i].table.compile_cost,
-                   reverse=True)
-    tasks = [partial(_portable_scores, choices[i], reference, grid) for i in order]
+    tasks = [partial(_portable_scores, choice, reference, grid) for choice in choices]
+    costs = [choice.table.compile_cost for choice in choices]
     scored = {}
-    for k, result, _ in run_forked(tasks, jobs):
-        scored[order[k]] = result
+    for index, result, _ in run_costliest_first(tasks, costs, jobs):
+        scored[index] = result
         if progress:
-            progress(f"scored {choices[order[k]].name} ({len(scored)}/{len(choices)})")
+            progress(f"scored {choices[index].name} ({len(scored)}/{len(choices)})")
     # The plans again, here: the kernels load from numba's cache the workers filled.
     tables = {choice.name: replace(scored[i], plan=choice.plan(reference))
               for i, choice in enumerate(choices)}

@@ -104,7 +104,6 @@ PUBLIC_KERNELS = (
 )
 
 
-
 def shared_peak_roots() -> str:
     """The peaks algorithm every module copies: the marked block of ``peak_roots.py``.
 

@@ -201,14 +201,11 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                           "for p in range(0, counts[r + 1]):", ["tests/test_peak_roots.py"],
                           "the shared peaks forget each segment's end value"),
     # ---- work in forked processes ----
-    "report-worker-order": ("pspb_codegen/report_analysis.py",
-                            "        scored[order[k]] = result", "        scored[k] = result",
-                            REPORT, "scores filed under the table of another worker's slot"),
-    "build-worker-order": ("pspb_codegen/compiler.py",
-                           "        yield order[k], files[target.name], seconds",
-                           "        yield k, files[target.name], seconds",
-                           ["tests/test_build_cache.py"],
-                           "a derived table's files stored under another table's cache key"),
+    "costliest-first-order": ("pspb_codegen/forking.py",
+                              "        yield order[k], result, seconds",
+                              "        yield k, result, seconds",
+                              ["tests/test_build_cache.py", *REPORT],
+                              "results of cost-ordered work filed under another task's index"),
 }
 
 
