@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: e712b0a00c4ff226f0fc7521b2fd89ee436f177b7653e798989830f09f021eb4
+# content-sha256: 91f2c02903b1dbd0ab879775673ca1e97b6868cb92fa09bad490fa8811cef6f9
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -78,6 +78,9 @@ BATCH_CHUNKS = 256
 # no CPython or C wrapper: less for LLVM to compile on first use.
 _KERNEL = {"cache": True, "error_model": "numpy"}
 _HELPER = {**_KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+# The unchecked parallel loops are called from Python, so they keep the
+# CPython wrapper, but never as first-class functions: no C wrapper.
+_UNCHECKED = {**_KERNEL, "no_cfunc_wrapper": True}
 
 
 class KernelArgumentError(ValueError):
@@ -1090,8 +1093,7 @@ def _batch_is_clean(knots_b, states_b, interior_b):
 @njit(**_HELPER)
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
-    # Not inlined: numba's parallel passes would analyse all of it again
-    # (first evaluate_batch 2.94 -> 2.73 s, docs/performance.md).
+    # Not inlined: one compiled copy serves both checked batch kernels.
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -1100,36 +1102,44 @@ def _check_batch(knots_b, states_b, interior_b, t):
         )
     _check_times(t)
     if n_traj == 0:
-        return 1
+        return
     # Shapes are shared by all trajectories: check them (and the message
     # they give) on the first one, then the values of all at once; only a
     # batch that is not clean goes on, trajectory by trajectory, to the
     # culprit.  One call site of each check: every inlined copy is compiled.
-    n_phases = 1
     for b in range(n_traj):
         n_phases = _check_knots(knots_b[b])
         _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
         if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
             break
-    return n_phases
 
 
-@njit(**_KERNEL, parallel=True)
-def _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
-    """Like ``evaluate_batch``, into ``out`` of shape (n_traj, len(t), 4)."""
-    n_phases = _check_batch(knots_b, states_b, interior_b, t)
+@njit(**_UNCHECKED, parallel=True)
+def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
+    # The parallel loop alone, for inputs already checked: by
+    # _jit_evaluate_batch_into, or in NumPy by the Python entry, whose first
+    # call then compiles no checks (docs/performance.md, "First use").
     n_traj = knots_b.shape[0]
-    if out.shape[0] != n_traj or out.shape[1] != t.shape[0] or out.shape[2] != 4:
-        raise KernelArgumentError(
-            "out: expected shape (", n_traj, ", ", t.shape[0], ", 4), got (", out.shape[0],
-            ", ", out.shape[1], ", ", out.shape[2], ")",
-        )
+    n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
     n_chunks = min(n_traj, BATCH_CHUNKS)
     for chunk in prange(n_chunks):
         coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, out[b])
+
+
+@njit(**_KERNEL)
+def _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
+    """Like ``evaluate_batch``, into ``out`` of shape (n_traj, len(t), 4)."""
+    _check_batch(knots_b, states_b, interior_b, t)
+    n_traj = knots_b.shape[0]
+    if out.shape[0] != n_traj or out.shape[1] != t.shape[0] or out.shape[2] != 4:
+        raise KernelArgumentError(
+            "out: expected shape (", n_traj, ", ", t.shape[0], ", 4), got (", out.shape[0],
+            ", ", out.shape[1], ", ", out.shape[2], ")",
+        )
+    _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out)
 
 
 @njit(**_KERNEL)
@@ -1145,15 +1155,11 @@ def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
     return out
 
 
-@njit(**_KERNEL, parallel=True)
-def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
-    """Like ``evaluate_batch_sum``, into ``out`` of shape (n_traj, 4)."""
-    n_phases = _check_batch(knots_b, states_b, interior_b, t)
+@njit(**_UNCHECKED, parallel=True)
+def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
+    # The parallel loop alone, for checked inputs (see _unchecked_evaluate_batch_into).
     n_traj = knots_b.shape[0]
-    if out.shape[0] != n_traj or out.shape[1] != 4:
-        raise KernelArgumentError(
-            "out: expected shape (", n_traj, ", 4), got (", out.shape[0], ", ", out.shape[1], ")"
-        )
+    n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
     n_chunks = min(n_traj, BATCH_CHUNKS)
     for chunk in prange(n_chunks):
         coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
@@ -1178,6 +1184,18 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
 
 
 @njit(**_KERNEL)
+def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
+    """Like ``evaluate_batch_sum``, into ``out`` of shape (n_traj, 4)."""
+    _check_batch(knots_b, states_b, interior_b, t)
+    n_traj = knots_b.shape[0]
+    if out.shape[0] != n_traj or out.shape[1] != 4:
+        raise KernelArgumentError(
+            "out: expected shape (", n_traj, ", 4), got (", out.shape[0], ", ", out.shape[1], ")"
+        )
+    _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out)
+
+
+@njit(**_KERNEL)
 def _jit_evaluate_batch_sum(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories summed over ``t``: (n_traj, 4).
 
@@ -1189,6 +1207,35 @@ def _jit_evaluate_batch_sum(knots_b, states_b, interior_b, t):
     out = np.empty((knots_b.shape[0], 4))
     _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out)
     return out
+
+
+def _batch_is_valid(knots_b, states_b, interior_b, t):
+    """True only if C-contiguous float64 arrays pass every check of ``_check_batch``.
+
+    The batch's Python entries screen their inputs here, in NumPy, and call
+    the unchecked parallel loop: their first call compiles no checks.  False
+    is never a verdict: it sends the call to the checked njit kernel, which
+    names the culprit (or, after a false alarm, does the work).  The sum of
+    an array holding an inf or a NaN is never finite; a sum of finite values
+    that overflows is such a false alarm.
+    """
+    n_traj, n_knots = knots_b.shape
+    if (states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj
+            or n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or states_b.shape[1] < n_knots or states_b.shape[2] < STATE_COLUMNS
+            or interior_b.shape[1] != (n_knots - 1) // N_SEGMENTS * N_INTERIOR):
+        return False
+    with np.errstate(invalid="ignore", over="ignore"):
+        if not (np.isfinite(t.sum()) and np.isfinite(knots_b.sum())
+                and np.isfinite(states_b[:, :n_knots, :STATE_COLUMNS].sum())
+                and np.isfinite(interior_b.sum())):
+            return False
+    # Increasing knots, compared along the flat array (4x faster than row by
+    # row); the comparisons across two rows are set aside.
+    flat = knots_b.ravel()
+    increasing = flat[1:] > flat[:-1]
+    increasing[n_knots - 1::n_knots] = True
+    return bool(increasing.all())
 
 
 # Exact peaks (docs/kernels.md, "Peaks"):
@@ -1806,6 +1853,13 @@ class _Entry:
                 self.kernel.py_func)
         return self.call(*converted)
 
+    def run(self, *values):
+        """``call``; on its TypeError (first use, or arguments it does not take) ``convert_and_call``."""
+        try:
+            return self.call(*values)
+        except TypeError:
+            return self.convert_and_call(*values)
+
 
 def _describe(value, array):
     if isinstance(value, np.ndarray):
@@ -1991,25 +2045,28 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('t', 1, '(n_t,)'),
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+_evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (
+    ('knots_b', 2, '(n_traj, n_knots)'),
+    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
+    ('interior_b', 2, '(n_traj, n_phases * 0)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 3, '(n_traj, n_t, 4)'),
+), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 
 
 def evaluate_batch(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).
 
-    Allocates the output (n_traj, n_t, 4) with NumPy and calls
-    ``njit_kernels.evaluate_batch_into``.  Lists, tuples and integer or
-    float32 arrays are converted to C-contiguous float64 arrays; anything
-    else raises KernelArgumentError naming the argument.
+    Converts the inputs like every entry point, allocates the output
+    (n_traj, n_t, 4) with NumPy, checks the inputs in NumPy
+    (``_batch_is_valid``) and runs the parallel loop; inputs that fail go to
+    ``njit_kernels.evaluate_batch_into``, which raises KernelArgumentError
+    naming the culprit.
     """
-    try:
-        out = np.empty((knots_b.shape[0], t.shape[0], 4))
-    except _NOT_AN_ARRAY:
-        knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
-        out = _empty((knots_b.shape[0], t.shape[0], 4))
-    try:
-        _evaluate_batch_entry.call(knots_b, states_b, interior_b, t, out)
-    except TypeError:
-        _evaluate_batch_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    out = np.empty((knots_b.shape[0], t.shape[0], 4))
+    screened = _batch_is_valid(knots_b, states_b, interior_b, t)
+    (_evaluate_batch_unchecked if screened else _evaluate_batch_entry).run(knots_b, states_b, interior_b, t, out)
     return out
 
 
@@ -2018,14 +2075,22 @@ def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
 
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
-    try:
-        _evaluate_batch_entry.call(knots_b, states_b, interior_b, t, out)
-    except TypeError:
-        _evaluate_batch_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    out = _as_output(out, _evaluate_batch_entry.arguments[-1])
+    screened = (out.shape == (knots_b.shape[0], t.shape[0], 4)
+                and _batch_is_valid(knots_b, states_b, interior_b, t))
+    (_evaluate_batch_unchecked if screened else _evaluate_batch_entry).run(knots_b, states_b, interior_b, t, out)
     return out
 
 
 _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
+    ('knots_b', 2, '(n_traj, n_knots)'),
+    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
+    ('interior_b', 2, '(n_traj, n_phases * 0)'),
+    ('t', 1, '(n_t,)'),
+    ('out', 2, '(n_traj, 4)'),
+), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+_evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (
     ('knots_b', 2, '(n_traj, n_knots)'),
     ('states_b', 3, '(n_traj, n_knots, >= 4)'),
     ('interior_b', 2, '(n_traj, n_phases * 0)'),
@@ -2037,20 +2102,16 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
 def evaluate_batch_sum(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).
 
-    Allocates the output (n_traj, 4) with NumPy and calls
-    ``njit_kernels.evaluate_batch_sum_into``.  Lists, tuples and integer or
-    float32 arrays are converted to C-contiguous float64 arrays; anything
-    else raises KernelArgumentError naming the argument.
+    Converts the inputs like every entry point, allocates the output
+    (n_traj, 4) with NumPy, checks the inputs in NumPy
+    (``_batch_is_valid``) and runs the parallel loop; inputs that fail go to
+    ``njit_kernels.evaluate_batch_sum_into``, which raises KernelArgumentError
+    naming the culprit.
     """
-    try:
-        out = np.empty((knots_b.shape[0], 4))
-    except _NOT_AN_ARRAY:
-        knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
-        out = _empty((knots_b.shape[0], 4))
-    try:
-        _evaluate_batch_sum_entry.call(knots_b, states_b, interior_b, t, out)
-    except TypeError:
-        _evaluate_batch_sum_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    out = np.empty((knots_b.shape[0], 4))
+    screened = _batch_is_valid(knots_b, states_b, interior_b, t)
+    (_evaluate_batch_sum_unchecked if screened else _evaluate_batch_sum_entry).run(knots_b, states_b, interior_b, t, out)
     return out
 
 
@@ -2059,10 +2120,11 @@ def evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
 
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
-    try:
-        _evaluate_batch_sum_entry.call(knots_b, states_b, interior_b, t, out)
-    except TypeError:
-        _evaluate_batch_sum_entry.convert_and_call(knots_b, states_b, interior_b, t, out)
+    knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    out = _as_output(out, _evaluate_batch_sum_entry.arguments[-1])
+    screened = (out.shape == (knots_b.shape[0], 4)
+                and _batch_is_valid(knots_b, states_b, interior_b, t))
+    (_evaluate_batch_sum_unchecked if screened else _evaluate_batch_sum_entry).run(knots_b, states_b, interior_b, t, out)
     return out
 
 

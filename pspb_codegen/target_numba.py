@@ -61,6 +61,12 @@ class PublicKernel:
         of the right dimensions) and the module's constants.
     summary : str
         First line of ``NAME``'s docstring.
+    screen : str
+        Empty, or the module's Python predicate that checks the inputs in
+        NumPy: ``NAME`` and ``NAME_into`` then call the group's unchecked
+        kernel ``_unchecked_NAME_into`` when it passes them, the checked
+        ``_jit_NAME_into`` (which names the culprit) when not.  For kernels
+        whose checks cost more to compile than the work (the batch).
     """
 
     name: str
@@ -68,6 +74,7 @@ class PublicKernel:
     out: KernelArgument
     out_shape: str
     summary: str
+    screen: str = ""
 
 
 KNOTS = KernelArgument("knots", 1, "(n_knots,)")
@@ -92,10 +99,12 @@ PUBLIC_KERNELS = (
                  "``evaluate(coefficients(knots, states, interior), knots, t)`` in one call."),
     PublicKernel("evaluate_batch", BATCH, KernelArgument("out", 3, "(n_traj, n_t, 4)"),
                  "(knots_b.shape[0], t.shape[0], 4)",
-                 "P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4)."),
+                 "P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).",
+                 screen="_batch_is_valid"),
     PublicKernel("evaluate_batch_sum", BATCH, KernelArgument("out", 2, "(n_traj, 4)"),
                  "(knots_b.shape[0], 4)",
-                 "P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4)."),
+                 "P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).",
+                 screen="_batch_is_valid"),
     PublicKernel("peaks", (COEFFS, KNOTS), KernelArgument("out", 2, "(4, 2)"), "(4, 2)",
                  "Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2)."),
     PublicKernel("segment_peaks", (COEFFS, KNOTS), KernelArgument("out", 3, "(n_knots - 1, 4, 2)"),
