@@ -200,7 +200,7 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "screen-interior-unchecked": ("generated/pspb_545_2.py",
                                   "                and np.isfinite(interior_b.sum())):",
                                   "                ):", ["tests/test_batch_screen.py"],
-                                  "the batch's NumPy screen lets a non-finite interior value through"),
+                                  "the batch's NumPy screen passes a non-finite interior value"),
     "screen-knot-order-unchecked": ("generated/pspb_656_1.py",
                                     "    increasing[n_knots - 1::n_knots] = True",
                                     "    increasing[:] = True", ["tests/test_batch_screen.py"],

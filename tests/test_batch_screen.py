@@ -1,4 +1,4 @@
-"""The batch's Python entries screen their inputs in NumPy: never more leniently than the njit checks.
+"""The batch's Python entries screen their inputs in NumPy, never more leniently than njit does.
 
 ``evaluate_batch`` and friends check the inputs in NumPy (``_batch_is_valid``)
 and run the unchecked parallel loop; anything the screen does not pass goes to
@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-PROPERTY = settings(max_examples=60, deadline=None,
+PROPERTY = settings(max_examples=8, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
@@ -34,7 +34,7 @@ def spoil(kind, knots_b, states_b, interior_b, t, where):
     elif kind == "state nan":
         states_b[b, i, int(where * 4) % states_b.shape[2]] = np.nan
     elif kind == "state inf in an unused column":  # not checked, not used: fine
-        states_b = np.concatenate([states_b, np.zeros(states_b.shape[:2] + (1,))], axis=2)
+        states_b = np.concatenate([states_b, np.zeros((*states_b.shape[:2], 1))], axis=2)
         states_b[b, i, -1] = np.inf
     elif kind == "interior inf" and interior_b.shape[1]:
         interior_b[b, int(where * interior_b.shape[1])] = -np.inf
@@ -68,10 +68,11 @@ def outcome(call):
         return "refused", str(error)
 
 
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("table", ["545-2", "656-1"])
+@pytest.mark.parametrize("entry", ["evaluate_batch", "evaluate_batch_sum"])
 @PROPERTY
-@given(table=st.sampled_from(["545-2", "656-1"]), n_traj=st.integers(1, 6),
-       kind=st.sampled_from(KINDS), where=st.floats(0, 0.999),
-       entry=st.sampled_from(["evaluate_batch", "evaluate_batch_sum"]))
+@given(n_traj=st.integers(1, 6), where=st.floats(0, 0.999))
 def test_the_screened_entries_give_what_the_checked_kernel_gives(kernels, table, n_traj, kind,
                                                                   where, entry):
     kernel = kernels[table]
