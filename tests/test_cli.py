@@ -393,10 +393,13 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
         k.evaluate_batch_into(*b, k.evaluate_batch(*b))
         k.evaluate_batch_sum(*b)
         k.njit_kernels.coefficients(knots, states, interior)  # an njit allocating kernel
+        k.njit_kernels.evaluate_batch_into(*b, k.evaluate_batch(*b))  # checked, then parallel
     """)
     subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
     cached = {p.name.split(".")[1].split("-")[0] for p in numba_index_files(out, "pspb_good")}
-    # The Python entry points run the njit kernels _jit_NAME_into (one signature each).
-    for name in ("coefficients_into", "evaluate_into", "trajectory_into", "evaluate_batch_into",
-                 "evaluate_batch_sum_into", "coefficients"):
-        assert "_jit_" + name in cached, (name, sorted(cached))
+    # The Python entry points run the njit kernels _jit_NAME_into (one signature each), the
+    # batch's the unchecked parallel loops.
+    for name in ("_jit_coefficients_into", "_jit_evaluate_into", "_jit_trajectory_into",
+                 "_unchecked_evaluate_batch_into", "_unchecked_evaluate_batch_sum_into",
+                 "_jit_coefficients", "_jit_evaluate_batch_into"):
+        assert name in cached, (name, sorted(cached))
