@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 322f416f115b5c477db6338029e4a1e73d9ea522c015dd6e46cef72906b1efb4
+# content-sha256: 5de8a35313d6c7a7c857045ea078377e6f789437942f9506c5dbbf331212b95f
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -417,7 +417,7 @@ def _batch_is_clean(knots_b, states_b, interior_b):
 @njit(**_HELPER)
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
-    # Not inlined: one compiled copy serves both checked batch kernels.
+    # Not inlined: one compiled copy serves the checked batch and fit kernels.
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -426,16 +426,18 @@ def _check_batch(knots_b, states_b, interior_b, t):
         )
     _check_times(t)
     if n_traj == 0:
-        return
+        return 1
     # Shapes are shared by all trajectories: check them (and the message
     # they give) on the first one, then the values of all at once; only a
     # batch that is not clean goes on, trajectory by trajectory, to the
     # culprit.  One call site of each check: every inlined copy is compiled.
+    n_phases = 1
     for b in range(n_traj):
         n_phases = _check_knots(knots_b[b])
         _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
         if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
             break
+    return n_phases
 
 
 @njit(**_UNCHECKED, parallel=True)

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 600165ae120940c2361cbed75015a691439bdf1480d452d1068a6afc36f20df3
+# content-sha256: 4d3a08dff15b56c9ff1e4e646e8a31268738a3a0d4fcf6eb65edf003e4682d25
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -445,7 +445,7 @@ def _batch_is_clean(knots_b, states_b, interior_b):
 @njit(**_HELPER)
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
-    # Not inlined: one compiled copy serves both checked batch kernels.
+    # Not inlined: one compiled copy serves the checked batch and fit kernels.
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -454,16 +454,18 @@ def _check_batch(knots_b, states_b, interior_b, t):
         )
     _check_times(t)
     if n_traj == 0:
-        return
+        return 1
     # Shapes are shared by all trajectories: check them (and the message
     # they give) on the first one, then the values of all at once; only a
     # batch that is not clean goes on, trajectory by trajectory, to the
     # culprit.  One call site of each check: every inlined copy is compiled.
+    n_phases = 1
     for b in range(n_traj):
         n_phases = _check_knots(knots_b[b])
         _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
         if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
             break
+    return n_phases
 
 
 @njit(**_UNCHECKED, parallel=True)

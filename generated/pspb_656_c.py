@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 91f2c02903b1dbd0ab879775673ca1e97b6868cb92fa09bad490fa8811cef6f9
+# content-sha256: 96e356acd1eef3127c4bbfc85abdd4d88a65828b88033c5c23b98f55d887c659
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1093,7 +1093,7 @@ def _batch_is_clean(knots_b, states_b, interior_b):
 @njit(**_HELPER)
 def _check_batch(knots_b, states_b, interior_b, t):
     # Everything is checked before any work starts, outside the parallel loop.
-    # Not inlined: one compiled copy serves both checked batch kernels.
+    # Not inlined: one compiled copy serves the checked batch and fit kernels.
     n_traj = knots_b.shape[0]
     if states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj:
         raise KernelArgumentError(
@@ -1102,16 +1102,18 @@ def _check_batch(knots_b, states_b, interior_b, t):
         )
     _check_times(t)
     if n_traj == 0:
-        return
+        return 1
     # Shapes are shared by all trajectories: check them (and the message
     # they give) on the first one, then the values of all at once; only a
     # batch that is not clean goes on, trajectory by trajectory, to the
     # culprit.  One call site of each check: every inlined copy is compiled.
+    n_phases = 1
     for b in range(n_traj):
         n_phases = _check_knots(knots_b[b])
         _check_states(states_b[b], knots_b.shape[1], n_phases * N_INTERIOR, interior_b[b])
         if b == 0 and _batch_is_clean(knots_b, states_b, interior_b):
             break
+    return n_phases
 
 
 @njit(**_UNCHECKED, parallel=True)
