@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 4d3a08dff15b56c9ff1e4e646e8a31268738a3a0d4fcf6eb65edf003e4682d25
+# content-sha256: 6cdecb18a5db7d290be7a556032fd48986a8b747f2ecd0222c7028f146bc1857
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -468,19 +468,41 @@ def _check_batch(knots_b, states_b, interior_b, t):
     return n_phases
 
 
+@njit(**_HELPER, inline="always")
+def _batch_buffers(knots_b):
+    # The parallel loops' dirt (one entry per chunk) and coefficient scratch;
+    # _run_batch allocates the same from Python.
+    n_chunks = min(knots_b.shape[0], BATCH_CHUNKS)
+    return np.empty(n_chunks), np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
+
+
 @njit(**_UNCHECKED, parallel=True)
-def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
-    # The parallel loop alone, for inputs already checked: by
-    # _jit_evaluate_batch_into, or in NumPy by the Python entry, whose first
-    # call then compiles no checks (docs/performance.md, "First use").
+def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
+    # The parallel loop for inputs whose shapes and times are checked, by
+    # _jit_evaluate_batch_into or by the Python entry (_run_batch).  The
+    # values are checked as the loop reads them, as the C reference does:
+    # dirt[chunk] is 0 exactly when that chunk's are clean.  scratch holds
+    # each chunk's coefficients (n_chunks, n_knots - 1, MAX_DEGREE + 1).
     n_traj = knots_b.shape[0]
     n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
-    n_chunks = min(n_traj, BATCH_CHUNKS)
+    n_chunks = dirt.shape[0]
     for chunk in prange(n_chunks):
-        coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
+        coeffs = scratch[chunk]
+        total = 0.0
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+            # x - x is 0 for finite x, NaN otherwise; each knot not above the
+            # one before adds 1.
+            for i in range(knots_b.shape[1]):
+                total += knots_b[b, i] - knots_b[b, i]
+                if i > 0 and not knots_b[b, i - 1] < knots_b[b, i]:
+                    total += 1.0
+                for r in range(STATE_COLUMNS):
+                    total += states_b[b, i, r] - states_b[b, i, r]
+            for i in range(interior_b.shape[1]):
+                total += interior_b[b, i] - interior_b[b, i]
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate(coeffs, knots_b[b], t, out[b])
+        dirt[chunk] = total
 
 
 @njit(**_KERNEL)
@@ -493,7 +515,8 @@ def _jit_evaluate_batch_into(knots_b, states_b, interior_b, t, out):
             "out: expected shape (", n_traj, ", ", t.shape[0], ", 4), got (", out.shape[0],
             ", ", out.shape[1], ", ", out.shape[2], ")",
         )
-    _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out)
+    dirt, scratch = _batch_buffers(knots_b)
+    _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch)
 
 
 @njit(**_KERNEL)
@@ -510,15 +533,26 @@ def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
 
 
 @njit(**_UNCHECKED, parallel=True)
-def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
-    # The parallel loop alone, for checked inputs (see _unchecked_evaluate_batch_into).
+def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
+    # The parallel loop, values checked as it goes (see _unchecked_evaluate_batch_into).
     n_traj = knots_b.shape[0]
     n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
-    n_chunks = min(n_traj, BATCH_CHUNKS)
+    n_chunks = dirt.shape[0]
     for chunk in prange(n_chunks):
-        coeffs = np.empty((knots_b.shape[1] - 1, MAX_DEGREE + 1))
+        coeffs = scratch[chunk]
+        total = 0.0
         samples = np.empty((4, t.shape[0]))  # rows: the vectorised evaluator's layout
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+            # x - x is 0 for finite x, NaN otherwise; each knot not above the
+            # one before adds 1.
+            for i in range(knots_b.shape[1]):
+                total += knots_b[b, i] - knots_b[b, i]
+                if i > 0 and not knots_b[b, i - 1] < knots_b[b, i]:
+                    total += 1.0
+                for r in range(STATE_COLUMNS):
+                    total += states_b[b, i, r] - states_b[b, i, r]
+            for i in range(interior_b.shape[1]):
+                total += interior_b[b, i] - interior_b[b, i]
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate_rows(coeffs, knots_b[b], t, samples)
             # Sums in registers, not through out: no store-load chain.
@@ -535,6 +569,7 @@ def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
             out[b, 1] = v
             out[b, 2] = a
             out[b, 3] = jerk
+        dirt[chunk] = total
 
 
 @njit(**_KERNEL)
@@ -546,7 +581,8 @@ def _jit_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
         raise KernelArgumentError(
             "out: expected shape (", n_traj, ", 4), got (", out.shape[0], ", ", out.shape[1], ")"
         )
-    _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out)
+    dirt, scratch = _batch_buffers(knots_b)
+    _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch)
 
 
 @njit(**_KERNEL)
@@ -563,33 +599,42 @@ def _jit_evaluate_batch_sum(knots_b, states_b, interior_b, t):
     return out
 
 
-def _batch_is_valid(knots_b, states_b, interior_b, t):
-    """True only if C-contiguous float64 arrays pass every check of ``_check_batch``.
+def _batch_shapes_pass(knots_b, states_b, interior_b, t):
+    """True only if the shapes (and the shared times) pass ``_check_batch``.
 
-    The batch's Python entries screen their inputs here, in NumPy, and call
-    the unchecked parallel loop: their first call compiles no checks.  False
-    is never a verdict: it sends the call to the checked njit kernel, which
-    names the culprit (or, after a false alarm, does the work).  The sum of
-    an array holding an inf or a NaN is never finite; a sum of finite values
-    that overflows is such a false alarm.
+    For C-contiguous float64 arrays; NumPy, so nothing to compile.  False is
+    no verdict: it sends the batch to the checked njit kernel.
     """
     n_traj, n_knots = knots_b.shape
-    if (states_b.shape[0] != n_traj or interior_b.shape[0] != n_traj
-            or n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
-            or states_b.shape[1] < n_knots or states_b.shape[2] < STATE_COLUMNS
-            or interior_b.shape[1] != (n_knots - 1) // N_SEGMENTS * N_INTERIOR):
-        return False
     with np.errstate(invalid="ignore", over="ignore"):
-        if not (np.isfinite(t.sum()) and np.isfinite(knots_b.sum())
-                and np.isfinite(states_b[:, :n_knots, :STATE_COLUMNS].sum())
-                and np.isfinite(interior_b.sum())):
-            return False
-    # Increasing knots, compared along the flat array (4x faster than row by
-    # row); the comparisons across two rows are set aside.
-    flat = knots_b.ravel()
-    increasing = flat[1:] > flat[:-1]
-    increasing[n_knots - 1::n_knots] = True
-    return bool(increasing.all())
+        times_finite = np.isfinite(t.sum())  # a sum with an inf or NaN in it is not finite
+    return bool(
+        states_b.shape[0] == n_traj and interior_b.shape[0] == n_traj
+        and n_knots >= N_SEGMENTS + 1 and (n_knots - 1) % N_SEGMENTS == 0
+        and states_b.shape[1] >= n_knots and states_b.shape[2] >= STATE_COLUMNS
+        and interior_b.shape[1] == (n_knots - 1) // N_SEGMENTS * N_INTERIOR
+        and times_finite
+    )
+
+
+def _run_batch(unchecked, checked, inputs, out, out_shape):
+    """Fill ``out`` from the batch ``inputs`` (converted arrays), or raise.
+
+    A batch whose shapes pass goes straight to the unchecked parallel loop,
+    which checks the values as it reads them: the first call compiles no
+    checks, and nothing reads the batch twice.  A batch that does not pass,
+    or whose values are not clean, goes to the checked njit kernel, which
+    names the culprit; ``out`` may then have been written already.
+    """
+    if out.shape == out_shape and _batch_shapes_pass(*inputs):
+        knots_b = inputs[0]
+        n_chunks = min(knots_b.shape[0], BATCH_CHUNKS)  # as in _batch_buffers
+        dirt = np.empty(n_chunks)
+        scratch = np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
+        unchecked.compiled()(*inputs, out, dirt, scratch)
+        if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
+            return
+    checked.run(*inputs, out)
 
 
 # Exact peaks (docs/kernels.md, "Peaks"):
@@ -1201,11 +1246,15 @@ class _Entry:
         """
         *inputs, out = values
         converted = (*self.inputs(*inputs), _as_output(out, self.arguments[-1]))
+        return self.compiled()(*converted)
+
+    def compiled(self):
+        """The kernel compiled (or loaded from numba's cache) for its one signature."""
         if self.call is _not_compiled:
             # The same function as the njit kernel, so the same cache entry.
             self.call = jit([self.signature], cache=True, **self.kernel.targetoptions)(
                 self.kernel.py_func)
-        return self.call(*converted)
+        return self.call
 
     def run(self, *values):
         """``call``; on its TypeError (first use, or arguments it does not take) ``convert_and_call``."""
@@ -1399,28 +1448,21 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('t', 1, '(n_t,)'),
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
-_evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (
-    ('knots_b', 2, '(n_traj, n_knots)'),
-    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
-    ('interior_b', 2, '(n_traj, n_phases * 0)'),
-    ('t', 1, '(n_t,)'),
-    ('out', 3, '(n_traj, n_t, 4)'),
-), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+_evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, :, ::1]))
 
 
 def evaluate_batch(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).
 
     Converts the inputs like every entry point, allocates the output
-    (n_traj, n_t, 4) with NumPy, checks the inputs in NumPy
-    (``_batch_is_valid``) and runs the parallel loop; inputs that fail go to
-    ``njit_kernels.evaluate_batch_into``, which raises KernelArgumentError
-    naming the culprit.
+    (n_traj, n_t, 4) with NumPy and runs ``_run_batch``:
+    inputs that fail its checks go to ``njit_kernels.evaluate_batch_into``,
+    which raises KernelArgumentError naming the culprit.
     """
-    knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    inputs = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    knots_b, states_b, interior_b, t = inputs
     out = np.empty((knots_b.shape[0], t.shape[0], 4))
-    screened = _batch_is_valid(knots_b, states_b, interior_b, t)
-    (_evaluate_batch_unchecked if screened else _evaluate_batch_entry).run(knots_b, states_b, interior_b, t, out)
+    _run_batch(_evaluate_batch_unchecked, _evaluate_batch_entry, inputs, out, out.shape)
     return out
 
 
@@ -1429,11 +1471,10 @@ def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
 
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
-    knots_b, states_b, interior_b, t = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    inputs = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
+    knots_b, states_b, interior_b, t = inputs
     out = _as_output(out, _evaluate_batch_entry.arguments[-1])
-    screened = (out.shape == (knots_b.shape[0], t.shape[0], 4)
-                and _batch_is_valid(knots_b, states_b, interior_b, t))
-    (_evaluate_batch_unchecked if screened else _evaluate_batch_entry).run(knots_b, states_b, interior_b, t, out)
+    _run_batch(_evaluate_batch_unchecked, _evaluate_batch_entry, inputs, out, (knots_b.shape[0], t.shape[0], 4))
     return out
 
 
@@ -1444,28 +1485,21 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
-_evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (
-    ('knots_b', 2, '(n_traj, n_knots)'),
-    ('states_b', 3, '(n_traj, n_knots, >= 4)'),
-    ('interior_b', 2, '(n_traj, n_phases * 0)'),
-    ('t', 1, '(n_t,)'),
-    ('out', 2, '(n_traj, 4)'),
-), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+_evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 
 
 def evaluate_batch_sum(knots_b, states_b, interior_b, t):
     """P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).
 
     Converts the inputs like every entry point, allocates the output
-    (n_traj, 4) with NumPy, checks the inputs in NumPy
-    (``_batch_is_valid``) and runs the parallel loop; inputs that fail go to
-    ``njit_kernels.evaluate_batch_sum_into``, which raises KernelArgumentError
-    naming the culprit.
+    (n_traj, 4) with NumPy and runs ``_run_batch``:
+    inputs that fail its checks go to ``njit_kernels.evaluate_batch_sum_into``,
+    which raises KernelArgumentError naming the culprit.
     """
-    knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    inputs = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    knots_b, states_b, interior_b, t = inputs
     out = np.empty((knots_b.shape[0], 4))
-    screened = _batch_is_valid(knots_b, states_b, interior_b, t)
-    (_evaluate_batch_sum_unchecked if screened else _evaluate_batch_sum_entry).run(knots_b, states_b, interior_b, t, out)
+    _run_batch(_evaluate_batch_sum_unchecked, _evaluate_batch_sum_entry, inputs, out, out.shape)
     return out
 
 
@@ -1474,11 +1508,10 @@ def evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
 
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
-    knots_b, states_b, interior_b, t = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    inputs = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
+    knots_b, states_b, interior_b, t = inputs
     out = _as_output(out, _evaluate_batch_sum_entry.arguments[-1])
-    screened = (out.shape == (knots_b.shape[0], 4)
-                and _batch_is_valid(knots_b, states_b, interior_b, t))
-    (_evaluate_batch_sum_unchecked if screened else _evaluate_batch_sum_entry).run(knots_b, states_b, interior_b, t, out)
+    _run_batch(_evaluate_batch_sum_unchecked, _evaluate_batch_sum_entry, inputs, out, (knots_b.shape[0], 4))
     return out
 
 

@@ -61,12 +61,16 @@ class PublicKernel:
         of the right dimensions) and the module's constants.
     summary : str
         First line of ``NAME``'s docstring.
-    screen : str
-        Empty, or the module's Python predicate that checks the inputs in
-        NumPy: ``NAME`` and ``NAME_into`` then call the group's unchecked
-        kernel ``_unchecked_NAME_into`` when it passes them, the checked
-        ``_jit_NAME_into`` (which names the culprit) when not.  For kernels
-        whose checks cost more to compile than the work (the batch).
+    runner : str
+        Empty, or the module's Python function through which ``NAME`` and
+        ``NAME_into`` run: ``runner(unchecked, checked, inputs, out,
+        out_shape)`` with the entries of the group's unchecked kernel
+        ``_unchecked_NAME_into`` and of the checked ``_jit_NAME_into`` (which
+        names the culprit).  For kernels whose checks cost more to compile
+        than the work (the batch).
+    runner_buffers : str
+        The numba types of the unchecked kernel's arguments after ``out``,
+        which the runner allocates.
     """
 
     name: str
@@ -74,7 +78,8 @@ class PublicKernel:
     out: KernelArgument
     out_shape: str
     summary: str
-    screen: str = ""
+    runner: str = ""
+    runner_buffers: str = ""
 
 
 KNOTS = KernelArgument("knots", 1, "(n_knots,)")
@@ -87,6 +92,8 @@ STATES_B = KernelArgument("states_b", 3, "(n_traj, n_knots, >= {state_columns})"
 INTERIOR_B = KernelArgument("interior_b", 2, "(n_traj, n_phases * {n_interior})")
 SAMPLES_OUT = KernelArgument("out", 2, "(n_t, 4)")
 BATCH = (KNOTS_B, STATES_B, INTERIOR_B, TIMES)
+#: The batch loops' dirt per chunk and coefficient scratch (numba_batch.py.j2).
+BATCH_BUFFERS = "float64[::1], float64[:, :, ::1]"
 
 PUBLIC_KERNELS = (
     PublicKernel("coefficients", (KNOTS, STATES, INTERIOR),
@@ -100,11 +107,11 @@ PUBLIC_KERNELS = (
     PublicKernel("evaluate_batch", BATCH, KernelArgument("out", 3, "(n_traj, n_t, 4)"),
                  "(knots_b.shape[0], t.shape[0], 4)",
                  "P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).",
-                 screen="_batch_is_valid"),
+                 runner="_run_batch", runner_buffers=BATCH_BUFFERS),
     PublicKernel("evaluate_batch_sum", BATCH, KernelArgument("out", 2, "(n_traj, 4)"),
                  "(knots_b.shape[0], 4)",
                  "P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).",
-                 screen="_batch_is_valid"),
+                 runner="_run_batch", runner_buffers=BATCH_BUFFERS),
     PublicKernel("peaks", (COEFFS, KNOTS), KernelArgument("out", 2, "(4, 2)"), "(4, 2)",
                  "Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2)."),
     PublicKernel("segment_peaks", (COEFFS, KNOTS), KernelArgument("out", 3, "(n_knots - 1, 4, 2)"),

@@ -29,6 +29,15 @@ LIMITS = ["tests/test_limits.py"]
 FIT = ["tests/test_fit.py"]
 FIT_LIMITS = ["tests/test_fit_limits.py"]
 
+# The end of the loop body of _unchecked_evaluate_batch_into (not of the sums' loop).
+BATCH_LOOP_END = ("            _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)\n"
+                  "            _evaluate(coeffs, knots_b[b], t, out[b])\n")
+BATCH_LOOP_REST = ("                for r in range(STATE_COLUMNS):\n"
+                   "                    total += states_b[b, i, r] - states_b[b, i, r]\n"
+                   "            for i in range(interior_b.shape[1]):\n"
+                   "                total += interior_b[b, i] - interior_b[b, i]\n"
+                   + BATCH_LOOP_END)
+
 #: name -> (file, old text, new text, tests to run, what the bug is)
 PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     # ---- the six of issue 15 ----
@@ -197,14 +206,15 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                               " interior_b):",
                               "        if b == 0:", ["tests/test_kernels.py"],
                               "a batch is taken as clean once its first trajectory is"),
-    "screen-interior-unchecked": ("generated/pspb_545_2.py",
-                                  "                and np.isfinite(interior_b.sum())):",
-                                  "                ):", ["tests/test_batch_screen.py"],
-                                  "the batch's NumPy screen passes a non-finite interior value"),
-    "screen-knot-order-unchecked": ("generated/pspb_656_1.py",
-                                    "    increasing[n_knots - 1::n_knots] = True",
-                                    "    increasing[:] = True", ["tests/test_batch_screen.py"],
-                                    "the batch's NumPy screen takes any knots as increasing"),
+    "batch-interior-unread": ("generated/pspb_545_2.py",
+                              "total += interior_b[b, i] - interior_b[b, i]\n" + BATCH_LOOP_END,
+                              "total += 0.0\n" + BATCH_LOOP_END, ["tests/test_batch_checks.py"],
+                              "evaluate_batch's loop does not check the interior values"),
+    "batch-knot-order-unread": ("generated/pspb_656_1.py",
+                                "                    total += 1.0\n" + BATCH_LOOP_REST,
+                                "                    total += 0.0\n" + BATCH_LOOP_REST,
+                                ["tests/test_batch_checks.py"],
+                                "evaluate_batch's loop takes any knots as increasing"),
     "peaks-end-dropped": ("pspb_codegen/peak_roots.py", "for p in range(-1, counts[r + 1]):",
                           "for p in range(0, counts[r + 1]):", ["tests/test_peak_roots.py"],
                           "the shared peaks forget each segment's end value"),

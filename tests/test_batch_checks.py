@@ -1,10 +1,11 @@
-"""The batch's Python entries screen their inputs in NumPy, never more leniently than njit does.
+"""The batch's Python entries check their inputs as strictly as the njit kernels do.
 
-``evaluate_batch`` and friends check the inputs in NumPy (``_batch_is_valid``)
-and run the unchecked parallel loop; anything the screen does not pass goes to
-the checked njit kernel.  So every batch, good or spoiled in one place, must
-give what the checked kernel alone (``njit_kernels``) gives: the same array
-bit for bit, or a KernelArgumentError with the same message.
+``evaluate_batch`` and friends check the shapes in NumPy and run the unchecked
+parallel loop, which checks the values as it reads them (``_run_batch``); a
+batch that fails either goes to the checked njit kernel.  So every batch, good
+or spoiled in one place, must give what the checked kernel alone
+(``njit_kernels``) gives: the same array bit for bit, or a KernelArgumentError
+with the same message.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def spoil(kind, knots_b, states_b, interior_b, t, where):
         interior_b[b, int(where * interior_b.shape[1])] = -np.inf
     elif kind == "t nan":
         t[int(where * len(t))] = np.nan
-    elif kind == "huge but finite":  # the screen's sums overflow: a false alarm
+    elif kind == "huge but finite":  # sums of these would overflow; x - x does not
         states_b[b] = 1e308
     elif kind == "one knot too many":
         knots_b = np.concatenate([knots_b, knots_b[:, -1:] + 1.0], axis=1)
@@ -73,7 +74,7 @@ def outcome(call):
 @pytest.mark.parametrize("entry", ["evaluate_batch", "evaluate_batch_sum"])
 @PROPERTY
 @given(n_traj=st.integers(1, 6), where=st.floats(0, 0.999))
-def test_the_screened_entries_give_what_the_checked_kernel_gives(kernels, table, n_traj, kind,
+def test_the_python_entries_give_what_the_checked_kernel_gives(kernels, table, n_traj, kind,
                                                                   where, entry):
     kernel = kernels[table]
     rng = np.random.default_rng(n_traj)
