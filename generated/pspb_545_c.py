@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 2b81309166c8d06bf34336220943e16fdeb962c2420641106a7b14aae1b02595
+# content-sha256: fb00d5086b9040ae0fec624c7c836c1965b4d98c6eb6c01765ca20cb056521f0
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -819,19 +819,31 @@ def _run_batch(unchecked, checked, inputs, out, out_shape):
 
     A batch whose shapes pass goes straight to the unchecked parallel loop,
     which checks the values as it reads them: the first call compiles no
-    checks, and nothing reads the batch twice.  A batch that does not pass,
-    or whose values are not clean, goes to the checked njit kernel, which
-    names the culprit; ``out`` may then have been written already.
+    checks, and nothing reads the batch twice.  A batch that does not pass
+    goes to the checked njit kernel, which names the culprit; so does each
+    trajectory of the first chunk with a value that is not clean, one at a
+    time, and its message then names the trajectory too.  ``out`` may have
+    been written already.
     """
-    if out.shape == out_shape and _batch_shapes_pass(*inputs):
-        knots_b = inputs[0]
-        n_chunks = min(knots_b.shape[0], BATCH_CHUNKS)  # as in _batch_buffers
-        dirt = np.empty(n_chunks)
-        scratch = np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
-        unchecked.compiled()(*inputs, out, dirt, scratch)
-        if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
-            return
-    checked.run(*inputs, out)
+    if not (out.shape == out_shape and _batch_shapes_pass(*inputs)):
+        checked.run(*inputs, out)
+        return
+    knots_b, states_b, interior_b, t = inputs
+    n_traj = knots_b.shape[0]
+    n_chunks = min(n_traj, BATCH_CHUNKS)  # as in _batch_buffers
+    dirt = np.empty(n_chunks)
+    scratch = np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
+    unchecked.compiled()(*inputs, out, dirt, scratch)
+    if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
+        return
+    chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
+    for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+        one = slice(b, b + 1)
+        try:
+            checked.run(knots_b[one], states_b[one], interior_b[one], t, out[one])
+        except KernelArgumentError as error:
+            raise KernelArgumentError("trajectory ", b, ": ", *error.args) from None
+    raise AssertionError("the parallel loop found a value the checks pass")  # not reached
 
 
 # Exact peaks (docs/kernels.md, "Peaks"):

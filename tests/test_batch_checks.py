@@ -62,6 +62,11 @@ KINDS = ["none", "knot nan", "last knot inf", "repeated knot", "first knot after
          "interior one value long", "states of one trajectory less"]
 
 
+#: Spoils of one trajectory's values (the others are of shapes or of the shared times).
+VALUE_SPOILS = {"knot nan", "last knot inf", "repeated knot", "first knot after the second",
+                "state nan", "interior inf"}
+
+
 def outcome(call):
     try:
         return "ok", call()
@@ -92,6 +97,9 @@ def test_the_python_entries_give_what_the_checked_kernel_gives(kernels, table, n
         shape = (n_traj, len(t), 4) if entry == "evaluate_batch" else (n_traj, 4)
         into = outcome(lambda: getattr(kernel, entry + "_into")(*inputs, np.empty(shape)))
         np.testing.assert_array_equal(into[1], checked[1])
+    elif kind in VALUE_SPOILS:
+        # The Python entries find the culprit's trajectory (the njit kernels do not say).
+        assert python[1] == f"trajectory {int(where * n_traj)}: {checked[1]}"
     else:
         assert python[1] == checked[1]
     if kind in ("none", "state inf in an unused column", "huge but finite"):

@@ -392,5 +392,6 @@ def test_a_bad_trajectory_deep_in_a_large_batch_is_found(kernels):
     t = np.linspace(0, 1, 11)
     states_b[777, 5, 2] = np.nan
     for batch in (kernel.evaluate_batch, kernel.evaluate_batch_sum):
-        with pytest.raises(ValueError, match=r"states: entry \[5, 2\] is not finite"):
+        with pytest.raises(ValueError,
+                           match=r"^trajectory 777: states: entry \[5, 2\] is not finite$"):
             batch(knots_b, states_b, interior_b, t)
