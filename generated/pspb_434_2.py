@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: fe2d6edfb448c48ebf9d1749e3bbc90704f41207a91bff8f4172087d5e0c037a
+# content-sha256: b284344f5d4a06ea013081fa91ae3be770ef5536966aeb056e07fd409d803c06
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1430,6 +1430,7 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('t', 1, '(n_t,)'),
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, :, ::1]))
 
 
@@ -1467,6 +1468,7 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 
 

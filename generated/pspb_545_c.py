@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: fb00d5086b9040ae0fec624c7c836c1965b4d98c6eb6c01765ca20cb056521f0
+# content-sha256: 551f016d0c381c6f2b09f20163ea6152221a202cb6910408d1c0c40d3a1ffefb
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1656,6 +1656,7 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('t', 1, '(n_t,)'),
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, :, ::1]))
 
 
@@ -1693,6 +1694,7 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 
 

@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 4bb2e5017102c994ba442a26892bfa0d54e544838258f1b510935233498d669c
+# content-sha256: bf9a91caf92b70814ef900d94750591f47fba5309348c2c3bc912ebe1446356b
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -2108,6 +2108,7 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('t', 1, '(n_t,)'),
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, :, ::1]))
 
 
@@ -2145,6 +2146,7 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+# Only its compiled() is used: the runner passes it converted arrays and buffers.
 _evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 
 
