@@ -322,7 +322,10 @@ def simulate(kernel, coeffs: np.ndarray, knots: np.ndarray, *,
     Parameters
     ----------
     kernel
-        A generated kernel module (``pspb_codegen.load(name)``).
+        What evaluates the trajectory: a generated kernel module
+        (``pspb_codegen.load(name)``), or :mod:`pspb_codegen.evaluation`
+        (NumPy, nothing to compile) — anything with their
+        ``evaluate(coeffs, knots, t)``.
     coeffs, knots
         The trajectory, as ``kernel.coefficients`` returns it, in degrees.
     model, controller

@@ -36,6 +36,7 @@ from types import ModuleType
 
 import numpy as np
 
+from . import evaluation
 from .errors import PathError, SettingError, TableError
 from .gait import (
     DEFAULT_HARMONICS,
@@ -260,8 +261,8 @@ class Plan:
 
     def evaluate(self, t) -> np.ndarray:
         """``(len(t), 4)``: P, V, A, J of the trajectory at times ``t``."""
-        return self.kernel.evaluate(self.coefficients, self.knots,
-                                    np.ascontiguousarray(t, dtype=float))
+        # NumPy, not the kernel's evaluate: nothing to compile (evaluation.py).
+        return evaluation.evaluate(self.coefficients, self.knots, t)
 
     def with_inputs(self, *, knots: np.ndarray | None = None, states: np.ndarray | None = None,
                     interior: np.ndarray | None = None) -> Plan:

@@ -14,7 +14,7 @@ from functools import partial
 
 import numpy as np
 
-from . import __version__, metrics, paper_checks
+from . import __version__, evaluation, metrics, paper_checks
 from .continuity import KnotContinuity, knot_continuity
 from .dynamics import Controller, simulate
 from .errors import SettingError
@@ -207,8 +207,8 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
     squared = (samples[:, 0] - model.derivative(grid, 0)) ** 2
     share = tuple(float(squared[segment_of == i].sum() / squared.sum()) if squared.sum() else 0.0
                   for i in range(len(knots) - 1))
-    demanded = simulate(plan.kernel, coeffs, knots, controller=Controller(mode="motion"))
-    tracked = simulate(plan.kernel, coeffs, knots, controller=Controller(mode="pd"))
+    demanded = simulate(evaluation, coeffs, knots, controller=Controller(mode="motion"))
+    tracked = simulate(evaluation, coeffs, knots, controller=Controller(mode="pd"))
     pd_error = np.degrees(tracked.grid_angle) - model.derivative(tracked.grid_t, 0)
     return TableAnalysis(
         plan=plan,

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from .. import evaluation
 from ..errors import EXIT_OK, SettingError
 from .options import (
     STRIDE_HELP,
@@ -107,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     check_run(reference.knots, args.dt, args.mode, *controller.gains(model), model.vector(),
               (controller.believed or model).vector(), error)
     plan = choice.plan(reference)
-    sim = simulate(plan.kernel, plan.coefficients, plan.knots, model=model,
+    sim = simulate(evaluation, plan.coefficients, plan.knots, model=model,
                    controller=controller, dt=args.dt, initial_error_deg=error)
     ensure_dir(args.out)
     write_json(args.out / "simulation.json", simulation_record(sim, plan))
