@@ -75,8 +75,10 @@ def test_plan_reads_its_states_off_the_reference(winter, kernels):
     # 545-2 pins P and V on both sides of every knot.
     np.testing.assert_allclose(values_at_knots(plan, 2), plan.states[:, :2], rtol=1e-9,
                                atol=1e-9)
-    np.testing.assert_array_equal(plan.evaluate(t),
-                                  kernels["545-2"].evaluate(plan.coefficients, plan.knots, t))
+    # The plan samples in NumPy (evaluation.py), the kernel in numba: the same to rounding.
+    np.testing.assert_allclose(plan.evaluate(t),
+                               kernels["545-2"].evaluate(plan.coefficients, plan.knots, t),
+                               rtol=1e-13, atol=1e-13)
     # Interior P at the middle of each middle segment, from the model.
     middles = [0.5 * (plan.knots[1] + plan.knots[2]), 0.5 * (plan.knots[4] + plan.knots[5])]
     np.testing.assert_allclose(plan.interior, winter.model.derivative(middles, 0))

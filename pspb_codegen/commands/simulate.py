@@ -7,7 +7,6 @@ import math
 import sys
 from pathlib import Path
 
-from .. import evaluation
 from ..errors import EXIT_OK, SettingError
 from .options import (
     STRIDE_HELP,
@@ -77,6 +76,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan the table, simulate, write simulation.json/.png; return the exit status."""
+    from .. import evaluation
     from ..dynamics import Controller, HipModel, simulate
     from ..figures import draw_simulation
     from ..files import check_output_dir, ensure_dir, write_json
