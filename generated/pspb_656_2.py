@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 38080ef51b1b089f4719495af926d63ef1104c9f2f0948cbdce2bf11b5918cfb
+# content-sha256: 850a8e4379e3c32338ac085c6830f06ddee385eb4f6aecbc26ea310c8926a07b
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -425,20 +425,20 @@ def _jit_trajectory(knots, states, interior, t):
 
 @njit(**_HELPER, fastmath={"reassoc"})
 def _batch_is_clean(knots_b, states_b, interior_b):
-    # One pass over the whole batch: all finite (the sum of x - x is 0) and
-    # all knots increasing.  Branch-free, so it runs at memory speed.
+    # One pass over the whole batch, the parallel loops' check.
     total = 0.0
-    increasing = True
     for b in range(knots_b.shape[0]):
+        # x - x is 0 for finite x, NaN otherwise; each knot not above the
+        # one before adds 1.  So total stays 0 exactly for a clean trajectory.
         for i in range(knots_b.shape[1]):
             total += knots_b[b, i] - knots_b[b, i]
+            if i > 0 and not knots_b[b, i - 1] < knots_b[b, i]:
+                total += 1.0
             for r in range(STATE_COLUMNS):
                 total += states_b[b, i, r] - states_b[b, i, r]
-        for i in range(knots_b.shape[1] - 1):
-            increasing &= knots_b[b, i] < knots_b[b, i + 1]
         for i in range(interior_b.shape[1]):
             total += interior_b[b, i] - interior_b[b, i]
-    return total == 0.0 and increasing
+    return total == 0.0
 
 
 @njit(**_HELPER)
@@ -490,7 +490,7 @@ def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, 
         total = 0.0
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
-            # one before adds 1.
+            # one before adds 1.  So total stays 0 exactly for a clean trajectory.
             for i in range(knots_b.shape[1]):
                 total += knots_b[b, i] - knots_b[b, i]
                 if i > 0 and not knots_b[b, i - 1] < knots_b[b, i]:
@@ -543,7 +543,7 @@ def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, di
         samples = np.empty((4, t.shape[0]))  # rows: the vectorised evaluator's layout
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
-            # one before adds 1.
+            # one before adds 1.  So total stays 0 exactly for a clean trajectory.
             for i in range(knots_b.shape[1]):
                 total += knots_b[b, i] - knots_b[b, i]
                 if i > 0 and not knots_b[b, i - 1] < knots_b[b, i]:
