@@ -395,3 +395,7 @@ def test_a_bad_trajectory_deep_in_a_large_batch_is_found(kernels):
         with pytest.raises(ValueError,
                            match=r"^trajectory 777: states: entry \[5, 2\] is not finite$"):
             batch(knots_b, states_b, interior_b, t)
+    # The checked njit kernels, which check the whole batch before any work.
+    for batch in (kernel.njit_kernels.evaluate_batch, kernel.njit_kernels.evaluate_batch_sum):
+        with pytest.raises(ValueError, match=r"^states: entry \[5, 2\] is not finite$"):
+            batch(knots_b, states_b, interior_b, t)
