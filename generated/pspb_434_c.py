@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: a1a7d4b116da8358badf816867b4b6a266e904989026bb5282c62a51a34e9385
+# content-sha256: 4bc1d4e48dbaa9398f648316878e866216402ca2d303838f67fd40389bc3d25b
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,10 +48,16 @@ Bad input raises KernelArgumentError (a ValueError), one line naming the
 argument.
 """
 
+import ast
+import inspect
+import textwrap
 from types import ModuleType
 
 import numpy as np
-from numba import float64, jit, njit, prange
+from llvmlite import ir
+from numba import float64, jit, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 TABLE_NAME = '434-c'
 DESCRIPTION = 'Classical 4-3-4: P, V, A at the phase ends, P at the via points, V and A continuous there'
@@ -165,13 +171,303 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
+# From pspb_codegen/straight_line.py, verbatim: how the closed forms below
+# reach compiled code.
+_FLOAT = ir.DoubleType()
+_INDEX = ir.IntType(64)
+_ARITHMETIC = {ast.Add: "fadd", ast.Sub: "fsub", ast.Mult: "fmul", ast.Div: "fdiv"}
+
+
+def _straight_line(closed_form, alone=False):
+    """The njit-callable kernel of a closed form, emitted as LLVM instructions.
+
+    ``closed_form`` is a plain Python function as this module prints them:
+    float arguments, assignments ``name = expression`` over ``+ - * /``,
+    unary minus, numbers and integer powers, and one returned tuple.  numba
+    types and lowers the operations of a jitted function one at a time, about
+    a millisecond each: seconds on first use for the thousands of a coupled
+    table (docs/performance.md, "First use").  The kernel returned takes the
+    arguments as one tuple of floats and returns the tuple.  Its instructions
+    compute each expression in the source's order of evaluation, with no
+    fast-math flags (so no FMA contraction) and integer powers by squaring as
+    numba computes them: the bits numba gives the same source.  Assignments
+    are emitted when first needed, not in source order: shorter live ranges,
+    less work for LLVM's register allocator.
+
+    ``alone``: emit the code as an LLVM function of its own that LLVM does not
+    optimise (its code is CSE'd already) and compiles with its quick
+    register allocator.  numba compiles a copy of every callee into each
+    kernel that calls it (five for a parallel batch), and for thousands of
+    operations the optimised copies cost about 0.5 s each against 0.2 s;
+    the code runs about 5 % slower.  The source is read when a caller is
+    compiled, never on import or on a load from numba's cache.
+    """
+    @intrinsic
+    def kernel(typingctx, inputs):
+        parameters, statements, results = _parsed(closed_form)
+        if inputs != types.UniTuple(types.float64, len(parameters)):
+            return None
+        signature = types.UniTuple(types.float64, len(results))(inputs)
+
+        def codegen(context, builder, signature, arguments):
+            values = cgutils.unpack_tuple(builder, arguments[0], len(parameters))
+            if alone:
+                name = closed_form.__module__ + "." + closed_form.__name__
+                function = builder.module.globals.get(name) or _function(
+                    builder.module, name, parameters, statements, results)
+                out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
+                builder.call(function, [out, *values])
+                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                            for j in range(len(results))]
+            else:
+                results_ = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, results_)
+
+        return signature, codegen
+
+    return kernel
+
+
+def _function(module, name, parameters, statements, results):
+    # void name(double *out, double inputs...): out[j] = result j.
+    function_type = ir.FunctionType(ir.VoidType(), [_FLOAT.as_pointer()]
+                                    + [_FLOAT] * len(parameters))
+    function = ir.Function(module, function_type, name=name)
+    function.linkage = "internal"
+    function.attributes.add("noinline")
+    function.attributes.add("optnone")
+    builder = ir.IRBuilder(function.append_basic_block())
+    out, *values = function.args
+    for j, value in enumerate(_emit(builder, parameters, values, statements, results)):
+        builder.store(value, builder.gep(out, [ir.Constant(_INDEX, j)]))
+    builder.ret_void()
+    return function
+
+
+def _parsed(closed_form):
+    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
+    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    *assignments, returned = function.body
+    return ([a.arg for a in function.args.args],
+            [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)
+
+
+def _emit(builder, parameters, inputs, statements, results):
+    """Emit the assignments in the order the results first need them; the results' values."""
+    values = dict(zip(parameters, inputs, strict=True))
+    for name, expression in _demand_order(statements, results):
+        values[name] = _instructions(builder, expression, values)
+    return [_instructions(builder, r, values) for r in results]
+
+
+def _demand_order(statements, results):
+    # Depth first from each result in turn, without recursion (a chain of
+    # assignments can be longer than Python's recursion limit).
+    expressions = dict(statements)
+    order = []
+    done = set()
+    stack = [(n, False) for r in reversed(results) for n in reversed(_names(r))]
+    while stack:
+        name, ready = stack.pop()
+        if name in done or name not in expressions:
+            continue
+        if ready:
+            done.add(name)
+            order.append((name, expressions[name]))
+        else:
+            stack.append((name, True))
+            stack.extend((n, False) for n in reversed(_names(expressions[name])))
+    return order
+
+
+def _names(expression):
+    return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
+
+
+def _number(node):
+    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
+    # double precision, -3 is the float -3.0.  None if node is not constant.
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+        a, b = _number(node.left), _number(node.right)
+        return None if a is None or b is None else a / b
+    return None
+
+
+def _instructions(builder, node, values):
+    """Emit the instructions of one expression; its value."""
+    number = _number(node)
+    if number is not None:
+        return ir.Constant(_FLOAT, number)
+    if isinstance(node, ast.Name):
+        return values[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return builder.fneg(_instructions(builder, node.operand, values))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        exponent = _number(node.right)
+        if exponent is None or exponent != int(exponent):
+            raise NotImplementedError("closed form: power " + ast.unparse(node))
+        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        left = _instructions(builder, node.left, values)
+        right = _instructions(builder, node.right, values)
+        return getattr(builder, _ARITHMETIC[type(node.op)])(left, right)
+    raise NotImplementedError("closed form: " + ast.unparse(node))
+
+
+def _power(builder, base, exponent):
+    # numba's order for a literal exponent: r = 1; for each bit from the
+    # lowest, r *= base if it is set, then base *= base.
+    result = None
+    power = abs(exponent)
+    while power:
+        if power & 1:
+            result = base if result is None else builder.fmul(result, base)
+        power >>= 1
+        if power:
+            base = builder.fmul(base, base)
+    if result is None:
+        result = ir.Constant(_FLOAT, 1.0)
+    if exponent < 0:
+        result = builder.fdiv(ir.Constant(_FLOAT, 1.0), result)
+    return result
+
+
+def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, A_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3, A_e_3):
+    # All segments of the phase at once: continuity couples them.
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _phase made from this source by _straight_line.
+    x0 = T1**3
+    x1 = T2**3
+    x2 = T3*x1
+    x3 = 18*x2
+    x4 = T1**4
+    x5 = T3**2
+    x6 = 6*x5
+    x7 = T2*x6
+    x8 = T2**2
+    x9 = T3*x8
+    x10 = 12*x9
+    x11 = x5*x8
+    x12 = 12*x11
+    x13 = T1**2
+    x14 = x13*x8
+    x15 = 12*x14
+    x16 = P_e_3*x15
+    x17 = P_s_3*x15
+    x18 = 6*x9
+    x19 = V_e_3*x13*x18
+    x20 = x11*x13
+    x21 = A_e_3*x20
+    x22 = T3*x13
+    x23 = 18*T2
+    x24 = x22*x23
+    x25 = x13*x5
+    x26 = 6*x25
+    x27 = x24 + x26
+    x28 = -x27
+    x29 = T2*x5
+    x30 = T1*x29
+    x31 = T1*x9
+    x32 = 36*x2
+    x33 = 24*x11
+    x34 = x32 + x33
+    x35 = 24*x30 + 48*x31 + x34
+    x36 = T1*x33
+    x37 = T2*x25
+    x38 = 36*x9
+    x39 = x13*x2
+    x40 = T1**5
+    x41 = 4*x20
+    x42 = 18*x30
+    x43 = T1*x38
+    x44 = x12 + x3 + x42 + x43
+    x45 = 12*x37
+    x46 = 24*x9
+    x47 = T1*x3
+    x48 = T1*x12 + x47
+    x49 = P_e_2*x27 + P_s_2*x28 - x16 + x17 + x19 - x21
+    x50 = x10*x13
+    x51 = 1/(T2*x26 + x48 + x50)
+    x52 = 2*x20
+    x53 = T1*x2
+    x54 = T1*x11
+    x55 = x13*x9
+    x56 = 1/(2*x37 + 6*x53 + 4*x54 + 4*x55)
+    x57 = T1*x8
+    x58 = 12*x57
+    x59 = 6*x31
+    x60 = T1*T3
+    x61 = x23*x60
+    x62 = T1*x6
+    x63 = x61 + x62
+    x64 = 12*T2
+    x65 = x5*x64
+    x66 = x46 + x65
+    x67 = T2*x62
+    x68 = T1*x10
+    x69 = T1*x1
+    x70 = 12*x69
+    x71 = x38 + x65
+    x72 = 36*T1
+    x73 = x13*x64
+    x74 = x72*x8 + x73
+    x75 = 18*x31
+    x76 = 6*x22
+    x77 = T2*x76
+    x78 = T2*T3*x72 + x62 + x76
+    x79 = 3*x5*x69 + x52
+    x80 = 24*x8
+    x81 = x1*x72 + x13*x80
+    x82 = x47 + x50
+    x83 = x26 + x42
+    x84 = -x83
+    x85 = P_e_1*x12
+    x86 = P_s_1*x12
+    x87 = A_s_1*x20
+    x88 = 6*V_s_1*x54
+    x89 = P_e_2*x83 + P_s_2*x84 - x85 + x86 + x87 + x88
+    x90 = x61 + x76
+    x91 = T1*x80 + x73
+    x92 = T3**4
+    x93 = 4*x57
+    x94 = T3**3
+    x95 = 6*x94
+    x96 = T2*x13
+    x97 = 2*x96
+    x98 = 16*T2*x22 + 8*x14 + 32*x31 + x70
+    x99 = T3**5
+    x100 = 18*x69
+    x101 = x100 + x15 + x24 + x43
+    return (
+        P_s_1,
+        V_s_1,
+        (1/2)*A_s_1,
+        (A_s_1*(-x0*x10 - x0*x7 - 10*x20 - 15*x39) + P_e_1*x35 + P_e_2*x28 - P_s_1*x35 + P_s_2*x27 + V_s_1*(-T1*x32 - x13*x38 - x36 - 18*x37) + x16 - x17 - x19 + x21)/(x0*x12 + x0*x3 + x10*x4 + x4*x7),
+        (A_s_1*(x0*x18 + 3*x0*x29 + 6*x39 + x41) - P_e_1*x44 + P_s_1*x44 + V_s_1*(x13*x46 + x45 + x48) + x49)/(x10*x40 + x12*x4 + x3*x4 + x40*x7),
+        P_s_2,
+        x51*(A_s_1*(-3*x39 - x52) + P_e_1*x34 - P_s_1*x34 - V_s_1*x48 + x49),
+        x56*(-A_e_3*x54 + A_s_1*(x37 + 2*x55) - P_e_1*x66 + P_e_2*x63 - P_e_3*x58 + P_s_1*x66 - P_s_2*x63 + P_s_3*x58 + V_e_3*x59 + V_s_1*(x67 + x68)),
+        (A_e_3*(x37 + 3*x54) + A_s_1*(-x37 - 3*x55) + P_e_1*x71 - P_e_2*x78 + P_e_3*x74 - P_s_1*x71 + P_s_2*x78 - P_s_3*x74 + V_e_3*(-x75 - x77) + V_s_1*(-x67 - x75))/(18*T2**4*x60 + 6*x20 + 12*x39 + x5*x70),
+        P_s_3,
+        x51*(A_e_3*x79 + P_e_3*x81 - P_s_3*x81 - V_e_3*x82 + x89),
+        x56*(A_e_3*(x37 + 2*x54) - A_s_1*x55 + P_e_1*x10 - P_e_2*x90 + P_e_3*x91 - P_s_1*x10 + P_s_2*x90 - P_s_3*x91 + V_e_3*(-x68 - x77) - V_s_1*x59),
+        (A_e_3*(-x79 - x93*x94 - x94*x97) - P_e_3*x98 + P_s_3*x98 + V_e_3*(10*x37 + 12*x53 + 20*x54 + 8*x55) + x89)/(4*x14*x94 + x69*x95 + x92*x93 + x92*x97),
+        (A_e_3*(x1*x62 + x41 + x57*x95 + 3*x94*x96) + P_e_2*x84 + P_e_3*x101 + P_s_2*x83 - P_s_3*x101 + V_e_3*(-x36 - x45 - x82) + x85 - x86 - x87 - x88)/(x100*x92 + x15*x92 + x58*x99 + 6*x96*x99),
+    )
+
+
+_phase = _straight_line(_closed_form_phase)
+
+
+
 @njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
-    # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
-    # No FMA contraction here: numba contracted this function differently
-    # when it compiled it and when it loaded it from its cache, so the same
-    # inputs gave coefficients differing in the last bits from one process
-    # to the next (docs/performance.md, "Compiled and cached kernels").
+    # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 
@@ -189,122 +485,21 @@ def _solve(knots, states, interior, n_phases, out):
         P_e_3 = states[k + 3, 0]
         V_e_3 = states[k + 3, 1]
         A_e_3 = states[k + 3, 2]
-        x0 = T1**3
-        x1 = T2**3
-        x2 = T3*x1
-        x3 = 18*x2
-        x4 = T1**4
-        x5 = T3**2
-        x6 = 6*x5
-        x7 = T2*x6
-        x8 = T2**2
-        x9 = T3*x8
-        x10 = 12*x9
-        x11 = x5*x8
-        x12 = 12*x11
-        x13 = T1**2
-        x14 = x13*x8
-        x15 = 12*x14
-        x16 = P_e_3*x15
-        x17 = P_s_3*x15
-        x18 = 6*x9
-        x19 = V_e_3*x13*x18
-        x20 = x11*x13
-        x21 = A_e_3*x20
-        x22 = T3*x13
-        x23 = 18*T2
-        x24 = x22*x23
-        x25 = x13*x5
-        x26 = 6*x25
-        x27 = x24 + x26
-        x28 = -x27
-        x29 = T2*x5
-        x30 = T1*x29
-        x31 = T1*x9
-        x32 = 36*x2
-        x33 = 24*x11
-        x34 = x32 + x33
-        x35 = 24*x30 + 48*x31 + x34
-        x36 = T1*x33
-        x37 = T2*x25
-        x38 = 36*x9
-        x39 = x13*x2
-        x40 = T1**5
-        x41 = 4*x20
-        x42 = 18*x30
-        x43 = T1*x38
-        x44 = x12 + x3 + x42 + x43
-        x45 = 12*x37
-        x46 = 24*x9
-        x47 = T1*x3
-        x48 = T1*x12 + x47
-        x49 = P_e_2*x27 + P_s_2*x28 - x16 + x17 + x19 - x21
-        x50 = x10*x13
-        x51 = 1/(T2*x26 + x48 + x50)
-        x52 = 2*x20
-        x53 = T1*x2
-        x54 = T1*x11
-        x55 = x13*x9
-        x56 = 1/(2*x37 + 6*x53 + 4*x54 + 4*x55)
-        x57 = T1*x8
-        x58 = 12*x57
-        x59 = 6*x31
-        x60 = T1*T3
-        x61 = x23*x60
-        x62 = T1*x6
-        x63 = x61 + x62
-        x64 = 12*T2
-        x65 = x5*x64
-        x66 = x46 + x65
-        x67 = T2*x62
-        x68 = T1*x10
-        x69 = T1*x1
-        x70 = 12*x69
-        x71 = x38 + x65
-        x72 = 36*T1
-        x73 = x13*x64
-        x74 = x72*x8 + x73
-        x75 = 18*x31
-        x76 = 6*x22
-        x77 = T2*x76
-        x78 = T2*T3*x72 + x62 + x76
-        x79 = 3*x5*x69 + x52
-        x80 = 24*x8
-        x81 = x1*x72 + x13*x80
-        x82 = x47 + x50
-        x83 = x26 + x42
-        x84 = -x83
-        x85 = P_e_1*x12
-        x86 = P_s_1*x12
-        x87 = A_s_1*x20
-        x88 = 6*V_s_1*x54
-        x89 = P_e_2*x83 + P_s_2*x84 - x85 + x86 + x87 + x88
-        x90 = x61 + x76
-        x91 = T1*x80 + x73
-        x92 = T3**4
-        x93 = 4*x57
-        x94 = T3**3
-        x95 = 6*x94
-        x96 = T2*x13
-        x97 = 2*x96
-        x98 = 16*T2*x22 + 8*x14 + 32*x31 + x70
-        x99 = T3**5
-        x100 = 18*x69
-        x101 = x100 + x15 + x24 + x43
-        out[k, 0] = P_s_1
-        out[k, 1] = V_s_1
-        out[k, 2] = (1/2)*A_s_1
-        out[k, 3] = (A_s_1*(-x0*x10 - x0*x7 - 10*x20 - 15*x39) + P_e_1*x35 + P_e_2*x28 - P_s_1*x35 + P_s_2*x27 + V_s_1*(-T1*x32 - x13*x38 - x36 - 18*x37) + x16 - x17 - x19 + x21)/(x0*x12 + x0*x3 + x10*x4 + x4*x7)
-        out[k, 4] = (A_s_1*(x0*x18 + 3*x0*x29 + 6*x39 + x41) - P_e_1*x44 + P_s_1*x44 + V_s_1*(x13*x46 + x45 + x48) + x49)/(x10*x40 + x12*x4 + x3*x4 + x40*x7)
-        out[k + 1, 0] = P_s_2
-        out[k + 1, 1] = x51*(A_s_1*(-3*x39 - x52) + P_e_1*x34 - P_s_1*x34 - V_s_1*x48 + x49)
-        out[k + 1, 2] = x56*(-A_e_3*x54 + A_s_1*(x37 + 2*x55) - P_e_1*x66 + P_e_2*x63 - P_e_3*x58 + P_s_1*x66 - P_s_2*x63 + P_s_3*x58 + V_e_3*x59 + V_s_1*(x67 + x68))
-        out[k + 1, 3] = (A_e_3*(x37 + 3*x54) + A_s_1*(-x37 - 3*x55) + P_e_1*x71 - P_e_2*x78 + P_e_3*x74 - P_s_1*x71 + P_s_2*x78 - P_s_3*x74 + V_e_3*(-x75 - x77) + V_s_1*(-x67 - x75))/(18*T2**4*x60 + 6*x20 + 12*x39 + x5*x70)
-        out[k + 2, 0] = P_s_3
-        out[k + 2, 1] = x51*(A_e_3*x79 + P_e_3*x81 - P_s_3*x81 - V_e_3*x82 + x89)
-        out[k + 2, 2] = x56*(A_e_3*(x37 + 2*x54) - A_s_1*x55 + P_e_1*x10 - P_e_2*x90 + P_e_3*x91 - P_s_1*x10 + P_s_2*x90 - P_s_3*x91 + V_e_3*(-x68 - x77) - V_s_1*x59)
-        out[k + 2, 3] = (A_e_3*(-x79 - x93*x94 - x94*x97) - P_e_3*x98 + P_s_3*x98 + V_e_3*(10*x37 + 12*x53 + 20*x54 + 8*x55) + x89)/(4*x14*x94 + x69*x95 + x92*x93 + x92*x97)
-        out[k + 2, 4] = (A_e_3*(x1*x62 + x41 + x57*x95 + 3*x94*x96) + P_e_2*x84 + P_e_3*x101 + P_s_2*x83 - P_s_3*x101 + V_e_3*(-x36 - x45 - x82) + x85 - x86 - x87 - x88)/(x100*x92 + x15*x92 + x58*x99 + 6*x96*x99)
+        c = _phase((T1, T2, T3, P_s_1, V_s_1, A_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3, A_e_3))
+        out[k, 0] = c[0]
+        out[k, 1] = c[1]
+        out[k, 2] = c[2]
+        out[k, 3] = c[3]
+        out[k, 4] = c[4]
+        out[k + 1, 0] = c[5]
+        out[k + 1, 1] = c[6]
+        out[k + 1, 2] = c[7]
+        out[k + 1, 3] = c[8]
+        out[k + 2, 0] = c[9]
+        out[k + 2, 1] = c[10]
+        out[k + 2, 2] = c[11]
+        out[k + 2, 3] = c[12]
+        out[k + 2, 4] = c[13]
         out[k + 1, 4] = 0.0
     return out
 

@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: fa3c94d62e280f2427de68b694b2fca03f4b5cef992f1f2ee318f7b7b6dae690
+# content-sha256: 9d4c704be824a18495fed3ce511e2966c3aba7cbe98147c2112aa99f685907ee
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -46,10 +46,16 @@ Bad input raises KernelArgumentError (a ValueError), one line naming the
 argument.
 """
 
+import ast
+import inspect
+import textwrap
 from types import ModuleType
 
 import numpy as np
-from numba import float64, jit, njit, prange
+from llvmlite import ir
+from numba import float64, jit, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 TABLE_NAME = '545-1'
 DESCRIPTION = "Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start"
@@ -163,13 +169,239 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
+# From pspb_codegen/straight_line.py, verbatim: how the closed forms below
+# reach compiled code.
+_FLOAT = ir.DoubleType()
+_INDEX = ir.IntType(64)
+_ARITHMETIC = {ast.Add: "fadd", ast.Sub: "fsub", ast.Mult: "fmul", ast.Div: "fdiv"}
+
+
+def _straight_line(closed_form, alone=False):
+    """The njit-callable kernel of a closed form, emitted as LLVM instructions.
+
+    ``closed_form`` is a plain Python function as this module prints them:
+    float arguments, assignments ``name = expression`` over ``+ - * /``,
+    unary minus, numbers and integer powers, and one returned tuple.  numba
+    types and lowers the operations of a jitted function one at a time, about
+    a millisecond each: seconds on first use for the thousands of a coupled
+    table (docs/performance.md, "First use").  The kernel returned takes the
+    arguments as one tuple of floats and returns the tuple.  Its instructions
+    compute each expression in the source's order of evaluation, with no
+    fast-math flags (so no FMA contraction) and integer powers by squaring as
+    numba computes them: the bits numba gives the same source.  Assignments
+    are emitted when first needed, not in source order: shorter live ranges,
+    less work for LLVM's register allocator.
+
+    ``alone``: emit the code as an LLVM function of its own that LLVM does not
+    optimise (its code is CSE'd already) and compiles with its quick
+    register allocator.  numba compiles a copy of every callee into each
+    kernel that calls it (five for a parallel batch), and for thousands of
+    operations the optimised copies cost about 0.5 s each against 0.2 s;
+    the code runs about 5 % slower.  The source is read when a caller is
+    compiled, never on import or on a load from numba's cache.
+    """
+    @intrinsic
+    def kernel(typingctx, inputs):
+        parameters, statements, results = _parsed(closed_form)
+        if inputs != types.UniTuple(types.float64, len(parameters)):
+            return None
+        signature = types.UniTuple(types.float64, len(results))(inputs)
+
+        def codegen(context, builder, signature, arguments):
+            values = cgutils.unpack_tuple(builder, arguments[0], len(parameters))
+            if alone:
+                name = closed_form.__module__ + "." + closed_form.__name__
+                function = builder.module.globals.get(name) or _function(
+                    builder.module, name, parameters, statements, results)
+                out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
+                builder.call(function, [out, *values])
+                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                            for j in range(len(results))]
+            else:
+                results_ = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, results_)
+
+        return signature, codegen
+
+    return kernel
+
+
+def _function(module, name, parameters, statements, results):
+    # void name(double *out, double inputs...): out[j] = result j.
+    function_type = ir.FunctionType(ir.VoidType(), [_FLOAT.as_pointer()]
+                                    + [_FLOAT] * len(parameters))
+    function = ir.Function(module, function_type, name=name)
+    function.linkage = "internal"
+    function.attributes.add("noinline")
+    function.attributes.add("optnone")
+    builder = ir.IRBuilder(function.append_basic_block())
+    out, *values = function.args
+    for j, value in enumerate(_emit(builder, parameters, values, statements, results)):
+        builder.store(value, builder.gep(out, [ir.Constant(_INDEX, j)]))
+    builder.ret_void()
+    return function
+
+
+def _parsed(closed_form):
+    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
+    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    *assignments, returned = function.body
+    return ([a.arg for a in function.args.args],
+            [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)
+
+
+def _emit(builder, parameters, inputs, statements, results):
+    """Emit the assignments in the order the results first need them; the results' values."""
+    values = dict(zip(parameters, inputs, strict=True))
+    for name, expression in _demand_order(statements, results):
+        values[name] = _instructions(builder, expression, values)
+    return [_instructions(builder, r, values) for r in results]
+
+
+def _demand_order(statements, results):
+    # Depth first from each result in turn, without recursion (a chain of
+    # assignments can be longer than Python's recursion limit).
+    expressions = dict(statements)
+    order = []
+    done = set()
+    stack = [(n, False) for r in reversed(results) for n in reversed(_names(r))]
+    while stack:
+        name, ready = stack.pop()
+        if name in done or name not in expressions:
+            continue
+        if ready:
+            done.add(name)
+            order.append((name, expressions[name]))
+        else:
+            stack.append((name, True))
+            stack.extend((n, False) for n in reversed(_names(expressions[name])))
+    return order
+
+
+def _names(expression):
+    return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
+
+
+def _number(node):
+    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
+    # double precision, -3 is the float -3.0.  None if node is not constant.
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+        a, b = _number(node.left), _number(node.right)
+        return None if a is None or b is None else a / b
+    return None
+
+
+def _instructions(builder, node, values):
+    """Emit the instructions of one expression; its value."""
+    number = _number(node)
+    if number is not None:
+        return ir.Constant(_FLOAT, number)
+    if isinstance(node, ast.Name):
+        return values[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return builder.fneg(_instructions(builder, node.operand, values))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        exponent = _number(node.right)
+        if exponent is None or exponent != int(exponent):
+            raise NotImplementedError("closed form: power " + ast.unparse(node))
+        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        left = _instructions(builder, node.left, values)
+        right = _instructions(builder, node.right, values)
+        return getattr(builder, _ARITHMETIC[type(node.op)])(left, right)
+    raise NotImplementedError("closed form: " + ast.unparse(node))
+
+
+def _power(builder, base, exponent):
+    # numba's order for a literal exponent: r = 1; for each bit from the
+    # lowest, r *= base if it is set, then base *= base.
+    result = None
+    power = abs(exponent)
+    while power:
+        if power & 1:
+            result = base if result is None else builder.fmul(result, base)
+        power >>= 1
+        if power:
+            base = builder.fmul(base, base)
+    if result is None:
+        result = ir.Constant(_FLOAT, 1.0)
+    if exponent < 0:
+        result = builder.fdiv(ir.Constant(_FLOAT, 1.0), result)
+    return result
+
+
+def _closed_form_segment_1(h, P_s, V_s, A_s, J_s, P_e, V_e):
+    # segment 1: deg 5: start P,V,A,J | end P,V
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _segment_1 made from this source by _straight_line.
+    x0 = (1/6)*J_s
+    x1 = h**2
+    x2 = h**3
+    x3 = h**4
+    return (
+        P_s,
+        V_s,
+        (1/2)*A_s,
+        x0,
+        -3/2*A_s*x1 - 1/3*J_s*h + x2*(-V_e - 4*V_s) + x3*(5*P_e - 5*P_s),
+        A_s*x2 + h**5*(-4*P_e + 4*P_s) + x0*x1 + x3*(V_e + 3*V_s),
+    )
+
+
+_segment_1 = _straight_line(_closed_form_segment_1)
+
+
+def _closed_form_segment_2(h, P_s, V_s, A_s, P_e, V_e):
+    # segment 2: deg 4: start P,V,A | end P,V
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _segment_2 made from this source by _straight_line.
+    x0 = (1/2)*A_s
+    x1 = h**2
+    x2 = h**3
+    return (
+        P_s,
+        V_s,
+        x0,
+        -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s),
+        h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s),
+    )
+
+
+_segment_2 = _straight_line(_closed_form_segment_2)
+
+
+def _closed_form_segment_3(h, P_s, V_s, A_s, P_e, V_e, A_e):
+    # segment 3: deg 5: start P,V,A | end P,V,A
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _segment_3 made from this source by _straight_line.
+    x0 = (1/2)*A_s
+    x1 = (1/2)*A_e
+    x2 = -3/2*A_s
+    x3 = h**2
+    x4 = h**3
+    x5 = h**4
+    return (
+        P_s,
+        V_s,
+        x0,
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+    )
+
+
+_segment_3 = _straight_line(_closed_form_segment_3)
+
+
+
 @njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
-    # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
-    # No FMA contraction here: numba contracted this function differently
-    # when it compiled it and when it loaded it from its cache, so the same
-    # inputs gave coefficients differing in the last bits from one process
-    # to the next (docs/performance.md, "Compiled and cached kernels").
+    # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 
@@ -181,16 +413,13 @@ def _solve(knots, states, interior, n_phases, out):
         J_s = states[k, 3]
         P_e = states[k + 1, 0]
         V_e = states[k + 1, 1]
-        x0 = (1/6)*J_s
-        x1 = h**2
-        x2 = h**3
-        x3 = h**4
-        out[k, 0] = P_s
-        out[k, 1] = V_s
-        out[k, 2] = (1/2)*A_s
-        out[k, 3] = x0
-        out[k, 4] = -3/2*A_s*x1 - 1/3*J_s*h + x2*(-V_e - 4*V_s) + x3*(5*P_e - 5*P_s)
-        out[k, 5] = A_s*x2 + h**5*(-4*P_e + 4*P_s) + x0*x1 + x3*(V_e + 3*V_s)
+        c = _segment_1((h, P_s, V_s, A_s, J_s, P_e, V_e))
+        out[k, 0] = c[0]
+        out[k, 1] = c[1]
+        out[k, 2] = c[2]
+        out[k, 3] = c[3]
+        out[k, 4] = c[4]
+        out[k, 5] = c[5]
 
         # segment 2: deg 4: start P,V,A | end P,V
         h = 1.0 / (knots[k + 2] - knots[k + 1])
@@ -199,14 +428,12 @@ def _solve(knots, states, interior, n_phases, out):
         A_s = states[k + 1, 2]
         P_e = states[k + 2, 0]
         V_e = states[k + 2, 1]
-        x0 = (1/2)*A_s
-        x1 = h**2
-        x2 = h**3
-        out[k + 1, 0] = P_s
-        out[k + 1, 1] = V_s
-        out[k + 1, 2] = x0
-        out[k + 1, 3] = -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s)
-        out[k + 1, 4] = h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s)
+        c = _segment_2((h, P_s, V_s, A_s, P_e, V_e))
+        out[k + 1, 0] = c[0]
+        out[k + 1, 1] = c[1]
+        out[k + 1, 2] = c[2]
+        out[k + 1, 3] = c[3]
+        out[k + 1, 4] = c[4]
         out[k + 1, 5] = 0.0
 
         # segment 3: deg 5: start P,V,A | end P,V,A
@@ -217,18 +444,13 @@ def _solve(knots, states, interior, n_phases, out):
         P_e = states[k + 3, 0]
         V_e = states[k + 3, 1]
         A_e = states[k + 3, 2]
-        x0 = (1/2)*A_s
-        x1 = (1/2)*A_e
-        x2 = -3/2*A_s
-        x3 = h**2
-        x4 = h**3
-        x5 = h**4
-        out[k + 2, 0] = P_s
-        out[k + 2, 1] = V_s
-        out[k + 2, 2] = x0
-        out[k + 2, 3] = h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s)
-        out[k + 2, 4] = x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s)
-        out[k + 2, 5] = h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s)
+        c = _segment_3((h, P_s, V_s, A_s, P_e, V_e, A_e))
+        out[k + 2, 0] = c[0]
+        out[k + 2, 1] = c[1]
+        out[k + 2, 2] = c[2]
+        out[k + 2, 3] = c[3]
+        out[k + 2, 4] = c[4]
+        out[k + 2, 5] = c[5]
     return out
 
 

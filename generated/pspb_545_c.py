@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 269a038c15c04cb86fcc1c1c498289d43f5b6fec8fc5c7fa141e0db72836fb69
+# content-sha256: c4cd7621d85fea3c62743b7555ac94bbf398465de4b5e2d306b85e23d7b0e31a
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,10 +48,16 @@ Bad input raises KernelArgumentError (a ValueError), one line naming the
 argument.
 """
 
+import ast
+import inspect
+import textwrap
 from types import ModuleType
 
 import numpy as np
-from numba import float64, jit, njit, prange
+from llvmlite import ir
+from numba import float64, jit, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 TABLE_NAME = '545-c'
 DESCRIPTION = '5-4-5: P, V, A at the phase ends, P at the via points and Pm in the middle, V, A, J continuous'
@@ -165,13 +171,437 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
+# From pspb_codegen/straight_line.py, verbatim: how the closed forms below
+# reach compiled code.
+_FLOAT = ir.DoubleType()
+_INDEX = ir.IntType(64)
+_ARITHMETIC = {ast.Add: "fadd", ast.Sub: "fsub", ast.Mult: "fmul", ast.Div: "fdiv"}
+
+
+def _straight_line(closed_form, alone=False):
+    """The njit-callable kernel of a closed form, emitted as LLVM instructions.
+
+    ``closed_form`` is a plain Python function as this module prints them:
+    float arguments, assignments ``name = expression`` over ``+ - * /``,
+    unary minus, numbers and integer powers, and one returned tuple.  numba
+    types and lowers the operations of a jitted function one at a time, about
+    a millisecond each: seconds on first use for the thousands of a coupled
+    table (docs/performance.md, "First use").  The kernel returned takes the
+    arguments as one tuple of floats and returns the tuple.  Its instructions
+    compute each expression in the source's order of evaluation, with no
+    fast-math flags (so no FMA contraction) and integer powers by squaring as
+    numba computes them: the bits numba gives the same source.  Assignments
+    are emitted when first needed, not in source order: shorter live ranges,
+    less work for LLVM's register allocator.
+
+    ``alone``: emit the code as an LLVM function of its own that LLVM does not
+    optimise (its code is CSE'd already) and compiles with its quick
+    register allocator.  numba compiles a copy of every callee into each
+    kernel that calls it (five for a parallel batch), and for thousands of
+    operations the optimised copies cost about 0.5 s each against 0.2 s;
+    the code runs about 5 % slower.  The source is read when a caller is
+    compiled, never on import or on a load from numba's cache.
+    """
+    @intrinsic
+    def kernel(typingctx, inputs):
+        parameters, statements, results = _parsed(closed_form)
+        if inputs != types.UniTuple(types.float64, len(parameters)):
+            return None
+        signature = types.UniTuple(types.float64, len(results))(inputs)
+
+        def codegen(context, builder, signature, arguments):
+            values = cgutils.unpack_tuple(builder, arguments[0], len(parameters))
+            if alone:
+                name = closed_form.__module__ + "." + closed_form.__name__
+                function = builder.module.globals.get(name) or _function(
+                    builder.module, name, parameters, statements, results)
+                out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
+                builder.call(function, [out, *values])
+                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                            for j in range(len(results))]
+            else:
+                results_ = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, results_)
+
+        return signature, codegen
+
+    return kernel
+
+
+def _function(module, name, parameters, statements, results):
+    # void name(double *out, double inputs...): out[j] = result j.
+    function_type = ir.FunctionType(ir.VoidType(), [_FLOAT.as_pointer()]
+                                    + [_FLOAT] * len(parameters))
+    function = ir.Function(module, function_type, name=name)
+    function.linkage = "internal"
+    function.attributes.add("noinline")
+    function.attributes.add("optnone")
+    builder = ir.IRBuilder(function.append_basic_block())
+    out, *values = function.args
+    for j, value in enumerate(_emit(builder, parameters, values, statements, results)):
+        builder.store(value, builder.gep(out, [ir.Constant(_INDEX, j)]))
+    builder.ret_void()
+    return function
+
+
+def _parsed(closed_form):
+    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
+    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    *assignments, returned = function.body
+    return ([a.arg for a in function.args.args],
+            [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)
+
+
+def _emit(builder, parameters, inputs, statements, results):
+    """Emit the assignments in the order the results first need them; the results' values."""
+    values = dict(zip(parameters, inputs, strict=True))
+    for name, expression in _demand_order(statements, results):
+        values[name] = _instructions(builder, expression, values)
+    return [_instructions(builder, r, values) for r in results]
+
+
+def _demand_order(statements, results):
+    # Depth first from each result in turn, without recursion (a chain of
+    # assignments can be longer than Python's recursion limit).
+    expressions = dict(statements)
+    order = []
+    done = set()
+    stack = [(n, False) for r in reversed(results) for n in reversed(_names(r))]
+    while stack:
+        name, ready = stack.pop()
+        if name in done or name not in expressions:
+            continue
+        if ready:
+            done.add(name)
+            order.append((name, expressions[name]))
+        else:
+            stack.append((name, True))
+            stack.extend((n, False) for n in reversed(_names(expressions[name])))
+    return order
+
+
+def _names(expression):
+    return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
+
+
+def _number(node):
+    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
+    # double precision, -3 is the float -3.0.  None if node is not constant.
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+        a, b = _number(node.left), _number(node.right)
+        return None if a is None or b is None else a / b
+    return None
+
+
+def _instructions(builder, node, values):
+    """Emit the instructions of one expression; its value."""
+    number = _number(node)
+    if number is not None:
+        return ir.Constant(_FLOAT, number)
+    if isinstance(node, ast.Name):
+        return values[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return builder.fneg(_instructions(builder, node.operand, values))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        exponent = _number(node.right)
+        if exponent is None or exponent != int(exponent):
+            raise NotImplementedError("closed form: power " + ast.unparse(node))
+        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        left = _instructions(builder, node.left, values)
+        right = _instructions(builder, node.right, values)
+        return getattr(builder, _ARITHMETIC[type(node.op)])(left, right)
+    raise NotImplementedError("closed form: " + ast.unparse(node))
+
+
+def _power(builder, base, exponent):
+    # numba's order for a literal exponent: r = 1; for each bit from the
+    # lowest, r *= base if it is set, then base *= base.
+    result = None
+    power = abs(exponent)
+    while power:
+        if power & 1:
+            result = base if result is None else builder.fmul(result, base)
+        power >>= 1
+        if power:
+            base = builder.fmul(base, base)
+    if result is None:
+        result = ir.Constant(_FLOAT, 1.0)
+    if exponent < 0:
+        result = builder.fdiv(ir.Constant(_FLOAT, 1.0), result)
+    return result
+
+
+def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, A_s_1, P_e_1, P_s_2, P_e_2, P_i0_2, P_s_3, P_e_3, V_e_3, A_e_3):
+    # All segments of the phase at once: continuity couples them.
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _phase made from this source by _straight_line.
+    x0 = T1**3
+    x1 = T2**6
+    x2 = T3*x1
+    x3 = 72*x2
+    x4 = T1**4
+    x5 = T2**5
+    x6 = T3*x5
+    x7 = 144*x6
+    x8 = T1**5
+    x9 = T2**4
+    x10 = T3*x9
+    x11 = 60*x10
+    x12 = T3**3
+    x13 = x12*x9
+    x14 = 60*x13
+    x15 = T3**2
+    x16 = x15*x5
+    x17 = 144*x16
+    x18 = T2**3
+    x19 = x12*x4
+    x20 = x15*x9
+    x21 = 270*x20
+    x22 = T2**2
+    x23 = x12*x22
+    x24 = 32*x23
+    x25 = x15*x18
+    x26 = 102*x8
+    x27 = T1**2
+    x28 = x27*x5
+    x29 = x0*x9
+    x30 = x18*x4
+    x31 = 140*x30
+    x32 = 120*x28 + 240*x29 + x31
+    x33 = T3*x28
+    x34 = T3*x29
+    x35 = T3*x30
+    x36 = 56*x35
+    x37 = x16*x27
+    x38 = 6*x37
+    x39 = x15*x29
+    x40 = x15*x30
+    x41 = 7*x40
+    x42 = 320*x23
+    x43 = x27*x9
+    x44 = T3*x43
+    x45 = x12*x18
+    x46 = T1*x45
+    x47 = T1*x6
+    x48 = 1020*x25
+    x49 = T1*x20
+    x50 = 200*x13
+    x51 = 240*x2
+    x52 = 480*x16
+    x53 = x50 + x51 + x52
+    x54 = x27*x42 + x27*x48 + 600*x44 + 680*x46 + 960*x47 + 1800*x49 + x53
+    x55 = 360*x44
+    x56 = 84*x27
+    x57 = x0*x12
+    x58 = 128*x57
+    x59 = x25*x27
+    x60 = 324*x59
+    x61 = x0*x15
+    x62 = x22*x61
+    x63 = x0*x18
+    x64 = T3*x63
+    x65 = 372*T3
+    x66 = x22*x4
+    x67 = 288*T2
+    x68 = x15*x4
+    x69 = 64*x19 + x67*x68
+    x70 = x65*x66 + x69
+    x71 = T2*x57
+    x72 = x23*x27
+    x73 = 1728*x59
+    x74 = T3*x66
+    x75 = T2*x68
+    x76 = 128*x19 + 576*x75
+    x77 = 576*x74 + x76
+    x78 = 384*x71
+    x79 = 1404*x59
+    x80 = x69 + 204*x74
+    x81 = x22*x57
+    x82 = x27*x45
+    x83 = x15*x63
+    x84 = x20*x27
+    x85 = T1*x50 + T1*x51 + T1*x52
+    x86 = x13*x27
+    x87 = x0*x45
+    x88 = x0*x6
+    x89 = x19*x22
+    x90 = x10*x4
+    x91 = 153*x40 + 48*x89 + 90*x90
+    x92 = T1**6
+    x93 = 102*x92
+    x94 = 180*x28 + 420*x29 + 280*x30
+    x95 = 900*x43
+    x96 = 1530*x59
+    x97 = T3*x95 + 850*x46 + 1200*x47 + 2250*x49 + x53 + 480*x72 + x96
+    x98 = x2*x27
+    x99 = T1**7
+    x100 = 180*x29
+    x101 = x100 + 60*x28 + x31
+    x102 = 24*x33
+    x103 = 3*x37
+    x104 = 384*x47 + 612*x59
+    x105 = x104 + x14 + x17 + x3 + 272*x46 + 720*x49 + x55 + 192*x72
+    x106 = 96*x57
+    x107 = T2*x106 + 162*x59
+    x108 = 864*x59 + x78
+    x109 = x57*x67 + 702*x59
+    x110 = 240*x28
+    x111 = T3*x110 + 306*x83
+    x112 = T1*x3
+    x113 = T1*x14 + T1*x17 + x112
+    x114 = x106*x22 + 450*x84
+    x115 = 36*x37 + 34*x87
+    x116 = 72*T1
+    x117 = 60*x45
+    x118 = 32*x57
+    x119 = 60*x63
+    x120 = 1/(T1*x117 + T2*x118 + T3*x119 + x116*x6 + 144*x44 + 144*x49 + 270*x59 + 102*x62 + 102*x72)
+    x121 = x119 + 60*x43
+    x122 = 3*x84
+    x123 = 120*x6
+    x124 = x123 + 240*x20 + 100*x45
+    x125 = 48*x47
+    x126 = 6*x33
+    x127 = 12*x84
+    x128 = x12*x27
+    x129 = T2*x128
+    x130 = T2*x61
+    x131 = x0*x22
+    x132 = T3*x131
+    x133 = x18*x27
+    x134 = 180*x133
+    x135 = x15*x22
+    x136 = x135*x27
+    x137 = x118 + 162*x136
+    x138 = T3*x133
+    x139 = 864*x136 + x58
+    x140 = x106 + 702*x136
+    x141 = 60*x29
+    x142 = 144*x28
+    x143 = T3*x141 + T3*x142
+    x144 = 1/(x113 + x118*x22 + x143 + x21*x27 + 102*x82 + 102*x83)
+    x145 = 120*T1
+    x146 = x145*x5
+    x147 = -x146 + 140*x63
+    x148 = 900*x20
+    x149 = x148 + 340*x45 + 480*x6
+    x150 = 192*x47
+    x151 = 360*x49
+    x152 = 45*x84
+    x153 = 360*x10
+    x154 = T1*x153
+    x155 = T1*x25
+    x156 = T1*x23
+    x157 = x61*x67
+    x158 = x157 + 64*x57
+    x159 = 576*x132 - 576*x156
+    x160 = T1*x10
+    x161 = 792*x160
+    x162 = T1*x9
+    x163 = 420*x133 + 360*x162
+    x164 = 144*x160
+    x165 = 21*x59
+    x166 = 600*x10 + x42 + x48
+    x167 = 240*x160
+    x168 = 51*x59
+    x169 = T2*x12
+    x170 = 192*T1
+    x171 = T1*x135
+    x172 = T1*T3
+    x173 = x172*x18
+    x174 = 1008*x173
+    x175 = 1116*x22
+    x176 = T3*x27
+    x177 = T2*x27
+    x178 = x15*x177
+    x179 = 864*x178
+    x180 = 192*x128 + x179
+    x181 = T1*x169
+    x182 = x176*x22
+    x183 = 2304*x173 + 1728*x178
+    x184 = 1296*x173
+    x185 = T1*x5
+    x186 = x12*x185
+    x187 = x1*x116
+    x188 = 180*x25
+    x189 = 120*x10 + x188 + 40*x23
+    x190 = 40*x131 + x134 + x145*x9
+    x191 = 48*x160
+    x192 = 9*x59
+    x193 = T2*T3*x0
+    x194 = 24*x128 + 288*x173 + 216*x178 + 24*x61
+    x195 = x117 + 60*x20
+    x196 = x146 + 240*x43 + 100*x63
+    x197 = T1*x16
+    x198 = -140*x12*x18 + x123
+    x199 = 480*x185 + 340*x63 + x95
+    x200 = 24*x197
+    x201 = -288*T2*x12*x27 - 64*x0*x12
+    x202 = x153 + 420*x25
+    x203 = 320*x131 + 1020*x133 + 600*x162
+    x204 = 192*x61
+    x205 = x179 + x204
+    x206 = T3**6
+    x207 = 60*x162
+    x208 = T3**5
+    x209 = 144*x185
+    x210 = T3**4
+    x211 = 102*x133
+    x212 = 270*x43
+    x213 = 32*x131
+    x214 = 102*x63
+    x215 = x18*x210
+    x216 = 480*x13 + 120*x16 + 420*x215
+    x217 = T1*x215
+    x218 = x133*x210
+    x219 = 100*x29
+    x220 = T1*x148 + x1*x145 + x110 + x219 + 1350*x44 + 720*x47 + 480*x62 + 510*x64 + x96
+    x221 = T1*x210
+    x222 = x22*x221
+    x223 = x0*x210
+    x224 = x177*x210
+    x225 = 192*x223 + 864*x224
+    x226 = T1*x1*x15
+    x227 = T3**7
+    x228 = 180*x13
+    x229 = 60*x16 + 140*x215 + x228
+    x230 = x104 + x141 + x142 + x151 + x187 + x204*x22 + 720*x44 + 272*x64
+    x231 = x210*x27*x67 + 64*x223
+    return (
+        P_s_1,
+        V_s_1,
+        (1/2)*A_s_1,
+        (A_e_3*(-x38 - 12*x39 - x41) + A_s_1*(-x2*x56 - 168*x37 - 360*x39 - 70*x86 - 136*x87 - 192*x88 - x91) + P_e_1*x54 + P_e_2*(T2*x58 + x23*x56 + x55 + x60 + 552*x62 + 672*x64 + x70) - P_e_3*x32 + P_i0_2*(-1152*x44 - 1920*x62 - 1536*x64 - 512*x71 - 576*x72 - x73 - x77) - P_s_1*x54 + P_s_2*(792*x44 + 1368*x62 + 864*x64 + 492*x72 + x78 + x79 + x80) + P_s_3*x32 + V_e_3*(48*x33 + 96*x34 + x36) + V_s_1*(-672*x33 - 360*x34 - 192*x81 - 476*x82 - 612*x83 - 1260*x84 - x85))/(x0*x14 + x0*x17 + x0*x3 + x11*x8 + 102*x18*x19 + x21*x4 + x24*x8 + x25*x26 + x4*x7),
+        (A_e_3*(9*x37 + 21*x39 + 14*x40) + A_s_1*(132*x37 + 315*x39 + 55*x86 + 119*x87 + 168*x88 + x91 + 66*x98) - P_e_1*x97 + P_e_2*(-540*x44 - 486*x59 - 966*x62 - 1176*x64 - 224*x71 - 126*x72 - 744*x74 - x76) + P_e_3*x94 + P_i0_2*(256*x19 + 1728*x44 + 2592*x59 + 3360*x62 + 2688*x64 + 896*x71 + 864*x72 + 1152*x74 + 1152*x75) + P_s_1*x97 + P_s_2*(-1188*x44 - 2106*x59 - 2394*x62 - 1512*x64 - 672*x71 - 738*x72 - 408*x74 - x76) - P_s_3*x94 + V_e_3*(-72*x33 - 168*x34 - 112*x35) + V_s_1*(768*x33 + 480*x34 + 256*x81 + 544*x82 + 816*x83 + 1440*x84 + x85))/(x11*x92 + x14*x4 + x17*x4 + x21*x8 + x24*x92 + x25*x93 + x26*x45 + x3*x4 + x7*x8),
+        (A_e_3*(-x103 - 9*x39 - x41) + A_s_1*(-x115 - 90*x39 - 51*x40 - 15*x86 - 48*x88 - 16*x89 - 30*x90 - 18*x98) + P_e_1*x105 + P_e_2*(x107 + 180*x44 + 414*x62 + 504*x64 + x70 + 42*x72) - P_e_3*x101 + P_i0_2*(-x108 - 576*x44 - 1440*x62 - 1152*x64 - 288*x72 - x77) - P_s_1*x105 + P_s_2*(x109 + 396*x44 + 1026*x62 + 648*x64 + 246*x72 + x80) + P_s_3*x101 + V_e_3*(x102 + 72*x34 + x36) + V_s_1*(-T3*x100 - x111 - x113 - x114 - 170*x82))/(x11*x99 + x14*x8 + x17*x8 + x21*x92 + x24*x99 + 102*x25*x99 + x3*x8 + x45*x93 + x7*x92),
+        P_s_2,
+        x120*(A_e_3*(x122 + 3*x83) + A_s_1*(-x126 - x127 - 5*x82) + P_e_1*x124 + P_e_2*(-T3*x134 - 42*x129 - 138*x130 - 168*x132 - x137) + P_e_3*x121 + P_i0_2*(x128*x67 + 480*x130 + 384*x132 + 576*x138 + x139) - P_s_1*x124 + P_s_2*(-246*x129 - 342*x130 - 216*x132 - 396*x138 - x140) - P_s_3*x121 + V_e_3*(-24*x44 - 24*x64) + V_s_1*(-x125 - 40*x46 - 96*x49)),
+        x144*(A_e_3*(6*T1*x15*x5 - 7*x83) + A_s_1*(x102 + x152 + 17*x82) - P_e_1*x149 + P_e_2*(x131*x65 - x154 - 324*x155 - 84*x156 + x158) - P_e_3*x147 + P_i0_2*(1152*T1*T3*x9 + 1728*T1*x15*x18 - 576*x130 - x159 - x58) + P_s_1*x149 + P_s_2*(204*x132 - 1404*x155 - 492*x156 + x158 - x161) + P_s_3*x147 + V_e_3*(-x125 + 56*x64) + V_s_1*(x150 + x151 + 136*x46)),
+        x144*(A_e_3*(-x165 - 18*x49) + A_s_1*(-x168 - 30*x44 - 16*x72) + P_e_1*x166 + P_e_2*(x169*x170 + 828*x171 + x174 + x175*x176 + x180) - P_e_3*x163 + P_i0_2*(-384*x128 - 2880*x171 - 768*x181 - 1728*x182 - x183) - P_s_1*x166 + P_s_2*(2052*x171 + x180 + 576*x181 + 612*x182 + x184) + P_s_3*x163 + V_e_3*(168*x138 + x164) + V_s_1*(-408*x155 - 128*x156 - x167)),
+        (A_e_3*(x192 + 6*x49 + 2*x62) + A_s_1*(x192 + 6*x44 + 2*x72) - P_e_1*x189 + P_e_2*(-180*x171 - 24*x181 - 396*x182 - 72*x193 - x194) + P_e_3*x190 + P_i0_2*(48*x128 + 576*x171 + 576*x173 + 432*x178 + 96*x181 + 576*x182 + 96*x193 + 48*x61) + P_s_1*x189 + P_s_2*(-x116*x169 - 396*x171 - 180*x182 - 24*x193 - x194) - P_s_3*x190 + V_e_3*(-16*x132 - 72*x138 - x191) + V_s_1*(x116*x25 + 16*x156 + x191))/(36*T2**7*x172 + x15*x187 + 30*x186 + x27*x3 + 135*x37 + 51*x39 + 51*x86 + 16*x87 + 30*x88),
+        P_s_3,
+        x120*(A_e_3*(x127 + 6*x197 + 5*x83) + A_s_1*(-x122 - 3*x82) + P_e_1*x195 + P_e_2*(342*x129 + 246*x130 + x140 + 396*x155 + 216*x156) + P_e_3*x196 + P_i0_2*(-480*x129 - x139 - 576*x155 - 384*x156 - x157) - P_s_1*x195 + P_s_2*(T1*x188 + 138*x129 + 42*x130 + x137 + 168*x156) - P_s_3*x196 + V_e_3*(-x125 - 96*x44 - 40*x64) + V_s_1*(-24*x46 - 24*x49)),
+        x144*(A_e_3*(x152 + x200 + 17*x83) + A_s_1*(x126 - 7*x82) - P_e_1*x198 + P_e_2*(204*T1*x12*x22 - 492*x132 - 1404*x138 - x161 - x201) + P_e_3*x199 + P_i0_2*(-576*x129 + 1728*x138 + x159 + 1152*x160 - x58) + P_s_1*x198 + P_s_2*(372*T1*x12*x22 - 84*x132 - 324*x138 - x154 - x201) - P_s_3*x199 + V_e_3*(-x150 - x55 - 136*x64) + V_s_1*(x125 - 56*x46)),
+        x144*(A_e_3*(x168 + 30*x49 + 16*x62) + A_s_1*(x165 + 18*x44) - P_e_1*x202 + P_e_2*(-612*x171 - 2052*x182 - x184 - 576*x193 - x205) + P_e_3*x203 + P_i0_2*(1728*x171 + 2880*x182 + x183 + 768*x193 + 384*x61) + P_s_1*x202 + P_s_2*(-1116*x171 - x174 - 828*x182 - 192*x193 - x205) - P_s_3*x203 + V_e_3*(-128*x132 - 408*x138 - x167) + V_s_1*(168*x155 + x164)),
+        (A_e_3*(-72*x186 - x207*x210 - x210*x211 - x210*x213 - 24*x226 - 48*x37 - 20*x39 - 135*x86 - 51*x87) + A_s_1*(-21*x218 - x38 - 24*x86) + P_e_1*x216 + P_e_2*(612*x222 + x225 + 1728*x46 + 792*x49 + 492*x62 + 768*x71 + 2736*x72 + x79) - P_e_3*x220 + P_i0_2*(-1728*x222 - 384*x223 - 1728*x224 - 3072*x46 - 1152*x49 - 576*x62 - 1024*x71 - 3840*x72 - x73) - P_s_1*x216 + P_s_2*(x151 + x175*x221 + x225 + 1344*x46 + x60 + 84*x62 + 256*x71 + 1104*x72) + P_s_3*x220 + V_e_3*(420*T1*x13 + T3*x219 + x111 + x145*x2 + 432*x197 + 224*x81 + 714*x82 + 810*x84) + V_s_1*(-x13*x170 - 48*x197 - 168*x217))/(x141*x210 + x142*x210 + x187*x210 + x206*x207 + x206*x211 + x206*x213 + x208*x209 + x208*x212 + x208*x214),
+        (A_e_3*(x115 + 16*x131*x210 + 30*x162*x210 + 48*x186 + 51*x218 + 18*x226 + 15*x39 + 90*x86) + A_s_1*(x103 + 7*x218 + 9*x86) - P_e_1*x229 + P_e_2*(-x109 - 204*x222 - x231 - 648*x46 - 396*x49 - 246*x62 - 1026*x72) + P_e_3*x230 + P_i0_2*(x108 + 576*x222 + 128*x223 + 576*x224 + 1152*x46 + 576*x49 + 288*x62 + 1440*x72) + P_s_1*x229 + P_s_2*(-x107 - 372*x222 - x231 - 504*x46 - 180*x49 - 42*x62 - 414*x72) - P_s_3*x230 + V_e_3*(-T1*x228 - x112 - x114 - x143 - 240*x197 - 306*x82 - 170*x83) + V_s_1*(x116*x13 + x200 + 56*x217))/(x141*x208 + x142*x208 + x187*x208 + x206*x209 + x206*x212 + x206*x214 + x207*x227 + x211*x227 + x213*x227),
+    )
+
+
+# 1440 operations: compiled as a function of its own (see _straight_line).
+_phase = _straight_line(_closed_form_phase, alone=True)
+
+
+
 @njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
-    # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
-    # No FMA contraction here: numba contracted this function differently
-    # when it compiled it and when it loaded it from its cache, so the same
-    # inputs gave coefficients differing in the last bits from one process
-    # to the next (docs/performance.md, "Compiled and cached kernels").
+    # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
         m = phase * N_INTERIOR
@@ -191,255 +621,24 @@ def _solve(knots, states, interior, n_phases, out):
         P_e_3 = states[k + 3, 0]
         V_e_3 = states[k + 3, 1]
         A_e_3 = states[k + 3, 2]
-        x0 = T1**3
-        x1 = T2**6
-        x2 = T3*x1
-        x3 = 72*x2
-        x4 = T1**4
-        x5 = T2**5
-        x6 = T3*x5
-        x7 = 144*x6
-        x8 = T1**5
-        x9 = T2**4
-        x10 = T3*x9
-        x11 = 60*x10
-        x12 = T3**3
-        x13 = x12*x9
-        x14 = 60*x13
-        x15 = T3**2
-        x16 = x15*x5
-        x17 = 144*x16
-        x18 = T2**3
-        x19 = x12*x4
-        x20 = x15*x9
-        x21 = 270*x20
-        x22 = T2**2
-        x23 = x12*x22
-        x24 = 32*x23
-        x25 = x15*x18
-        x26 = 102*x8
-        x27 = T1**2
-        x28 = x27*x5
-        x29 = x0*x9
-        x30 = x18*x4
-        x31 = 140*x30
-        x32 = 120*x28 + 240*x29 + x31
-        x33 = T3*x28
-        x34 = T3*x29
-        x35 = T3*x30
-        x36 = 56*x35
-        x37 = x16*x27
-        x38 = 6*x37
-        x39 = x15*x29
-        x40 = x15*x30
-        x41 = 7*x40
-        x42 = 320*x23
-        x43 = x27*x9
-        x44 = T3*x43
-        x45 = x12*x18
-        x46 = T1*x45
-        x47 = T1*x6
-        x48 = 1020*x25
-        x49 = T1*x20
-        x50 = 200*x13
-        x51 = 240*x2
-        x52 = 480*x16
-        x53 = x50 + x51 + x52
-        x54 = x27*x42 + x27*x48 + 600*x44 + 680*x46 + 960*x47 + 1800*x49 + x53
-        x55 = 360*x44
-        x56 = 84*x27
-        x57 = x0*x12
-        x58 = 128*x57
-        x59 = x25*x27
-        x60 = 324*x59
-        x61 = x0*x15
-        x62 = x22*x61
-        x63 = x0*x18
-        x64 = T3*x63
-        x65 = 372*T3
-        x66 = x22*x4
-        x67 = 288*T2
-        x68 = x15*x4
-        x69 = 64*x19 + x67*x68
-        x70 = x65*x66 + x69
-        x71 = T2*x57
-        x72 = x23*x27
-        x73 = 1728*x59
-        x74 = T3*x66
-        x75 = T2*x68
-        x76 = 128*x19 + 576*x75
-        x77 = 576*x74 + x76
-        x78 = 384*x71
-        x79 = 1404*x59
-        x80 = x69 + 204*x74
-        x81 = x22*x57
-        x82 = x27*x45
-        x83 = x15*x63
-        x84 = x20*x27
-        x85 = T1*x50 + T1*x51 + T1*x52
-        x86 = x13*x27
-        x87 = x0*x45
-        x88 = x0*x6
-        x89 = x19*x22
-        x90 = x10*x4
-        x91 = 153*x40 + 48*x89 + 90*x90
-        x92 = T1**6
-        x93 = 102*x92
-        x94 = 180*x28 + 420*x29 + 280*x30
-        x95 = 900*x43
-        x96 = 1530*x59
-        x97 = T3*x95 + 850*x46 + 1200*x47 + 2250*x49 + x53 + 480*x72 + x96
-        x98 = x2*x27
-        x99 = T1**7
-        x100 = 180*x29
-        x101 = x100 + 60*x28 + x31
-        x102 = 24*x33
-        x103 = 3*x37
-        x104 = 384*x47 + 612*x59
-        x105 = x104 + x14 + x17 + x3 + 272*x46 + 720*x49 + x55 + 192*x72
-        x106 = 96*x57
-        x107 = T2*x106 + 162*x59
-        x108 = 864*x59 + x78
-        x109 = x57*x67 + 702*x59
-        x110 = 240*x28
-        x111 = T3*x110 + 306*x83
-        x112 = T1*x3
-        x113 = T1*x14 + T1*x17 + x112
-        x114 = x106*x22 + 450*x84
-        x115 = 36*x37 + 34*x87
-        x116 = 72*T1
-        x117 = 60*x45
-        x118 = 32*x57
-        x119 = 60*x63
-        x120 = 1/(T1*x117 + T2*x118 + T3*x119 + x116*x6 + 144*x44 + 144*x49 + 270*x59 + 102*x62 + 102*x72)
-        x121 = x119 + 60*x43
-        x122 = 3*x84
-        x123 = 120*x6
-        x124 = x123 + 240*x20 + 100*x45
-        x125 = 48*x47
-        x126 = 6*x33
-        x127 = 12*x84
-        x128 = x12*x27
-        x129 = T2*x128
-        x130 = T2*x61
-        x131 = x0*x22
-        x132 = T3*x131
-        x133 = x18*x27
-        x134 = 180*x133
-        x135 = x15*x22
-        x136 = x135*x27
-        x137 = x118 + 162*x136
-        x138 = T3*x133
-        x139 = 864*x136 + x58
-        x140 = x106 + 702*x136
-        x141 = 60*x29
-        x142 = 144*x28
-        x143 = T3*x141 + T3*x142
-        x144 = 1/(x113 + x118*x22 + x143 + x21*x27 + 102*x82 + 102*x83)
-        x145 = 120*T1
-        x146 = x145*x5
-        x147 = -x146 + 140*x63
-        x148 = 900*x20
-        x149 = x148 + 340*x45 + 480*x6
-        x150 = 192*x47
-        x151 = 360*x49
-        x152 = 45*x84
-        x153 = 360*x10
-        x154 = T1*x153
-        x155 = T1*x25
-        x156 = T1*x23
-        x157 = x61*x67
-        x158 = x157 + 64*x57
-        x159 = 576*x132 - 576*x156
-        x160 = T1*x10
-        x161 = 792*x160
-        x162 = T1*x9
-        x163 = 420*x133 + 360*x162
-        x164 = 144*x160
-        x165 = 21*x59
-        x166 = 600*x10 + x42 + x48
-        x167 = 240*x160
-        x168 = 51*x59
-        x169 = T2*x12
-        x170 = 192*T1
-        x171 = T1*x135
-        x172 = T1*T3
-        x173 = x172*x18
-        x174 = 1008*x173
-        x175 = 1116*x22
-        x176 = T3*x27
-        x177 = T2*x27
-        x178 = x15*x177
-        x179 = 864*x178
-        x180 = 192*x128 + x179
-        x181 = T1*x169
-        x182 = x176*x22
-        x183 = 2304*x173 + 1728*x178
-        x184 = 1296*x173
-        x185 = T1*x5
-        x186 = x12*x185
-        x187 = x1*x116
-        x188 = 180*x25
-        x189 = 120*x10 + x188 + 40*x23
-        x190 = 40*x131 + x134 + x145*x9
-        x191 = 48*x160
-        x192 = 9*x59
-        x193 = T2*T3*x0
-        x194 = 24*x128 + 288*x173 + 216*x178 + 24*x61
-        x195 = x117 + 60*x20
-        x196 = x146 + 240*x43 + 100*x63
-        x197 = T1*x16
-        x198 = -140*x12*x18 + x123
-        x199 = 480*x185 + 340*x63 + x95
-        x200 = 24*x197
-        x201 = -288*T2*x12*x27 - 64*x0*x12
-        x202 = x153 + 420*x25
-        x203 = 320*x131 + 1020*x133 + 600*x162
-        x204 = 192*x61
-        x205 = x179 + x204
-        x206 = T3**6
-        x207 = 60*x162
-        x208 = T3**5
-        x209 = 144*x185
-        x210 = T3**4
-        x211 = 102*x133
-        x212 = 270*x43
-        x213 = 32*x131
-        x214 = 102*x63
-        x215 = x18*x210
-        x216 = 480*x13 + 120*x16 + 420*x215
-        x217 = T1*x215
-        x218 = x133*x210
-        x219 = 100*x29
-        x220 = T1*x148 + x1*x145 + x110 + x219 + 1350*x44 + 720*x47 + 480*x62 + 510*x64 + x96
-        x221 = T1*x210
-        x222 = x22*x221
-        x223 = x0*x210
-        x224 = x177*x210
-        x225 = 192*x223 + 864*x224
-        x226 = T1*x1*x15
-        x227 = T3**7
-        x228 = 180*x13
-        x229 = 60*x16 + 140*x215 + x228
-        x230 = x104 + x141 + x142 + x151 + x187 + x204*x22 + 720*x44 + 272*x64
-        x231 = x210*x27*x67 + 64*x223
-        out[k, 0] = P_s_1
-        out[k, 1] = V_s_1
-        out[k, 2] = (1/2)*A_s_1
-        out[k, 3] = (A_e_3*(-x38 - 12*x39 - x41) + A_s_1*(-x2*x56 - 168*x37 - 360*x39 - 70*x86 - 136*x87 - 192*x88 - x91) + P_e_1*x54 + P_e_2*(T2*x58 + x23*x56 + x55 + x60 + 552*x62 + 672*x64 + x70) - P_e_3*x32 + P_i0_2*(-1152*x44 - 1920*x62 - 1536*x64 - 512*x71 - 576*x72 - x73 - x77) - P_s_1*x54 + P_s_2*(792*x44 + 1368*x62 + 864*x64 + 492*x72 + x78 + x79 + x80) + P_s_3*x32 + V_e_3*(48*x33 + 96*x34 + x36) + V_s_1*(-672*x33 - 360*x34 - 192*x81 - 476*x82 - 612*x83 - 1260*x84 - x85))/(x0*x14 + x0*x17 + x0*x3 + x11*x8 + 102*x18*x19 + x21*x4 + x24*x8 + x25*x26 + x4*x7)
-        out[k, 4] = (A_e_3*(9*x37 + 21*x39 + 14*x40) + A_s_1*(132*x37 + 315*x39 + 55*x86 + 119*x87 + 168*x88 + x91 + 66*x98) - P_e_1*x97 + P_e_2*(-540*x44 - 486*x59 - 966*x62 - 1176*x64 - 224*x71 - 126*x72 - 744*x74 - x76) + P_e_3*x94 + P_i0_2*(256*x19 + 1728*x44 + 2592*x59 + 3360*x62 + 2688*x64 + 896*x71 + 864*x72 + 1152*x74 + 1152*x75) + P_s_1*x97 + P_s_2*(-1188*x44 - 2106*x59 - 2394*x62 - 1512*x64 - 672*x71 - 738*x72 - 408*x74 - x76) - P_s_3*x94 + V_e_3*(-72*x33 - 168*x34 - 112*x35) + V_s_1*(768*x33 + 480*x34 + 256*x81 + 544*x82 + 816*x83 + 1440*x84 + x85))/(x11*x92 + x14*x4 + x17*x4 + x21*x8 + x24*x92 + x25*x93 + x26*x45 + x3*x4 + x7*x8)
-        out[k, 5] = (A_e_3*(-x103 - 9*x39 - x41) + A_s_1*(-x115 - 90*x39 - 51*x40 - 15*x86 - 48*x88 - 16*x89 - 30*x90 - 18*x98) + P_e_1*x105 + P_e_2*(x107 + 180*x44 + 414*x62 + 504*x64 + x70 + 42*x72) - P_e_3*x101 + P_i0_2*(-x108 - 576*x44 - 1440*x62 - 1152*x64 - 288*x72 - x77) - P_s_1*x105 + P_s_2*(x109 + 396*x44 + 1026*x62 + 648*x64 + 246*x72 + x80) + P_s_3*x101 + V_e_3*(x102 + 72*x34 + x36) + V_s_1*(-T3*x100 - x111 - x113 - x114 - 170*x82))/(x11*x99 + x14*x8 + x17*x8 + x21*x92 + x24*x99 + 102*x25*x99 + x3*x8 + x45*x93 + x7*x92)
-        out[k + 1, 0] = P_s_2
-        out[k + 1, 1] = x120*(A_e_3*(x122 + 3*x83) + A_s_1*(-x126 - x127 - 5*x82) + P_e_1*x124 + P_e_2*(-T3*x134 - 42*x129 - 138*x130 - 168*x132 - x137) + P_e_3*x121 + P_i0_2*(x128*x67 + 480*x130 + 384*x132 + 576*x138 + x139) - P_s_1*x124 + P_s_2*(-246*x129 - 342*x130 - 216*x132 - 396*x138 - x140) - P_s_3*x121 + V_e_3*(-24*x44 - 24*x64) + V_s_1*(-x125 - 40*x46 - 96*x49))
-        out[k + 1, 2] = x144*(A_e_3*(6*T1*x15*x5 - 7*x83) + A_s_1*(x102 + x152 + 17*x82) - P_e_1*x149 + P_e_2*(x131*x65 - x154 - 324*x155 - 84*x156 + x158) - P_e_3*x147 + P_i0_2*(1152*T1*T3*x9 + 1728*T1*x15*x18 - 576*x130 - x159 - x58) + P_s_1*x149 + P_s_2*(204*x132 - 1404*x155 - 492*x156 + x158 - x161) + P_s_3*x147 + V_e_3*(-x125 + 56*x64) + V_s_1*(x150 + x151 + 136*x46))
-        out[k + 1, 3] = x144*(A_e_3*(-x165 - 18*x49) + A_s_1*(-x168 - 30*x44 - 16*x72) + P_e_1*x166 + P_e_2*(x169*x170 + 828*x171 + x174 + x175*x176 + x180) - P_e_3*x163 + P_i0_2*(-384*x128 - 2880*x171 - 768*x181 - 1728*x182 - x183) - P_s_1*x166 + P_s_2*(2052*x171 + x180 + 576*x181 + 612*x182 + x184) + P_s_3*x163 + V_e_3*(168*x138 + x164) + V_s_1*(-408*x155 - 128*x156 - x167))
-        out[k + 1, 4] = (A_e_3*(x192 + 6*x49 + 2*x62) + A_s_1*(x192 + 6*x44 + 2*x72) - P_e_1*x189 + P_e_2*(-180*x171 - 24*x181 - 396*x182 - 72*x193 - x194) + P_e_3*x190 + P_i0_2*(48*x128 + 576*x171 + 576*x173 + 432*x178 + 96*x181 + 576*x182 + 96*x193 + 48*x61) + P_s_1*x189 + P_s_2*(-x116*x169 - 396*x171 - 180*x182 - 24*x193 - x194) - P_s_3*x190 + V_e_3*(-16*x132 - 72*x138 - x191) + V_s_1*(x116*x25 + 16*x156 + x191))/(36*T2**7*x172 + x15*x187 + 30*x186 + x27*x3 + 135*x37 + 51*x39 + 51*x86 + 16*x87 + 30*x88)
-        out[k + 2, 0] = P_s_3
-        out[k + 2, 1] = x120*(A_e_3*(x127 + 6*x197 + 5*x83) + A_s_1*(-x122 - 3*x82) + P_e_1*x195 + P_e_2*(342*x129 + 246*x130 + x140 + 396*x155 + 216*x156) + P_e_3*x196 + P_i0_2*(-480*x129 - x139 - 576*x155 - 384*x156 - x157) - P_s_1*x195 + P_s_2*(T1*x188 + 138*x129 + 42*x130 + x137 + 168*x156) - P_s_3*x196 + V_e_3*(-x125 - 96*x44 - 40*x64) + V_s_1*(-24*x46 - 24*x49))
-        out[k + 2, 2] = x144*(A_e_3*(x152 + x200 + 17*x83) + A_s_1*(x126 - 7*x82) - P_e_1*x198 + P_e_2*(204*T1*x12*x22 - 492*x132 - 1404*x138 - x161 - x201) + P_e_3*x199 + P_i0_2*(-576*x129 + 1728*x138 + x159 + 1152*x160 - x58) + P_s_1*x198 + P_s_2*(372*T1*x12*x22 - 84*x132 - 324*x138 - x154 - x201) - P_s_3*x199 + V_e_3*(-x150 - x55 - 136*x64) + V_s_1*(x125 - 56*x46))
-        out[k + 2, 3] = x144*(A_e_3*(x168 + 30*x49 + 16*x62) + A_s_1*(x165 + 18*x44) - P_e_1*x202 + P_e_2*(-612*x171 - 2052*x182 - x184 - 576*x193 - x205) + P_e_3*x203 + P_i0_2*(1728*x171 + 2880*x182 + x183 + 768*x193 + 384*x61) + P_s_1*x202 + P_s_2*(-1116*x171 - x174 - 828*x182 - 192*x193 - x205) - P_s_3*x203 + V_e_3*(-128*x132 - 408*x138 - x167) + V_s_1*(168*x155 + x164))
-        out[k + 2, 4] = (A_e_3*(-72*x186 - x207*x210 - x210*x211 - x210*x213 - 24*x226 - 48*x37 - 20*x39 - 135*x86 - 51*x87) + A_s_1*(-21*x218 - x38 - 24*x86) + P_e_1*x216 + P_e_2*(612*x222 + x225 + 1728*x46 + 792*x49 + 492*x62 + 768*x71 + 2736*x72 + x79) - P_e_3*x220 + P_i0_2*(-1728*x222 - 384*x223 - 1728*x224 - 3072*x46 - 1152*x49 - 576*x62 - 1024*x71 - 3840*x72 - x73) - P_s_1*x216 + P_s_2*(x151 + x175*x221 + x225 + 1344*x46 + x60 + 84*x62 + 256*x71 + 1104*x72) + P_s_3*x220 + V_e_3*(420*T1*x13 + T3*x219 + x111 + x145*x2 + 432*x197 + 224*x81 + 714*x82 + 810*x84) + V_s_1*(-x13*x170 - 48*x197 - 168*x217))/(x141*x210 + x142*x210 + x187*x210 + x206*x207 + x206*x211 + x206*x213 + x208*x209 + x208*x212 + x208*x214)
-        out[k + 2, 5] = (A_e_3*(x115 + 16*x131*x210 + 30*x162*x210 + 48*x186 + 51*x218 + 18*x226 + 15*x39 + 90*x86) + A_s_1*(x103 + 7*x218 + 9*x86) - P_e_1*x229 + P_e_2*(-x109 - 204*x222 - x231 - 648*x46 - 396*x49 - 246*x62 - 1026*x72) + P_e_3*x230 + P_i0_2*(x108 + 576*x222 + 128*x223 + 576*x224 + 1152*x46 + 576*x49 + 288*x62 + 1440*x72) + P_s_1*x229 + P_s_2*(-x107 - 372*x222 - x231 - 504*x46 - 180*x49 - 42*x62 - 414*x72) - P_s_3*x230 + V_e_3*(-T1*x228 - x112 - x114 - x143 - 240*x197 - 306*x82 - 170*x83) + V_s_1*(x116*x13 + x200 + 56*x217))/(x141*x208 + x142*x208 + x187*x208 + x206*x209 + x206*x212 + x206*x214 + x207*x227 + x211*x227 + x213*x227)
+        c = _phase((T1, T2, T3, P_s_1, V_s_1, A_s_1, P_e_1, P_s_2, P_e_2, P_i0_2, P_s_3, P_e_3, V_e_3, A_e_3))
+        out[k, 0] = c[0]
+        out[k, 1] = c[1]
+        out[k, 2] = c[2]
+        out[k, 3] = c[3]
+        out[k, 4] = c[4]
+        out[k, 5] = c[5]
+        out[k + 1, 0] = c[6]
+        out[k + 1, 1] = c[7]
+        out[k + 1, 2] = c[8]
+        out[k + 1, 3] = c[9]
+        out[k + 1, 4] = c[10]
+        out[k + 2, 0] = c[11]
+        out[k + 2, 1] = c[12]
+        out[k + 2, 2] = c[13]
+        out[k + 2, 3] = c[14]
+        out[k + 2, 4] = c[15]
+        out[k + 2, 5] = c[16]
         out[k + 1, 5] = 0.0
     return out
 

@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 922f4b32285149c5c84aff78541c671cf19431f52c141b9884c401f9a37a83ff
+# content-sha256: cef5d80951d552117781a106a8b6bf4d152cfd733e406aba034a7534ba21bde5
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,10 +48,16 @@ Bad input raises KernelArgumentError (a ValueError), one line naming the
 argument.
 """
 
+import ast
+import inspect
+import textwrap
 from types import ModuleType
 
 import numpy as np
-from numba import float64, jit, njit, prange
+from llvmlite import ir
+from numba import float64, jit, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 TABLE_NAME = '656-c'
 DESCRIPTION = '6-5-6: P, V, A, J at the phase ends, P at the via points, V, A, J, S continuous'
@@ -165,13 +171,886 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
+# From pspb_codegen/straight_line.py, verbatim: how the closed forms below
+# reach compiled code.
+_FLOAT = ir.DoubleType()
+_INDEX = ir.IntType(64)
+_ARITHMETIC = {ast.Add: "fadd", ast.Sub: "fsub", ast.Mult: "fmul", ast.Div: "fdiv"}
+
+
+def _straight_line(closed_form, alone=False):
+    """The njit-callable kernel of a closed form, emitted as LLVM instructions.
+
+    ``closed_form`` is a plain Python function as this module prints them:
+    float arguments, assignments ``name = expression`` over ``+ - * /``,
+    unary minus, numbers and integer powers, and one returned tuple.  numba
+    types and lowers the operations of a jitted function one at a time, about
+    a millisecond each: seconds on first use for the thousands of a coupled
+    table (docs/performance.md, "First use").  The kernel returned takes the
+    arguments as one tuple of floats and returns the tuple.  Its instructions
+    compute each expression in the source's order of evaluation, with no
+    fast-math flags (so no FMA contraction) and integer powers by squaring as
+    numba computes them: the bits numba gives the same source.  Assignments
+    are emitted when first needed, not in source order: shorter live ranges,
+    less work for LLVM's register allocator.
+
+    ``alone``: emit the code as an LLVM function of its own that LLVM does not
+    optimise (its code is CSE'd already) and compiles with its quick
+    register allocator.  numba compiles a copy of every callee into each
+    kernel that calls it (five for a parallel batch), and for thousands of
+    operations the optimised copies cost about 0.5 s each against 0.2 s;
+    the code runs about 5 % slower.  The source is read when a caller is
+    compiled, never on import or on a load from numba's cache.
+    """
+    @intrinsic
+    def kernel(typingctx, inputs):
+        parameters, statements, results = _parsed(closed_form)
+        if inputs != types.UniTuple(types.float64, len(parameters)):
+            return None
+        signature = types.UniTuple(types.float64, len(results))(inputs)
+
+        def codegen(context, builder, signature, arguments):
+            values = cgutils.unpack_tuple(builder, arguments[0], len(parameters))
+            if alone:
+                name = closed_form.__module__ + "." + closed_form.__name__
+                function = builder.module.globals.get(name) or _function(
+                    builder.module, name, parameters, statements, results)
+                out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
+                builder.call(function, [out, *values])
+                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                            for j in range(len(results))]
+            else:
+                results_ = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, results_)
+
+        return signature, codegen
+
+    return kernel
+
+
+def _function(module, name, parameters, statements, results):
+    # void name(double *out, double inputs...): out[j] = result j.
+    function_type = ir.FunctionType(ir.VoidType(), [_FLOAT.as_pointer()]
+                                    + [_FLOAT] * len(parameters))
+    function = ir.Function(module, function_type, name=name)
+    function.linkage = "internal"
+    function.attributes.add("noinline")
+    function.attributes.add("optnone")
+    builder = ir.IRBuilder(function.append_basic_block())
+    out, *values = function.args
+    for j, value in enumerate(_emit(builder, parameters, values, statements, results)):
+        builder.store(value, builder.gep(out, [ir.Constant(_INDEX, j)]))
+    builder.ret_void()
+    return function
+
+
+def _parsed(closed_form):
+    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
+    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    *assignments, returned = function.body
+    return ([a.arg for a in function.args.args],
+            [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)
+
+
+def _emit(builder, parameters, inputs, statements, results):
+    """Emit the assignments in the order the results first need them; the results' values."""
+    values = dict(zip(parameters, inputs, strict=True))
+    for name, expression in _demand_order(statements, results):
+        values[name] = _instructions(builder, expression, values)
+    return [_instructions(builder, r, values) for r in results]
+
+
+def _demand_order(statements, results):
+    # Depth first from each result in turn, without recursion (a chain of
+    # assignments can be longer than Python's recursion limit).
+    expressions = dict(statements)
+    order = []
+    done = set()
+    stack = [(n, False) for r in reversed(results) for n in reversed(_names(r))]
+    while stack:
+        name, ready = stack.pop()
+        if name in done or name not in expressions:
+            continue
+        if ready:
+            done.add(name)
+            order.append((name, expressions[name]))
+        else:
+            stack.append((name, True))
+            stack.extend((n, False) for n in reversed(_names(expressions[name])))
+    return order
+
+
+def _names(expression):
+    return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
+
+
+def _number(node):
+    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
+    # double precision, -3 is the float -3.0.  None if node is not constant.
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+        a, b = _number(node.left), _number(node.right)
+        return None if a is None or b is None else a / b
+    return None
+
+
+def _instructions(builder, node, values):
+    """Emit the instructions of one expression; its value."""
+    number = _number(node)
+    if number is not None:
+        return ir.Constant(_FLOAT, number)
+    if isinstance(node, ast.Name):
+        return values[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return builder.fneg(_instructions(builder, node.operand, values))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        exponent = _number(node.right)
+        if exponent is None or exponent != int(exponent):
+            raise NotImplementedError("closed form: power " + ast.unparse(node))
+        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        left = _instructions(builder, node.left, values)
+        right = _instructions(builder, node.right, values)
+        return getattr(builder, _ARITHMETIC[type(node.op)])(left, right)
+    raise NotImplementedError("closed form: " + ast.unparse(node))
+
+
+def _power(builder, base, exponent):
+    # numba's order for a literal exponent: r = 1; for each bit from the
+    # lowest, r *= base if it is set, then base *= base.
+    result = None
+    power = abs(exponent)
+    while power:
+        if power & 1:
+            result = base if result is None else builder.fmul(result, base)
+        power >>= 1
+        if power:
+            base = builder.fmul(base, base)
+    if result is None:
+        result = ir.Constant(_FLOAT, 1.0)
+    if exponent < 0:
+        result = builder.fdiv(ir.Constant(_FLOAT, 1.0), result)
+    return result
+
+
+def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, A_s_1, J_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3, A_e_3, J_e_3):
+    # All segments of the phase at once: continuity couples them.
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _phase made from this source by _straight_line.
+    x0 = T1**7
+    x1 = T3**6
+    x2 = T2*x1
+    x3 = 24*x2
+    x4 = T1**8
+    x5 = T3**5
+    x6 = T2*x5
+    x7 = 24*x6
+    x8 = T1**4
+    x9 = T2**4
+    x10 = x1*x9
+    x11 = 144*x10
+    x12 = T2**5
+    x13 = x12*x5
+    x14 = 768*x13
+    x15 = T2**6
+    x16 = T3**4
+    x17 = x15*x16
+    x18 = 1584*x17
+    x19 = T2**7
+    x20 = T3**3
+    x21 = x19*x20
+    x22 = 1440*x21
+    x23 = T2**8
+    x24 = T3**2
+    x25 = x23*x24
+    x26 = 480*x8
+    x27 = T1**5
+    x28 = 240*x27
+    x29 = T2**3
+    x30 = x1*x29
+    x31 = x27*x5
+    x32 = 1536*x9
+    x33 = x12*x27
+    x34 = x15*x20
+    x35 = 3840*x27
+    x36 = x19*x24
+    x37 = 1440*x27
+    x38 = T2**2
+    x39 = 132*x38
+    x40 = T1**6
+    x41 = x1*x40
+    x42 = 1056*x29
+    x43 = x40*x5
+    x44 = x16*x40
+    x45 = x12*x20
+    x46 = x15*x24
+    x47 = x38*x5
+    x48 = x0*x16
+    x49 = x0*x20
+    x50 = x12*x24
+    x51 = x16*x4
+    x52 = x20*x29
+    x53 = 240*x52
+    x54 = x24*x9
+    x55 = x40*x9
+    x56 = 240*x55
+    x57 = T1**3
+    x58 = x19*x57
+    x59 = 600*x58
+    x60 = 720*x40
+    x61 = T3*x29
+    x62 = x60*x61
+    x63 = x20*x9
+    x64 = x57*x63
+    x65 = 960*x64
+    x66 = 2880*T3
+    x67 = x15*x57
+    x68 = x12*x57
+    x69 = x24*x68
+    x70 = 900*x33
+    x71 = x27*x38
+    x72 = x20*x71
+    x73 = 600*x72
+    x74 = x27*x29
+    x75 = x24*x74
+    x76 = x27*x9
+    x77 = T3*x76
+    x78 = x70 + x73 + 2700*x75 + 3240*x77
+    x79 = x15*x8
+    x80 = 1200*x79
+    x81 = 1200*x29
+    x82 = x20*x81
+    x83 = x8*x82
+    x84 = x8*x9
+    x85 = x24*x84
+    x86 = x12*x8
+    x87 = T3*x86
+    x88 = x80 + x83 + 4860*x85 + 5040*x87
+    x89 = x20*x40
+    x90 = T2*x89
+    x91 = 120*x90
+    x92 = x24*x40
+    x93 = x38*x92
+    x94 = 540*x93
+    x95 = x91 + x94
+    x96 = x56 + x59 + x62 + x65 + x66*x67 + 3240*x69 + x78 + x88 + x95
+    x97 = x16*x8
+    x98 = x29*x97
+    x99 = 600*x98
+    x100 = 300*x38
+    x101 = x100*x89
+    x102 = 60*x44
+    x103 = T2*x102
+    x104 = T3*x56
+    x105 = x16*x9
+    x106 = x105*x57
+    x107 = x29*x92
+    x108 = 480*x107
+    x109 = 1800*x45
+    x110 = x109*x57
+    x111 = x46*x57
+    x112 = x16*x27
+    x113 = x27*x52
+    x114 = x24*x76
+    x115 = T3*x70 + x100*x112 + 1500*x113 + 2160*x114
+    x116 = x20*x84
+    x117 = x24*x86
+    x118 = T3*x80 + 2700*x116 + 3360*x117
+    x119 = x38*x97
+    x120 = 3240*x119
+    x121 = 120*x31
+    x122 = 240*x93
+    x123 = 120*x2
+    x124 = x123*x57
+    x125 = x47*x57
+    x126 = x16*x29
+    x127 = x126*x57
+    x128 = 4800*x64
+    x129 = x1*x8
+    x130 = 60*x129
+    x131 = x5*x8
+    x132 = T2*x131
+    x133 = x52*x8
+    x134 = x130 + 720*x132 + 6000*x133 + 3600*x85
+    x135 = 240*T2
+    x136 = x135*x89
+    x137 = x102 + x136
+    x138 = T2*x112
+    x139 = 1800*x24
+    x140 = 2400*x72
+    x141 = 960*x138 + x139*x74 + x140
+    x142 = x120 + x121 + x122 + x124 + 960*x125 + 3240*x127 + x128 + x134 + x137 + x141 + 2400*x69
+    x143 = x31*x38
+    x144 = 60*x143
+    x145 = x105*x8
+    x146 = 594*x145
+    x147 = x5*x9
+    x148 = x147*x57
+    x149 = x24*x58
+    x150 = x12*x16
+    x151 = x150*x57
+    x152 = x34*x57
+    x153 = 480*x152
+    x154 = x24*x33
+    x155 = x112*x29
+    x156 = x20*x76
+    x157 = 270*x154 + 330*x155 + 540*x156
+    x158 = 120*x131
+    x159 = x24*x79
+    x160 = x20*x86
+    x161 = x158*x29 + 360*x159 + 840*x160
+    x162 = x40*x6
+    x163 = x38*x44
+    x164 = 12*x162 + 66*x163
+    x165 = x24*x55
+    x166 = 72*x165
+    x167 = x40*x52
+    x168 = x166 + 120*x167
+    x169 = x29*x31
+    x170 = 30*x169
+    x171 = x150*x8
+    x172 = 84*x171
+    x173 = x2*x40
+    x174 = x40*x47
+    x175 = 6*x174
+    x176 = x10*x57
+    x177 = 8*x176
+    x178 = x29*x44
+    x179 = 12*x178
+    x180 = x13*x57
+    x181 = x17*x57
+    x182 = x1*x71
+    x183 = 5*x182
+    x184 = x20*x33
+    x185 = x112*x9
+    x186 = 54*x185
+    x187 = x183 + 30*x184 + x186
+    x188 = x129*x29
+    x189 = x20*x79
+    x190 = x147*x8
+    x191 = 54*x190
+    x192 = 10*x188 + 40*x189 + x191
+    x193 = x20*x55
+    x194 = 8*x193
+    x195 = x21*x57
+    x196 = x194 + 20*x195
+    x197 = 2160*x85
+    x198 = 240*x57
+    x199 = x198*x2
+    x200 = 2880*x125
+    x201 = 3600*x133
+    x202 = T1**2
+    x203 = x1*x202
+    x204 = x203*x38
+    x205 = T1*x30
+    x206 = T1*x36
+    x207 = 5760*x147
+    x208 = x29*x5
+    x209 = 6720*x202
+    x210 = x15*x202
+    x211 = x210*x24
+    x212 = 13860*x150
+    x213 = T1*x34
+    x214 = x105*x202
+    x215 = x202*x45
+    x216 = 360*x10
+    x217 = 1200*x25
+    x218 = 1920*x13
+    x219 = 3600*x21
+    x220 = 3960*x17
+    x221 = x216 + x217 + x218 + x219 + x220
+    x222 = T1*x207 + T1*x212 + 1980*x119 + 10560*x127 + 360*x132 + x197 + x199 + x200 + x201 + 840*x204 + 900*x205 + 5400*x206 + x208*x209 + 10080*x211 + 14400*x213 + 19380*x214 + 23520*x215 + x221 + 15360*x64 + 7680*x69
+    x223 = 2400*x113
+    x224 = x2*x8
+    x225 = x1*x38
+    x226 = 720*x57
+    x227 = x203*x29
+    x228 = x112*x38
+    x229 = 2160*x131
+    x230 = x19*x202
+    x231 = x230*x24
+    x232 = x208*x57
+    x233 = 8640*x111
+    x234 = x20*x210
+    x235 = x45*x57
+    x236 = T1*x216
+    x237 = T1*x217
+    x238 = T1*x218
+    x239 = T1*x219
+    x240 = T1*x220
+    x241 = x236 + x237 + x238 + x239 + x240
+    x242 = 1920*x33
+    x243 = x24*x242
+    x244 = x2*x27
+    x245 = 60*x244
+    x246 = 72*x162
+    x247 = x129*x38
+    x248 = x30*x57
+    x249 = x10*x202
+    x250 = x202*x25
+    x251 = 600*x250
+    x252 = x13*x202
+    x253 = 1800*x21
+    x254 = x17*x202
+    x255 = x202*x253 + 180*x249 + x251 + 960*x252 + 1980*x254
+    x256 = x0*x6
+    x257 = x25*x57
+    x258 = x36*x8
+    x259 = x27*x46
+    x260 = x12*x92
+    x261 = x38*x48
+    x262 = x0*x52
+    x263 = x0*x54
+    x264 = T1**9
+    x265 = 120*x6
+    x266 = 720*x10
+    x267 = 7920*x17
+    x268 = 7200*x21
+    x269 = 2400*x25
+    x270 = 660*x225
+    x271 = 5280*x208
+    x272 = 15240*x105
+    x273 = 18480*x0
+    x274 = 7920*x46
+    x275 = 1440*x47
+    x276 = 5280*x29
+    x277 = 7680*x63
+    x278 = 3840*x50
+    x279 = x16*x38
+    x280 = 660*x279
+    x281 = 720*x54
+    x282 = 4200*x58
+    x283 = 9600*x79
+    x284 = 8100*x33
+    x285 = 2400*x55
+    x286 = T3*x67
+    x287 = 1200*x90
+    x288 = x40*x61
+    x289 = 9600*x133 + x282 + x283 + x284 + x285 + 20160*x286 + x287 + 7200*x288 + 6720*x64 + 22680*x69 + 5400*x72 + 24300*x75 + 29160*x77 + 38880*x85 + 40320*x87 + 5400*x93
+    x290 = 600*x44
+    x291 = x38*x89
+    x292 = x2*x57
+    x293 = 16800*x69
+    x294 = 25920*x119 + 6720*x125 + 22680*x127 + 480*x129 + 5760*x132 + 48000*x133 + 8640*x138 + x290 + 840*x292 + x293 + 1080*x31 + 33600*x64 + 21600*x72 + 16200*x75 + 28800*x85 + 2400*x90 + 2400*x93
+    x295 = 120*x162
+    x296 = 3360*x152
+    x297 = x131*x29
+    x298 = 80*x188
+    x299 = 60*x174
+    x300 = 120*x44
+    x301 = 1440*x10
+    x302 = 7680*x13
+    x303 = 15840*x17
+    x304 = 14400*x21
+    x305 = 4800*x25
+    x306 = 28800*x147
+    x307 = 69300*x150
+    x308 = 2880*x132
+    x309 = x202*x208
+    x310 = T1*x306 + T1*x307 + 15840*x119 + 20160*x125 + 73920*x127 + 28800*x133 + 5040*x204 + 4500*x205 + 27000*x206 + 60480*x211 + 72000*x213 + 116280*x214 + 141120*x215 + 1680*x292 + x301 + x302 + x303 + x304 + x305 + x308 + 40320*x309 + 107520*x64 + 53760*x69 + 17280*x85
+    x311 = T2*x31
+    x312 = x225*x57
+    x313 = x131*x38
+    x314 = T1*x301 + T1*x302 + T1*x303 + T1*x304 + T1*x305
+    x315 = 720*x249
+    x316 = 3840*x252
+    x317 = 11520*x33
+    x318 = 330*x188
+    x319 = T1**10
+    x320 = x10*x60
+    x321 = 3840*x13
+    x322 = x1*x81
+    x323 = 7680*x147
+    x324 = 5280*x126
+    x325 = 1200*x55
+    x326 = 3600*x79
+    x327 = 3600*x33
+    x328 = 600*x90
+    x329 = 1200*x58
+    x330 = 1920*x64
+    x331 = 5760*x286 + x329 + x330 + 6480*x69
+    x332 = x140 + x201 + 3600*x288 + x325 + x326 + x327 + x328 + x331 + 10800*x75 + 12960*x77 + 14580*x85 + 15120*x87 + 2700*x93
+    x333 = 300*x44
+    x334 = T3*x329 + 960*x106 + 3840*x111
+    x335 = 3600*x235
+    x336 = x335 + 1800*x98
+    x337 = 1920*x125 + 6480*x127 + x199 + 4800*x69
+    x338 = 9600*x64
+    x339 = 480*x31
+    x340 = 9720*x119 + x338 + x339
+    x341 = T2*x229 + 180*x129 + 18000*x133 + 3840*x138 + x287 + x333 + x337 + x340 + 9600*x72 + 7200*x75 + 10800*x85 + 1200*x93
+    x342 = 360*x55
+    x343 = x24*x342
+    x344 = 192*x148 + 360*x149 + 792*x151
+    x345 = 960*x152
+    x346 = 240*x143 + 1782*x145 + x345
+    x347 = 30*x188
+    x348 = 162*x190
+    x349 = 16*x176 + 72*x180 + 96*x181
+    x350 = 40*x195
+    x351 = x121*x29 + 252*x171 + 5*x173 + x350
+    x352 = 600*x292
+    x353 = 7200*x125
+    x354 = 18480*x150
+    x355 = 12000*x133 + 7200*x85
+    x356 = 6600*x119 + 18000*x211 + 38400*x64
+    x357 = T1*x322 + T1*x323 + T1*x354 + 26400*x127 + 1200*x132 + 1500*x204 + 7200*x206 + 19200*x213 + 34620*x214 + 42000*x215 + x221 + 12000*x309 + x352 + x353 + x355 + x356 + 19200*x69
+    x358 = 7200*x231
+    x359 = 35280*x235 + 720*x311 + x358 + 18480*x98
+    x360 = x202*x323 + x202*x354 + x203*x81 + 19200*x234
+    x361 = 480*x248
+    x362 = 120*x244
+    x363 = 1440*x143 + 9702*x145 + 7680*x152
+    x364 = 60*x182
+    x365 = 36*x176 + 192*x180 + 396*x181 + 120*x257
+    x366 = 360*x195
+    x367 = 1232*x171 + 15*x173 + x29*x339 + x366
+    x368 = x27*x81
+    x369 = T2*x121 + 18480*x235 + x358 + 5280*x98
+    x370 = 1800*x58
+    x371 = 2400*x79
+    x372 = 2880*x64
+    x373 = 8640*x286
+    x374 = 2400*x133 + x370 + x371 + x372 + x373 + 9720*x69 + x78 + 9720*x85 + 10080*x87
+    x375 = x81*x97
+    x376 = 5400*x235 + x375
+    x377 = 720*x159 + 1680*x160
+    x378 = 1188*x145
+    x379 = x144 + 1440*x152 + x378
+    x380 = 168*x171
+    x381 = x170 + 60*x195 + x380
+    x382 = T1*x147
+    x383 = T1*x150
+    x384 = 7200*x211
+    x385 = 2160*x10 + 11520*x13 + 23760*x17 + 600*x204 + 2700*x205 + 16200*x206 + 21600*x21 + 43200*x213 + 13920*x214 + 16800*x215 + 7200*x25 + 4800*x309 + 17280*x382 + 41580*x383 + x384
+    x386 = 6480*x119
+    x387 = x121 + x386 + 14400*x64
+    x388 = 9720*x127 + 120*x129 + 1440*x132 + x141 + x200 + 360*x292 + x355 + x387 + 7200*x69
+    x389 = x147*x202
+    x390 = x150*x202
+    x391 = 8400*x235
+    x392 = 9000*x231 + x391
+    x393 = x1*x100*x57
+    x394 = 3600*x111 + 2400*x232 + x393
+    x395 = x202*x216
+    x396 = 1392*x145 + 5280*x152 + x202*x217
+    x397 = 462*x171
+    x398 = 40*x169 + x366 + x397
+    x399 = 1440*x58
+    x400 = 1584*x79
+    x401 = 768*x33
+    x402 = 144*x55
+    x403 = 1/(x11*x202 + x112*x42 + x129*x39 + x131*x42 + x14*x202 + 288*x143 + 3048*x145 + 1536*x148 + 3696*x151 + 3840*x152 + 1536*x156 + 3696*x160 + x18*x202 + x198*x30 + x202*x22 + x24*x399 + x24*x400 + x24*x401 + x24*x402 + 480*x250 + x27*x3 + x39*x44 + x40*x53 + x40*x7)
+    x404 = x331 - x56 - x62 + x88 - x91 - x94
+    x405 = x335 + x99
+    x406 = x146 + x345
+    x407 = x172 - x173 + x350
+    x408 = x120 + x338
+    x409 = -x102 - x122 + x134 - x136 + x337 + x408
+    x410 = 540*x204
+    x411 = 6480*x211 + 7680*x64
+    x412 = x124 + 1440*x125 + 5280*x127 + 12420*x214 + 15120*x215 - x216 - x217 - x218 - x219 - x220 + 4320*x309 + x410 + x411 + 3840*x69
+    x413 = x391 + 2640*x98
+    x414 = 120*x195
+    x415 = 48*x169 + x173 - x414
+    x416 = x202*x21
+    x417 = 144*x143
+    x418 = 528*x297
+    x419 = 528*x155
+    x420 = 1518*x145 - 360*x250 + x417 + x418 + x419
+    x421 = 384*x154 + 792*x159
+    x422 = 768*x156 + 1848*x160 + 12*x244 + 66*x247 + x421
+    x423 = 768*x148 + 1848*x151 + x164 + 384*x252 + 792*x254
+    x424 = 720*x149 + 240*x250
+    x425 = 1/(1524*x145 + 1920*x152 + x168 + 120*x248 + 72*x249 + 720*x416 + x417 + x418 + x419 + x422 + x423 + x424)
+    x426 = 600*x19
+    x427 = 900*x86
+    x428 = 480*x76
+    x429 = T3*x84
+    x430 = x20*x28
+    x431 = T2*x430
+    x432 = x202*x50
+    x433 = -3240*x432
+    x434 = x20*x38
+    x435 = x434*x8
+    x436 = 600*x435
+    x437 = x29*x8
+    x438 = x24*x437
+    x439 = x24*x71
+    x440 = -x202*x426 - 960*x202*x63 - x210*x66 + x37*x61 + x427 + x428 + 3240*x429 + x431 + x433 + x436 + 2700*x438 + 1080*x439
+    x441 = x123*x202
+    x442 = T2*x20
+    x443 = x27*x442
+    x444 = 120*x112
+    x445 = 960*T2*x97 - 2400*x12*x202*x24 + x158 + x444
+    x446 = x139*x437 - 3240*x16*x202*x29 - 4800*x20*x202*x9 - 960*x202*x38*x5 + 2400*x435 + 480*x439 - x441 + 480*x443 + x445
+    x447 = x109*x202
+    x448 = T2*x444
+    x449 = 300*x119 - 1920*x15*x202*x24
+    x450 = 300*x29
+    x451 = x1*x450
+    x452 = 1920*x147
+    x453 = 4620*x150
+    x454 = 4800*x15
+    x455 = x20*x454
+    x456 = x139*x19
+    x457 = T1*x208
+    x458 = T1*x105
+    x459 = 10080*T1
+    x460 = T1*x46
+    x461 = x198*x5
+    x462 = T2*x461
+    x463 = -2400*x20*x29*x57
+    x464 = 360*T1*x225 - 1320*x16*x38*x57 - 1440*x24*x57*x9 + x45*x459 + x451 + x452 + x453 + x455 + x456 + 2880*x457 + 8280*x458 + 4320*x460 - x462 + x463
+    x465 = x112*x39
+    x466 = 144*x114
+    x467 = x29*x430
+    x468 = 24*x311
+    x469 = -180*x231 + x468 + 330*x98
+    x470 = 2*x244
+    x471 = 12*x143 + 54*x145
+    x472 = 720*x84
+    x473 = T2*x158
+    x474 = -660*x119 + 2880*x211
+    x475 = 540*x231 + 1680*x235 - x468
+    x476 = 2*x162
+    x477 = 138*x145 + 160*x152
+    x478 = 1200*x210
+    x479 = 1800*x68
+    x480 = x24*x38
+    x481 = x480*x8
+    x482 = x61*x8
+    x483 = x12*x202
+    x484 = T3*x483
+    x485 = x24*x57
+    x486 = x29*x485
+    x487 = 5400*x486
+    x488 = x57*x9
+    x489 = T3*x488
+    x490 = x434*x57
+    x491 = 1200*x490
+    x492 = x202*x54
+    x493 = x491 + 4860*x492
+    x494 = x442*x8
+    x495 = x202*x82 + 360*x494
+    x496 = x472 + x478 + x479 + 1620*x481 + 2160*x482 + 5040*x484 + x487 + 6480*x489 + x493 + x495
+    x497 = 720*x8
+    x498 = x16*x57
+    x499 = T2*x498
+    x500 = 3240*x202
+    x501 = x202*x52
+    x502 = 180*x97
+    x503 = 4800*x490 + 3600*x492 + x502
+    x504 = x202*x6
+    x505 = 60*x203 + x461 + 720*x504
+    x506 = x279*x500 + x442*x497 + x480*x497 + 3600*x486 + 1920*x499 + 6000*x501 + x503 + x505
+    x507 = x202*x63
+    x508 = x54*x57
+    x509 = T2*x502
+    x510 = x52*x57
+    x511 = 3000*x510
+    x512 = 3360*x432 + x509 + x511
+    x513 = x126*x202
+    x514 = x279*x57
+    x515 = 600*x514
+    x516 = 600*x513 + x515
+    x517 = 5400*x501
+    x518 = x139*x15
+    x519 = 3480*x105
+    x520 = 4200*x45
+    x521 = x202*x279
+    x522 = x500*x54
+    x523 = T1*x50
+    x524 = T1*x63
+    x525 = 150*x38
+    x526 = x1*x525
+    x527 = x5*x81
+    x528 = 2160*T1
+    x529 = 180*T1*x2 + x47*x528 + 540*x504 + x526 + x527
+    x530 = 7920*T1*x126 + x517 + x518 + x519 + x520 + 2970*x521 + x522 + 5760*x523 + 11520*x524 + x529
+    x531 = 660*x127
+    x532 = 198*x119 + 360*x211 + 1080*x64
+    x533 = 120*x125 + 36*x132 + 120*x309
+    x534 = 60*x232
+    x535 = 60*x235 + 36*x98
+    x536 = 3*x224
+    x537 = 10*x227 + 10*x312 + x536
+    x538 = x202*x278 + x511
+    x539 = x57*x6
+    x540 = T1*x526 + T1*x527 + x202*x275 + x441 + 300*x539
+    x541 = 660*x133
+    x542 = 1320*x127
+    x543 = 363*x119 + 540*x211 + x330
+    x544 = 360*x125 + 66*x132 + 45*x204 + 30*x292 + 360*x309
+    x545 = 60*x113
+    x546 = 6*x311
+    x547 = 140*x235 + x546 + 132*x98
+    x548 = 40*x232 + 5*x312 + 36*x313 + x536
+    x549 = x12*x203
+    x550 = x210*x5
+    x551 = x16*x230
+    x552 = x202*x23
+    x553 = x20*x552
+    x554 = T2*x27
+    x555 = x24*x554
+    x556 = x430 + 720*x555 + 60*x92
+    x557 = 3960*x481 + 9600*x486 + 9600*x490 + 7200*x492 + 2640*x494 + 2640*x499 + 9600*x501 + x505 + 3960*x521 + x556 + 360*x97
+    x558 = 3000*x46
+    x559 = 4200*x105
+    x560 = 6000*x45
+    x561 = x485*x81 + 360*x499
+    x562 = x491 + 8100*x492
+    x563 = x126*x459 + 10800*x501 + 4590*x521 + 10800*x523 + 18000*x524 + x529 + x558 + x559 + x560 + x561 + x562
+    x564 = 3000*x210
+    x565 = 4200*x84
+    x566 = 6000*x68
+    x567 = x40*x525
+    x568 = T3*x40
+    x569 = 180*T2*x568 + 2160*T3*x71 + x368 + 540*x555 + x567
+    x570 = 4590*x481 + 10080*x482 + 10800*x484 + 10800*x486 + 18000*x489 + x495 + x562 + x564 + x565 + x566 + x569
+    x571 = 120*T2
+    x572 = T3*x368 + T3*x567 + x37*x480 + 300*x443 + x571*x92
+    x573 = 7200*x432 + x509 + 6000*x510
+    x574 = x436 + 600*x438
+    x575 = 66*x138 + 360*x72 + 360*x75 + 30*x90 + 45*x93
+    x576 = x139*x68
+    x577 = 561*x119 + 900*x211 + x447 + x576 + 3000*x64
+    x578 = 1320*x133
+    x579 = 36*x138 + 120*x72 + 120*x75
+    x580 = T2*x44
+    x581 = 3*x580
+    x582 = 40*x113 + 36*x228 + 5*x291 + x581
+    x583 = 200*x235 + x546 + 168*x98
+    x584 = 10*x107 + 10*x291 + x581
+    x585 = T3*x55
+    x586 = T3*x552
+    x587 = T3*x33
+    x588 = T3*x58
+    x589 = T3*x79
+    x590 = 19200*x111 + 7680*x114 + 18480*x117 + x81*x92
+    x591 = 900*x13
+    x592 = 600*x125
+    x593 = 2400*x17
+    x594 = 2400*x127 + 9720*x214 + 10080*x383 + x593
+    x595 = 8640*x213 + 9720*x215 + x253 + 2700*x309 + x372 + 3240*x382 + x591 + x592 + x594
+    x596 = T1*x593 + 5400*x106 + x150*x209
+    x597 = 1680*x151 + 720*x254
+    x598 = 240*x155 + x597
+    x599 = 5*x174
+    x600 = 20*x178 + 80*x181 + 108*x185
+    x601 = T3*x230
+    x602 = 43200*x286 + 2700*x288 + x293 + x317 + x384 + 2160*x55 + 7200*x552 + 21600*x58 + 16200*x601 + 4800*x75 + 17280*x77 + 23760*x79 + 13920*x85 + 41580*x87 + 600*x93
+    x603 = 2400*x125
+    x604 = 12000*x127 + 7200*x214
+    x605 = 1440*x138 + x300 + x604
+    x606 = 960*x132 + 9720*x133 + 7200*x215 + 1800*x309 + x387 + x603 + x605 + 2880*x72 + 360*x90
+    x607 = x101 + x223 + 3600*x234
+    x608 = 3600*x58
+    x609 = 3960*x79
+    x610 = 30*x178
+    x611 = 480*x181 + 192*x185 + 180*x551 + x610
+    x612 = 192*x184 + 396*x189 + 36*x193 + 120*x553
+    x613 = 1200*x17
+    x614 = x498*x81
+    x615 = 1200*x21
+    x616 = 5760*x213 + 6480*x215 + x330 + x615
+    x617 = -240*x10 - x124 - 720*x205 + 4860*x214 + 5040*x383 - x410 + x613 + x614 + x616
+    x618 = T1*x615 + 960*x116 + 3840*x234
+    x619 = 72*x184 + 96*x189 + 16*x193
+    x620 = 192*x156 + 792*x160 + 360*x416
+    x621 = 6480*x133 + 4800*x215 + 1920*x72
+    x622 = -240*x1*x202*x38 + 6000*x127 - x130 + x137 + 720*x138 - x199 + 3600*x214 + x408 + x621
+    x623 = 1200*x552
+    x624 = 5280*x133 + 3840*x215 - x242 - x342 + x37*x434 + x411 - x608 - x609 - x623 + 15120*x69 + 4320*x75 + 12420*x85 + x95
+    x625 = 132*x189
+    x626 = 64*x184
+    x627 = 40*x553
+    x628 = 12*x193
+    x629 = 480*x147
+    x630 = 900*x150
+    x631 = x202*x47
+    x632 = -x24*x426 + x433 + 1440*x457 + 3240*x458 - 2880*x460 + x462 - 960*x508 + 2700*x513 + x515 + x629 + x630 + 1080*x631
+    x633 = -120*T2*x24*x40 - 960*x24*x27*x38 - 3240*x24*x29*x8 - 4800*x24*x57*x9 + x445 + 1800*x513 + 2400*x514 + 480*x539 + 480*x631
+    x634 = 1800*x230
+    x635 = x454*x57
+    x636 = 4620*x86
+    x637 = 1920*x76
+    x638 = x40*x450
+    x639 = 4320*T3*x210 + 10080*T3*x68 - 1440*x20*x202*x9 - 1320*x20*x38*x8 + 360*x38*x568 + 8280*x429 - x431 + x463 + x634 + x635 + x636 + x637 + x638 + x66*x74
+    x640 = x131*x39
+    x641 = 144*x389
+    x642 = x29*x461
+    x643 = 720*x105
+    x644 = 1200*x46
+    x645 = x109 + x126*x528 + x493 + x517 + 1620*x521 + 5040*x523 + 6480*x524 + x561 + x643 + x644
+    x646 = T2*x16*x226 + 3240*x481 + 6000*x486 + 1920*x494 + 3600*x501 + x503 + 720*x521 + x556
+    x647 = 1800*x210
+    x648 = 3480*x84
+    x649 = 4200*x68
+    x650 = 2970*x481 + 7920*x482 + 5760*x484 + x487 + 11520*x489 + x522 + x569 + x647 + x648 + x649
+    x651 = x276*x8
+    x652 = T3**9
+    x653 = T3**8
+    x654 = x40*x653
+    x655 = x202*x9
+    x656 = T3**7
+    x657 = 480*x552
+    x658 = 3840*x1
+    x659 = x40*x656
+    x660 = 600*x21
+    x661 = 960*x10
+    x662 = 2700*x13
+    x663 = 1800*x125 + 2160*x204 + 2880*x205 + 2880*x213 + 3240*x215 + 480*x292 + 8100*x309 + 9720*x382 + x594 + x65 + x660 + x661 + x662
+    x664 = x128 + 240*x129 + 3240*x133 + 960*x204 + 2400*x215 + 960*x292 + x308 + 5400*x309 + 360*x31 + x353 + x386 + x605 + 960*x72 + x91
+    x665 = 4752*x119 + 8640*x127 + 16896*x133 + 864*x138 + 9504*x211 + 5184*x214 + 12288*x215 + 540*x288 + x373 + x399 + x400 + x401 + x402 + 3240*x601 + 24576*x64 + x657 + 22176*x69 + 4608*x72 + 6336*x75 + 3456*x77 + 18288*x85 + 8316*x87 + 384*x90 + 792*x93
+    x666 = x554*x656
+    x667 = x38*x8
+    x668 = x656*x667
+    x669 = 120*x656
+    x670 = x29*x57
+    x671 = T3**10
+    x672 = 1200*x10
+    x673 = 3600*x13
+    x674 = 3600*x17
+    x675 = 3600*x127 + 2700*x204 + 3600*x205 + 14580*x214 + 10800*x309 + x352 + 12960*x382 + 15120*x383 + x603 + x616 + x672 + x673 + x674
+    x676 = 9600*x125 + 18000*x127 + 300*x129 + 3840*x132 + x136 + 2160*x138 + 1200*x204 + 10800*x214 + 1200*x292 + 7200*x309 + x340 + 180*x44 + x621
+    x677 = 26400*x133 + 1200*x138 + 19200*x215 + x242 + 19200*x286 + x328 + x342 + x356 + x568*x81 + 7200*x601 + x604 + x608 + x609 + x623 + 42000*x69 + 7200*x72 + 12000*x75 + 7680*x77 + 34620*x85 + 18480*x87 + 1500*x93
+    return (
+        P_s_1,
+        V_s_1,
+        (1/2)*A_s_1,
+        (1/6)*J_s_1,
+        (A_e_3*(x144 + x146 + 96*x148 + 180*x149 + 396*x151 + x153 + x157 + x161 + x164 + x168) + A_s_1*(-720*x143 - 6234*x145 - 2496*x148 - 2340*x149 - 6006*x151 - 6240*x152 - 2640*x155 - 3840*x156 - 3240*x159 - 7560*x160 - 396*x163 - 432*x165 - 720*x167 - x229*x29 - x243 - x245 - x246 - 270*x247 - 390*x248 - x255) + J_e_3*(-x170 - x172 - x173 - x175 - x177 - x179 - 36*x180 - 48*x181 - x187 - x192 - x196) + J_s_1*(-440*x169 - 1386*x171 - 11*x173 - 48*x176 - 484*x178 - 256*x180 - 528*x181 - 55*x182 - 1540*x184 - 1270*x185 - 90*x188 - 1440*x189 - 576*x190 - 704*x193 - 480*x195 - 12*x256 - 160*x257 - 540*x258 - 660*x259 - 352*x260 - 66*x261 - 120*x262 - 72*x263 - x39*x43) + P_e_1*x222 - P_e_2*x142 + P_e_3*x96 - P_s_1*x222 + P_s_2*x142 - P_s_3*x96 + V_e_3*(-T3*x59 - x101 - x103 - x104 - 480*x106 - x108 - x110 - 1920*x111 - x115 - x118 - x99) + V_s_1*(-16620*x106 - 1440*x114 - 11520*x116 - 5760*x117 - x135*x31 - x202*x207 - x202*x212 - x223 - 180*x224 - x225*x226 - 900*x227 - 1320*x228 - x229*x38 - 5400*x231 - 5760*x232 - x233 - 14400*x234 - 20160*x235 - x241 - 7920*x98))/(x0*x3 + 288*x0*x47 + 768*x0*x50 + x11*x8 + x14*x8 + 3696*x16*x33 + x18*x8 + x22*x8 + x25*x26 + x28*x30 + x31*x32 + x32*x49 + x34*x35 + x36*x37 + x39*x41 + x39*x51 + x4*x53 + 144*x4*x54 + x4*x7 + 3696*x40*x45 + 1584*x40*x46 + x42*x43 + x42*x48 + 3048*x44*x9),
+        (A_e_3*(-540*x143 - 4752*x145 - 672*x148 - 1260*x149 - 2772*x151 - 2430*x154 - 2970*x155 - 4860*x156 - 2880*x159 - 6720*x160 - 660*x163 - 720*x165 - x295 - x296 - 960*x297 - x81*x89) + A_s_1*(4320*x143 + 33252*x145 + 11712*x148 + 10980*x149 + 28182*x151 + 29280*x152 + 15840*x155 + 23040*x156 + 17280*x159 + 40320*x160 + 480*x162 + 2640*x163 + 2880*x165 + 4800*x167 + x202*x268 + x24*x317 + 360*x244 + 1440*x247 + 1830*x248 + 2400*x250 + 7920*x254 + 11520*x297 + x315 + x316) + J_e_3*(270*x169 + 672*x171 + 10*x173 + 56*x176 + 252*x180 + 336*x181 + 45*x182 + 270*x184 + 486*x185 + 320*x189 + 432*x190 + 80*x193 + 140*x195 + x29*x300 + x298 + x299) + J_s_1*(1800*x169 + 5082*x171 + 50*x173 + 600*x174 + 156*x176 + 2200*x178 + 832*x180 + 1716*x181 + 225*x182 + 6300*x184 + 5196*x185 + 5280*x189 + 2112*x190 + 3200*x193 + 1560*x195 + 60*x256 + 520*x257 + 1980*x258 + 2700*x259 + 1600*x260 + 330*x261 + 600*x262 + 360*x263 + x318) - P_e_1*x310 + P_e_2*x294 - P_e_3*x289 + P_s_1*x310 - P_s_2*x294 + P_s_3*x289 + V_e_3*(T2*x290 + T3*x282 + T3*x283 + T3*x284 + T3*x285 + 3360*x106 + 4800*x107 + 13440*x111 + 13500*x113 + 19440*x114 + 21600*x116 + 26880*x117 + 2700*x228 + 12600*x235 + 3000*x291 + 4800*x98) + V_s_1*(96960*x106 + 50400*x111 + 18000*x113 + 10800*x114 + 76800*x116 + 38400*x117 + x202*x306 + x202*x307 + 1200*x224 + 4500*x227 + 9900*x228 + 27000*x231 + 33600*x232 + 72000*x234 + 117600*x235 + 1800*x311 + 4200*x312 + 14400*x313 + x314 + 52800*x98))/(x0*x270 + x0*x271 + x0*x272 + x0*x274 + 18480*x12*x44 + x123*x4 + x13*x35 + 7200*x19*x92 + x264*x265 + x264*x280 + x264*x281 + x264*x82 + x266*x27 + x267*x27 + x268*x27 + x269*x27 + x273*x45 + x275*x4 + x276*x51 + x277*x4 + x278*x4 + 19200*x34*x40 + x41*x81 + 7680*x5*x55),
+        (A_e_3*(1080*x154 + 1320*x155 + 2160*x156 + 1080*x159 + 2520*x160 + 60*x162 + 330*x163 + 600*x167 + 360*x297 + x343 + x344 + x346) + A_s_1*(-3072*x148 - 2880*x149 - 7392*x151 - 3840*x154 - 5280*x155 - 7680*x156 - 5040*x159 - 11760*x160 - 180*x162 - 990*x163 - 1080*x165 - 1800*x167 - 420*x247 - x255 - 3360*x297 - x361 - x362 - x363) + J_e_3*(-x102*x29 - 30*x174 - 20*x182 - 120*x184 - 216*x185 - 120*x189 - 40*x193 - x347 - x348 - x349 - x351) + J_s_1*(-180*x174 - 660*x178 - 1680*x184 - 1386*x185 - 1280*x189 - 512*x190 - 960*x193 - 20*x256 - 720*x259 - x26*x36 - 480*x260 - 110*x261 - 200*x262 - 120*x263 - x298 - x364 - x365 - x367) + P_e_1*x357 - P_e_2*x341 + P_e_3*x332 - P_s_1*x357 + P_s_2*x341 - P_s_3*x332 + V_e_3*(-T2*x333 - T3*x325 - T3*x326 - T3*x327 - 2400*x107 - 6000*x113 - 8640*x114 - 8100*x116 - 10080*x117 - 1200*x228 - 1500*x291 - x334 - x336) + V_s_1*(-29100*x106 - 15120*x111 - 7200*x113 - 4320*x114 - 26880*x116 - 13440*x117 - 420*x224 - 3960*x228 - 10080*x232 - x241 - 1260*x312 - 5040*x313 - x359 - x360))/(x0*x322 + x0*x323 + 7200*x0*x36 + x123*x264 + 19200*x15*x49 + x150*x273 + x264*x275 + x264*x277 + x264*x278 + x264*x324 + x265*x319 + x267*x40 + x268*x40 + x269*x40 + x270*x4 + x271*x4 + x272*x4 + x274*x4 + x280*x319 + x281*x319 + x319*x82 + x320 + x321*x40 + 18480*x4*x45),
+        P_s_2,
+        (A_e_3*(-288*x148 - 540*x149 - 1188*x151 - x157 - 240*x297 - x377 - x379) + A_s_1*(-x130*x38 - 2112*x148 - 1980*x149 - 5082*x151 - x202*x218 - x202*x219 - x202*x220 - 330*x248 - 480*x297 - x377 - x395 - x396) + J_e_3*(24*x176 + 108*x180 + 144*x181 + x187 + 20*x188 + 80*x189 + 108*x190 + x381) + J_s_1*(-x183 - 140*x184 - 116*x185 - 480*x189 - 192*x190 - 180*x258 - 60*x259 - x347 - x365 - x398) + P_e_1*x385 + P_e_2*x388 - P_e_3*x374 - P_s_1*x385 - P_s_2*x388 + P_s_3*x374 + V_e_3*(T3*x370 + T3*x371 + 1440*x106 + 5760*x111 + x115 + 5400*x116 + 6720*x117 + x376) + V_s_1*(-6960*x106 - 1500*x227 - 24000*x234 - x314 - 9600*x389 - 23100*x390 - x392 - x394))/(T1*x266 + T1*x267 + T1*x268 + T1*x269 + T1*x321 + 15240*x106 + 7920*x111 + 720*x114 + 7680*x116 + 3840*x117 + x123*x8 + x20*x368 + 660*x228 + 5280*x232 + x270*x57 + 1440*x313 + x360 + x369),
+        x403*(A_e_3*(12*T2*x40*x5 + 66*x16*x38*x40 - x161 + 120*x20*x29*x40 + 72*x24*x40*x9 - x344 - x406) + A_s_1*(-108*x249 - 576*x252 - 1188*x254 - 1080*x416 + x420 + x422) + J_e_3*(-x175 - x179 + x192 - x194 + x349 + x407) + J_s_1*(12*x174 - 12*x176 + 44*x178 - 64*x180 - 132*x181 + 6*x182 + 168*x184 + 138*x185 + 64*x193 - 40*x257 + 72*x259 + 32*x260 + x415) - P_e_1*x412 + P_e_2*x409 - P_e_3*x404 + P_s_1*x412 - P_s_2*x409 + P_s_3*x404 + V_e_3*(-x101 - x103 - x104 - x108 + x118 + x334 + x405) + V_s_1*(6900*x106 + 3840*x116 + 1920*x117 + 60*x224 - x236 - x237 - x238 - x239 - x240 + 720*x313 + x394 + x413)),
+        x425*(A_e_3*(540*x116 + 270*x117 - 480*x234 + 60*x313 - 96*x389 - 396*x390 + x465 + x466 + x467 + x469) + A_s_1*(1380*x106 + 720*x111 + 90*x227 + 480*x232 + 1440*x234 + 60*x312 + 576*x389 + 1386*x390 - x465 - x466 - x467 + x475) + J_e_3*(8*x1*x202*x9 + 36*x12*x202*x5 + 48*x15*x16*x202 - 24*x155 - 16*x156 - 30*x160 + 20*x19*x20*x202 - 5*x247 - 30*x297 - x470 - x471) + J_s_1*(64*x148 + 60*x149 + 154*x151 + 72*x159 + 168*x160 - 11*x163 - 12*x165 - 20*x167 + 6*x247 + 10*x248 + 48*x297 - x476 + x477) - P_e_1*x464 - P_e_2*x446 + P_e_3*x440 + P_s_1*x464 + P_s_2*x446 - P_s_3*x440 + V_e_3*(600*T3*x19*x202 - T3*x427 - T3*x428 - 1500*x133 + 480*x16*x202*x9 - x197 + x447 - x448 - x449 - x73 - 960*x75) + V_s_1*(T1*x451 + T1*x452 + T1*x453 + T1*x455 + T1*x456 + 240*x204 + x209*x45 + 5520*x214 - x24*x472 + 1920*x309 - x473 + x474 - x83)),
+        x425*(A_e_3*(360*x133 + 594*x214 + 840*x215 + x531 + x532 + x533 + 540*x69 + 216*x85) + A_s_1*(-1044*x214 - 1260*x215 - x541 - x542 - x543 - x544 - 960*x69 - 396*x85) + J_e_3*(-108*x106 - 24*x116 - 40*x234 - 18*x313 - 54*x389 - 84*x390 - x534 - x535 - x537) + J_s_1*(-116*x106 - 60*x111 - 36*x114 - 192*x116 - 96*x117 - 33*x228 - x545 - x547 - x548) + P_e_1*x530 - P_e_2*x506 + P_e_3*x496 - P_s_1*x530 + P_s_2*x506 - P_s_3*x496 + V_e_3*(-T3*x472 - T3*x478 - T3*x479 - 900*x435 - 1440*x438 - 2700*x507 - 4320*x508 - x512 - x516) + V_s_1*(-T1*x518 - T1*x519 - T1*x520 - x139*x488 - x202*x277 - x202*x324 - 1650*x514 - x538 - x540)),
+        (A_e_3*(-1680*x133 - 990*x214 - x533 - x542 - x575 - x577 - 1260*x85) + A_s_1*(1680*x127 + 1260*x214 + x544 + x577 + x578 + x579 + 990*x85) + J_e_3*(300*x106 + 140*x116 + 120*x232 + 100*x234 + 51*x313 + 90*x389 + 180*x390 + x537 + x582 + x583) + J_s_1*(140*x106 + 100*x111 + 120*x113 + 90*x114 + 300*x116 + 180*x117 + 51*x228 + x548 + x583 + x584) - P_e_1*x563 + P_e_2*x557 - P_e_3*x570 + P_s_1*x563 - P_s_2*x557 + P_s_3*x570 + V_e_3*(T3*x564 + T3*x565 + T3*x566 + 2550*x435 + 6720*x438 + 4500*x507 + 12000*x508 + x516 + x572 + x573) + V_s_1*(T1*x558 + T1*x559 + T1*x560 + x126*x209 + 12000*x507 + 4500*x508 + 2550*x514 + x540 + x573 + x574))/(1200*T2**9*x202*x24 + 720*x169 + 7620*x171 + 600*x176 + 330*x178 + 3840*x180 + 9240*x181 + 3840*x184 + 2640*x185 + 9240*x189 + 2640*x190 + 600*x193 + 9600*x195 + 3600*x257 + 3960*x258 + 1920*x259 + 360*x260 + x299 + x318 + x364 + 360*x549 + 1920*x550 + 3960*x551 + 3600*x553),
+        P_s_3,
+        (A_e_3*(x102*x38 + 480*x155 + 2112*x156 + 5082*x160 + 330*x167 + x24*x608 + x24*x609 + x243 + x343 + x396 + 1980*x416 + x597) + A_s_1*(540*x148 + 288*x156 + 1188*x160 + 270*x252 + 330*x297 + x379 + 540*x416 + x598) + J_e_3*(-140*x180 - 116*x190 - x398 - 60*x550 - x599 - x611 - x612) + J_s_1*(30*x180 + 108*x184 + 144*x189 + x191 + 24*x193 + x381 + x599 + x600) - P_e_1*x595 + P_e_2*x606 + P_e_3*x602 + P_s_1*x595 - P_s_2*x606 - P_s_3*x602 + V_e_3*(-1500*x107 - 24000*x111 - 9600*x114 - 6960*x116 - 23100*x117 - x392 - 1440*x585 - 4800*x586 - 7680*x587 - 14400*x588 - 15840*x589 - x607) + V_s_1*(T1*x253 + T1*x591 + x100*x131 + 1440*x116 + 1500*x232 + 5760*x234 + x376 + 2160*x389 + x596))/(T2*x300 + 7680*x106 + 5280*x113 + 15240*x116 + 1440*x228 + 7920*x234 + 660*x291 + 660*x313 + x369 + 720*x389 + 3840*x390 + x527*x57 + 720*x585 + 2400*x586 + 3840*x587 + 7200*x588 + 7920*x589 + x590),
+        x403*(A_e_3*(-1080*x149 - 576*x154 - 1188*x159 - 108*x165 + x420 + x423) + A_s_1*(12*T2*x1*x27 + 72*x1*x202*x9 + 120*x1*x29*x57 + 66*x1*x38*x8 - 840*x151 - 360*x254 - x29*x444 - x406 - x620) + J_e_3*(-x175 - 64*x176 - 168*x180 - 12*x182 - 44*x188 - 138*x190 - x415 - 32*x549 - 72*x550 + x625 + x626 + x627 + x628) + J_s_1*(6*x1*x27*x38 + 12*x1*x29*x8 + x177 - 10*x178 - 40*x181 - x186 - x407 - x619) + P_e_1*x617 - P_e_2*x622 + P_e_3*x624 - P_s_1*x617 + P_s_2*x622 - P_s_3*x624 + V_e_3*(1920*T3*x12*x27 + 3960*T3*x15*x8 + 3600*T3*x19*x57 + 1200*T3*x202*x23 + 360*T3*x40*x9 - x103 - 3840*x106 - 6900*x116 - 720*x228 - 1920*x390 - x413 - x607) + V_s_1*(240*T1*x1*x9 - T1*x613 + 60*T2*x1*x8 + 480*x1*x202*x29 - 2700*x106 - 3360*x390 + x393 - x405 - x618)),
+        x425*(A_e_3*(-90*x107 - 1440*x111 - 480*x113 - 576*x114 - 1380*x116 - 1386*x117 - 720*x234 - 60*x291 - x475 + x640 + x641 + x642) + A_s_1*(-540*x106 + 396*x12*x24*x8 + 480*x15*x24*x57 - 60*x228 + 96*x24*x27*x9 - 270*x390 - x469 - x640 - x641 - x642) + J_e_3*(168*x151 + 48*x155 + 64*x156 + 154*x160 + 6*x163 + 10*x167 - 11*x247 - 20*x248 - 12*x249 + 72*x254 + 60*x416 - x470 + x477) + J_s_1*(36*x12*x24*x27 - 16*x148 + 48*x15*x24*x8 - 30*x151 - 30*x155 - 5*x163 + 20*x19*x24*x57 + 8*x24*x40*x9 - 24*x297 - x471 - x476) + P_e_1*x632 - P_e_2*x633 - P_e_3*x639 - P_s_1*x632 + P_s_2*x633 + P_s_3*x639 + V_e_3*(T3*x634 + T3*x635 + T3*x636 + T3*x637 + T3*x638 + x122 - x202*x643 - x448 + x474 - x614 + 6720*x69 + 1920*x75 + 5520*x85) + V_s_1*(600*T1*x19*x24 - T1*x629 - T1*x630 - 1500*x127 - 2160*x214 + 480*x24*x8*x9 - 960*x309 - x449 - x473 + x576 - x592)),
+        x425*(A_e_3*(-396*x214 - 960*x215 - x531 - x543 - x575 - x578 - 1260*x69 - 1044*x85) + A_s_1*(360*x127 + 216*x214 + 540*x215 + x532 + x541 + x579 + 840*x69 + 594*x85) + J_e_3*(192*x106 + 116*x116 + 60*x234 + 33*x313 + 36*x389 + 96*x390 + x534 + x547 + x582) + J_s_1*(24*x106 + 40*x111 + 54*x114 + 108*x116 + 84*x117 + 18*x228 + x535 + x545 + x584) - P_e_1*x645 + P_e_2*x646 - P_e_3*x650 + P_s_1*x645 - P_s_2*x646 + P_s_3*x650 + V_e_3*(T3*x647 + T3*x648 + T3*x649 + x24*x651 + 1650*x435 + 1800*x507 + 7680*x508 + x538 + x572) + V_s_1*(T1*x109 + T1*x643 + T1*x644 + 4320*x507 + 2700*x508 + x512 + 1440*x513 + 900*x514 + x574)),
+        (A_e_3*(864*x143 + 4992*x145 + 4608*x148 + 6048*x151 + 1728*x155 + 1344*x156 + 3234*x160 + 216*x163 + x166 + 210*x167 + x246 + 660*x247 + 2304*x252 + 2592*x254 + x296 + 3168*x297 + x315 + x322*x57 + x362 + 1260*x416 + x421 + x424) + A_s_1*(-180*x143 - 1620*x148 - x153 - 96*x156 - 396*x160 - 48*x244 - 264*x247 - 288*x249 - 810*x252 - 990*x297 - x361 - x378 - 180*x416 - x598) + J_e_3*(-216*x169 - 8*x173 - 27*x174 - 512*x176 - 756*x180 - 96*x182 - 352*x188 - 624*x190 - x397 - x414 - 256*x549 - 324*x550 - x611 - x625 - x626 - x627 - x628 - 72*x655*x656 - 12*x666 - 66*x668 - x669*x670) + J_s_1*(-90*x169 - 4*x173 - 15*x174 - 32*x176 - 90*x180 - 24*x182 - 36*x184 - 48*x188 - 48*x189 - x196 - x348 - x380 - x600) + P_e_1*x663 - P_e_2*x664 + P_e_3*x665 - P_s_1*x663 + P_s_2*x664 - P_s_3*x665 + V_e_3*(-T3*x399 - T3*x400 - T3*x401 - T3*x402 - T3*x657 - 16896*x106 - 540*x107 - 5376*x113 - 3456*x114 - 15528*x116 - 8316*x117 - 3168*x228 - 3240*x231 - 5040*x232 - x233 - 8064*x234 - 18816*x235 - 672*x291 - 504*x311 - 2772*x313 - 3024*x389 - 8448*x390 - 264*x580 - 11616*x98) + V_s_1*(-T1*x660 - T1*x661 - T1*x662 - x110 - 480*x116 - 240*x224 - 1920*x227 - 4500*x232 - 1920*x234 - 1200*x312 - 900*x313 - x375 - 6480*x389 - x596))/(24*T2*x654 + 1536*x10*x27 + 3696*x12*x129 + x14*x27 + 1440*x19*x203 + x198*x29*x652 + 1584*x210*x656 + x27*x42*x656 + 240*x29*x41 + x32*x57*x653 + x39*x652*x8 + x39*x659 + x399*x5 + x400*x5 + x402*x5 + x42*x653*x8 + 768*x483*x653 + x5*x657 + 24*x554*x652 + 144*x652*x655 + 288*x653*x71 + 3696*x656*x68 + 3048*x656*x84 + x658*x67),
+        (A_e_3*(-x131*x276 - 7680*x148 - 11760*x151 - 960*x154 - 3360*x155 - 3072*x156 - 1980*x159 - 7392*x160 - 420*x163 - 180*x165 - 480*x167 - x24*x370 - 180*x244 - 990*x247 - 1800*x248 - 1080*x249 - x251 - 5040*x254 - x295 - x316 - x363 - 2880*x416) + A_s_1*(2160*x148 + 2520*x151 + 360*x155 + x245 + 330*x247 + 600*x248 + 1080*x252 + 1080*x254 + 1320*x297 + x346 + x395 + x620) + J_e_3*(80*x178 + 1680*x180 + 1280*x181 + 180*x182 + 512*x185 + 660*x188 + 1386*x190 + x299 + x367 + 480*x549 + 720*x550 + 480*x551 + x57*x661 + x612 + x655*x669 + 200*x656*x670 + 20*x666 + 110*x668) + J_s_1*(x130*x29 + 20*x174 + 40*x176 + 120*x180 + 120*x181 + 30*x182 + 162*x185 + 216*x190 + x351 + x610 + x619) - P_e_1*x675 + P_e_2*x676 - P_e_3*x677 + P_s_1*x675 - P_s_2*x676 + P_s_3*x677 + V_e_3*(T3*x242 + T3*x342 + T3*x608 + T3*x609 + T3*x623 + 26880*x106 + 10080*x113 + 29100*x116 + 5040*x228 + 7200*x232 + 15120*x234 + 1260*x291 + 3960*x313 + x359 + 4320*x389 + 13440*x390 + 420*x580 + x590) + V_s_1*(T1*x672 + T1*x673 + T1*x674 + 8100*x106 + 300*x224 + 2400*x227 + 6000*x232 + 1500*x312 + 1200*x313 + x336 + 8640*x389 + 10080*x390 + x618))/(7200*x1*x58 + 7920*x129*x15 + 2400*x203*x23 + 7920*x210*x653 + 7200*x230*x656 + x320 + x33*x658 + x37*x38*x652 + 660*x38*x654 + x40*x571*x652 + 3840*x483*x652 + 7680*x488*x652 + 120*x554*x671 + x57*x671*x81 + x651*x652 + 18480*x653*x68 + 5280*x653*x74 + 15240*x653*x84 + 720*x655*x671 + 19200*x656*x67 + 7680*x656*x76 + 18480*x656*x86 + x659*x81 + 660*x667*x671),
+    )
+
+
+# 4416 operations: compiled as a function of its own (see _straight_line).
+_phase = _straight_line(_closed_form_phase, alone=True)
+
+
+
 @njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
-    # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
-    # No FMA contraction here: numba contracted this function differently
-    # when it compiled it and when it loaded it from its cache, so the same
-    # inputs gave coefficients differing in the last bits from one process
-    # to the next (docs/performance.md, "Compiled and cached kernels").
+    # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 
@@ -191,704 +1070,27 @@ def _solve(knots, states, interior, n_phases, out):
         V_e_3 = states[k + 3, 1]
         A_e_3 = states[k + 3, 2]
         J_e_3 = states[k + 3, 3]
-        x0 = T1**7
-        x1 = T3**6
-        x2 = T2*x1
-        x3 = 24*x2
-        x4 = T1**8
-        x5 = T3**5
-        x6 = T2*x5
-        x7 = 24*x6
-        x8 = T1**4
-        x9 = T2**4
-        x10 = x1*x9
-        x11 = 144*x10
-        x12 = T2**5
-        x13 = x12*x5
-        x14 = 768*x13
-        x15 = T2**6
-        x16 = T3**4
-        x17 = x15*x16
-        x18 = 1584*x17
-        x19 = T2**7
-        x20 = T3**3
-        x21 = x19*x20
-        x22 = 1440*x21
-        x23 = T2**8
-        x24 = T3**2
-        x25 = x23*x24
-        x26 = 480*x8
-        x27 = T1**5
-        x28 = 240*x27
-        x29 = T2**3
-        x30 = x1*x29
-        x31 = x27*x5
-        x32 = 1536*x9
-        x33 = x12*x27
-        x34 = x15*x20
-        x35 = 3840*x27
-        x36 = x19*x24
-        x37 = 1440*x27
-        x38 = T2**2
-        x39 = 132*x38
-        x40 = T1**6
-        x41 = x1*x40
-        x42 = 1056*x29
-        x43 = x40*x5
-        x44 = x16*x40
-        x45 = x12*x20
-        x46 = x15*x24
-        x47 = x38*x5
-        x48 = x0*x16
-        x49 = x0*x20
-        x50 = x12*x24
-        x51 = x16*x4
-        x52 = x20*x29
-        x53 = 240*x52
-        x54 = x24*x9
-        x55 = x40*x9
-        x56 = 240*x55
-        x57 = T1**3
-        x58 = x19*x57
-        x59 = 600*x58
-        x60 = 720*x40
-        x61 = T3*x29
-        x62 = x60*x61
-        x63 = x20*x9
-        x64 = x57*x63
-        x65 = 960*x64
-        x66 = 2880*T3
-        x67 = x15*x57
-        x68 = x12*x57
-        x69 = x24*x68
-        x70 = 900*x33
-        x71 = x27*x38
-        x72 = x20*x71
-        x73 = 600*x72
-        x74 = x27*x29
-        x75 = x24*x74
-        x76 = x27*x9
-        x77 = T3*x76
-        x78 = x70 + x73 + 2700*x75 + 3240*x77
-        x79 = x15*x8
-        x80 = 1200*x79
-        x81 = 1200*x29
-        x82 = x20*x81
-        x83 = x8*x82
-        x84 = x8*x9
-        x85 = x24*x84
-        x86 = x12*x8
-        x87 = T3*x86
-        x88 = x80 + x83 + 4860*x85 + 5040*x87
-        x89 = x20*x40
-        x90 = T2*x89
-        x91 = 120*x90
-        x92 = x24*x40
-        x93 = x38*x92
-        x94 = 540*x93
-        x95 = x91 + x94
-        x96 = x56 + x59 + x62 + x65 + x66*x67 + 3240*x69 + x78 + x88 + x95
-        x97 = x16*x8
-        x98 = x29*x97
-        x99 = 600*x98
-        x100 = 300*x38
-        x101 = x100*x89
-        x102 = 60*x44
-        x103 = T2*x102
-        x104 = T3*x56
-        x105 = x16*x9
-        x106 = x105*x57
-        x107 = x29*x92
-        x108 = 480*x107
-        x109 = 1800*x45
-        x110 = x109*x57
-        x111 = x46*x57
-        x112 = x16*x27
-        x113 = x27*x52
-        x114 = x24*x76
-        x115 = T3*x70 + x100*x112 + 1500*x113 + 2160*x114
-        x116 = x20*x84
-        x117 = x24*x86
-        x118 = T3*x80 + 2700*x116 + 3360*x117
-        x119 = x38*x97
-        x120 = 3240*x119
-        x121 = 120*x31
-        x122 = 240*x93
-        x123 = 120*x2
-        x124 = x123*x57
-        x125 = x47*x57
-        x126 = x16*x29
-        x127 = x126*x57
-        x128 = 4800*x64
-        x129 = x1*x8
-        x130 = 60*x129
-        x131 = x5*x8
-        x132 = T2*x131
-        x133 = x52*x8
-        x134 = x130 + 720*x132 + 6000*x133 + 3600*x85
-        x135 = 240*T2
-        x136 = x135*x89
-        x137 = x102 + x136
-        x138 = T2*x112
-        x139 = 1800*x24
-        x140 = 2400*x72
-        x141 = 960*x138 + x139*x74 + x140
-        x142 = x120 + x121 + x122 + x124 + 960*x125 + 3240*x127 + x128 + x134 + x137 + x141 + 2400*x69
-        x143 = x31*x38
-        x144 = 60*x143
-        x145 = x105*x8
-        x146 = 594*x145
-        x147 = x5*x9
-        x148 = x147*x57
-        x149 = x24*x58
-        x150 = x12*x16
-        x151 = x150*x57
-        x152 = x34*x57
-        x153 = 480*x152
-        x154 = x24*x33
-        x155 = x112*x29
-        x156 = x20*x76
-        x157 = 270*x154 + 330*x155 + 540*x156
-        x158 = 120*x131
-        x159 = x24*x79
-        x160 = x20*x86
-        x161 = x158*x29 + 360*x159 + 840*x160
-        x162 = x40*x6
-        x163 = x38*x44
-        x164 = 12*x162 + 66*x163
-        x165 = x24*x55
-        x166 = 72*x165
-        x167 = x40*x52
-        x168 = x166 + 120*x167
-        x169 = x29*x31
-        x170 = 30*x169
-        x171 = x150*x8
-        x172 = 84*x171
-        x173 = x2*x40
-        x174 = x40*x47
-        x175 = 6*x174
-        x176 = x10*x57
-        x177 = 8*x176
-        x178 = x29*x44
-        x179 = 12*x178
-        x180 = x13*x57
-        x181 = x17*x57
-        x182 = x1*x71
-        x183 = 5*x182
-        x184 = x20*x33
-        x185 = x112*x9
-        x186 = 54*x185
-        x187 = x183 + 30*x184 + x186
-        x188 = x129*x29
-        x189 = x20*x79
-        x190 = x147*x8
-        x191 = 54*x190
-        x192 = 10*x188 + 40*x189 + x191
-        x193 = x20*x55
-        x194 = 8*x193
-        x195 = x21*x57
-        x196 = x194 + 20*x195
-        x197 = 2160*x85
-        x198 = 240*x57
-        x199 = x198*x2
-        x200 = 2880*x125
-        x201 = 3600*x133
-        x202 = T1**2
-        x203 = x1*x202
-        x204 = x203*x38
-        x205 = T1*x30
-        x206 = T1*x36
-        x207 = 5760*x147
-        x208 = x29*x5
-        x209 = 6720*x202
-        x210 = x15*x202
-        x211 = x210*x24
-        x212 = 13860*x150
-        x213 = T1*x34
-        x214 = x105*x202
-        x215 = x202*x45
-        x216 = 360*x10
-        x217 = 1200*x25
-        x218 = 1920*x13
-        x219 = 3600*x21
-        x220 = 3960*x17
-        x221 = x216 + x217 + x218 + x219 + x220
-        x222 = T1*x207 + T1*x212 + 1980*x119 + 10560*x127 + 360*x132 + x197 + x199 + x200 + x201 + 840*x204 + 900*x205 + 5400*x206 + x208*x209 + 10080*x211 + 14400*x213 + 19380*x214 + 23520*x215 + x221 + 15360*x64 + 7680*x69
-        x223 = 2400*x113
-        x224 = x2*x8
-        x225 = x1*x38
-        x226 = 720*x57
-        x227 = x203*x29
-        x228 = x112*x38
-        x229 = 2160*x131
-        x230 = x19*x202
-        x231 = x230*x24
-        x232 = x208*x57
-        x233 = 8640*x111
-        x234 = x20*x210
-        x235 = x45*x57
-        x236 = T1*x216
-        x237 = T1*x217
-        x238 = T1*x218
-        x239 = T1*x219
-        x240 = T1*x220
-        x241 = x236 + x237 + x238 + x239 + x240
-        x242 = 1920*x33
-        x243 = x24*x242
-        x244 = x2*x27
-        x245 = 60*x244
-        x246 = 72*x162
-        x247 = x129*x38
-        x248 = x30*x57
-        x249 = x10*x202
-        x250 = x202*x25
-        x251 = 600*x250
-        x252 = x13*x202
-        x253 = 1800*x21
-        x254 = x17*x202
-        x255 = x202*x253 + 180*x249 + x251 + 960*x252 + 1980*x254
-        x256 = x0*x6
-        x257 = x25*x57
-        x258 = x36*x8
-        x259 = x27*x46
-        x260 = x12*x92
-        x261 = x38*x48
-        x262 = x0*x52
-        x263 = x0*x54
-        x264 = T1**9
-        x265 = 120*x6
-        x266 = 720*x10
-        x267 = 7920*x17
-        x268 = 7200*x21
-        x269 = 2400*x25
-        x270 = 660*x225
-        x271 = 5280*x208
-        x272 = 15240*x105
-        x273 = 18480*x0
-        x274 = 7920*x46
-        x275 = 1440*x47
-        x276 = 5280*x29
-        x277 = 7680*x63
-        x278 = 3840*x50
-        x279 = x16*x38
-        x280 = 660*x279
-        x281 = 720*x54
-        x282 = 4200*x58
-        x283 = 9600*x79
-        x284 = 8100*x33
-        x285 = 2400*x55
-        x286 = T3*x67
-        x287 = 1200*x90
-        x288 = x40*x61
-        x289 = 9600*x133 + x282 + x283 + x284 + x285 + 20160*x286 + x287 + 7200*x288 + 6720*x64 + 22680*x69 + 5400*x72 + 24300*x75 + 29160*x77 + 38880*x85 + 40320*x87 + 5400*x93
-        x290 = 600*x44
-        x291 = x38*x89
-        x292 = x2*x57
-        x293 = 16800*x69
-        x294 = 25920*x119 + 6720*x125 + 22680*x127 + 480*x129 + 5760*x132 + 48000*x133 + 8640*x138 + x290 + 840*x292 + x293 + 1080*x31 + 33600*x64 + 21600*x72 + 16200*x75 + 28800*x85 + 2400*x90 + 2400*x93
-        x295 = 120*x162
-        x296 = 3360*x152
-        x297 = x131*x29
-        x298 = 80*x188
-        x299 = 60*x174
-        x300 = 120*x44
-        x301 = 1440*x10
-        x302 = 7680*x13
-        x303 = 15840*x17
-        x304 = 14400*x21
-        x305 = 4800*x25
-        x306 = 28800*x147
-        x307 = 69300*x150
-        x308 = 2880*x132
-        x309 = x202*x208
-        x310 = T1*x306 + T1*x307 + 15840*x119 + 20160*x125 + 73920*x127 + 28800*x133 + 5040*x204 + 4500*x205 + 27000*x206 + 60480*x211 + 72000*x213 + 116280*x214 + 141120*x215 + 1680*x292 + x301 + x302 + x303 + x304 + x305 + x308 + 40320*x309 + 107520*x64 + 53760*x69 + 17280*x85
-        x311 = T2*x31
-        x312 = x225*x57
-        x313 = x131*x38
-        x314 = T1*x301 + T1*x302 + T1*x303 + T1*x304 + T1*x305
-        x315 = 720*x249
-        x316 = 3840*x252
-        x317 = 11520*x33
-        x318 = 330*x188
-        x319 = T1**10
-        x320 = x10*x60
-        x321 = 3840*x13
-        x322 = x1*x81
-        x323 = 7680*x147
-        x324 = 5280*x126
-        x325 = 1200*x55
-        x326 = 3600*x79
-        x327 = 3600*x33
-        x328 = 600*x90
-        x329 = 1200*x58
-        x330 = 1920*x64
-        x331 = 5760*x286 + x329 + x330 + 6480*x69
-        x332 = x140 + x201 + 3600*x288 + x325 + x326 + x327 + x328 + x331 + 10800*x75 + 12960*x77 + 14580*x85 + 15120*x87 + 2700*x93
-        x333 = 300*x44
-        x334 = T3*x329 + 960*x106 + 3840*x111
-        x335 = 3600*x235
-        x336 = x335 + 1800*x98
-        x337 = 1920*x125 + 6480*x127 + x199 + 4800*x69
-        x338 = 9600*x64
-        x339 = 480*x31
-        x340 = 9720*x119 + x338 + x339
-        x341 = T2*x229 + 180*x129 + 18000*x133 + 3840*x138 + x287 + x333 + x337 + x340 + 9600*x72 + 7200*x75 + 10800*x85 + 1200*x93
-        x342 = 360*x55
-        x343 = x24*x342
-        x344 = 192*x148 + 360*x149 + 792*x151
-        x345 = 960*x152
-        x346 = 240*x143 + 1782*x145 + x345
-        x347 = 30*x188
-        x348 = 162*x190
-        x349 = 16*x176 + 72*x180 + 96*x181
-        x350 = 40*x195
-        x351 = x121*x29 + 252*x171 + 5*x173 + x350
-        x352 = 600*x292
-        x353 = 7200*x125
-        x354 = 18480*x150
-        x355 = 12000*x133 + 7200*x85
-        x356 = 6600*x119 + 18000*x211 + 38400*x64
-        x357 = T1*x322 + T1*x323 + T1*x354 + 26400*x127 + 1200*x132 + 1500*x204 + 7200*x206 + 19200*x213 + 34620*x214 + 42000*x215 + x221 + 12000*x309 + x352 + x353 + x355 + x356 + 19200*x69
-        x358 = 7200*x231
-        x359 = 35280*x235 + 720*x311 + x358 + 18480*x98
-        x360 = x202*x323 + x202*x354 + x203*x81 + 19200*x234
-        x361 = 480*x248
-        x362 = 120*x244
-        x363 = 1440*x143 + 9702*x145 + 7680*x152
-        x364 = 60*x182
-        x365 = 36*x176 + 192*x180 + 396*x181 + 120*x257
-        x366 = 360*x195
-        x367 = 1232*x171 + 15*x173 + x29*x339 + x366
-        x368 = x27*x81
-        x369 = T2*x121 + 18480*x235 + x358 + 5280*x98
-        x370 = 1800*x58
-        x371 = 2400*x79
-        x372 = 2880*x64
-        x373 = 8640*x286
-        x374 = 2400*x133 + x370 + x371 + x372 + x373 + 9720*x69 + x78 + 9720*x85 + 10080*x87
-        x375 = x81*x97
-        x376 = 5400*x235 + x375
-        x377 = 720*x159 + 1680*x160
-        x378 = 1188*x145
-        x379 = x144 + 1440*x152 + x378
-        x380 = 168*x171
-        x381 = x170 + 60*x195 + x380
-        x382 = T1*x147
-        x383 = T1*x150
-        x384 = 7200*x211
-        x385 = 2160*x10 + 11520*x13 + 23760*x17 + 600*x204 + 2700*x205 + 16200*x206 + 21600*x21 + 43200*x213 + 13920*x214 + 16800*x215 + 7200*x25 + 4800*x309 + 17280*x382 + 41580*x383 + x384
-        x386 = 6480*x119
-        x387 = x121 + x386 + 14400*x64
-        x388 = 9720*x127 + 120*x129 + 1440*x132 + x141 + x200 + 360*x292 + x355 + x387 + 7200*x69
-        x389 = x147*x202
-        x390 = x150*x202
-        x391 = 8400*x235
-        x392 = 9000*x231 + x391
-        x393 = x1*x100*x57
-        x394 = 3600*x111 + 2400*x232 + x393
-        x395 = x202*x216
-        x396 = 1392*x145 + 5280*x152 + x202*x217
-        x397 = 462*x171
-        x398 = 40*x169 + x366 + x397
-        x399 = 1440*x58
-        x400 = 1584*x79
-        x401 = 768*x33
-        x402 = 144*x55
-        x403 = 1/(x11*x202 + x112*x42 + x129*x39 + x131*x42 + x14*x202 + 288*x143 + 3048*x145 + 1536*x148 + 3696*x151 + 3840*x152 + 1536*x156 + 3696*x160 + x18*x202 + x198*x30 + x202*x22 + x24*x399 + x24*x400 + x24*x401 + x24*x402 + 480*x250 + x27*x3 + x39*x44 + x40*x53 + x40*x7)
-        x404 = x331 - x56 - x62 + x88 - x91 - x94
-        x405 = x335 + x99
-        x406 = x146 + x345
-        x407 = x172 - x173 + x350
-        x408 = x120 + x338
-        x409 = -x102 - x122 + x134 - x136 + x337 + x408
-        x410 = 540*x204
-        x411 = 6480*x211 + 7680*x64
-        x412 = x124 + 1440*x125 + 5280*x127 + 12420*x214 + 15120*x215 - x216 - x217 - x218 - x219 - x220 + 4320*x309 + x410 + x411 + 3840*x69
-        x413 = x391 + 2640*x98
-        x414 = 120*x195
-        x415 = 48*x169 + x173 - x414
-        x416 = x202*x21
-        x417 = 144*x143
-        x418 = 528*x297
-        x419 = 528*x155
-        x420 = 1518*x145 - 360*x250 + x417 + x418 + x419
-        x421 = 384*x154 + 792*x159
-        x422 = 768*x156 + 1848*x160 + 12*x244 + 66*x247 + x421
-        x423 = 768*x148 + 1848*x151 + x164 + 384*x252 + 792*x254
-        x424 = 720*x149 + 240*x250
-        x425 = 1/(1524*x145 + 1920*x152 + x168 + 120*x248 + 72*x249 + 720*x416 + x417 + x418 + x419 + x422 + x423 + x424)
-        x426 = 600*x19
-        x427 = 900*x86
-        x428 = 480*x76
-        x429 = T3*x84
-        x430 = x20*x28
-        x431 = T2*x430
-        x432 = x202*x50
-        x433 = -3240*x432
-        x434 = x20*x38
-        x435 = x434*x8
-        x436 = 600*x435
-        x437 = x29*x8
-        x438 = x24*x437
-        x439 = x24*x71
-        x440 = -x202*x426 - 960*x202*x63 - x210*x66 + x37*x61 + x427 + x428 + 3240*x429 + x431 + x433 + x436 + 2700*x438 + 1080*x439
-        x441 = x123*x202
-        x442 = T2*x20
-        x443 = x27*x442
-        x444 = 120*x112
-        x445 = 960*T2*x97 - 2400*x12*x202*x24 + x158 + x444
-        x446 = x139*x437 - 3240*x16*x202*x29 - 4800*x20*x202*x9 - 960*x202*x38*x5 + 2400*x435 + 480*x439 - x441 + 480*x443 + x445
-        x447 = x109*x202
-        x448 = T2*x444
-        x449 = 300*x119 - 1920*x15*x202*x24
-        x450 = 300*x29
-        x451 = x1*x450
-        x452 = 1920*x147
-        x453 = 4620*x150
-        x454 = 4800*x15
-        x455 = x20*x454
-        x456 = x139*x19
-        x457 = T1*x208
-        x458 = T1*x105
-        x459 = 10080*T1
-        x460 = T1*x46
-        x461 = x198*x5
-        x462 = T2*x461
-        x463 = -2400*x20*x29*x57
-        x464 = 360*T1*x225 - 1320*x16*x38*x57 - 1440*x24*x57*x9 + x45*x459 + x451 + x452 + x453 + x455 + x456 + 2880*x457 + 8280*x458 + 4320*x460 - x462 + x463
-        x465 = x112*x39
-        x466 = 144*x114
-        x467 = x29*x430
-        x468 = 24*x311
-        x469 = -180*x231 + x468 + 330*x98
-        x470 = 2*x244
-        x471 = 12*x143 + 54*x145
-        x472 = 720*x84
-        x473 = T2*x158
-        x474 = -660*x119 + 2880*x211
-        x475 = 540*x231 + 1680*x235 - x468
-        x476 = 2*x162
-        x477 = 138*x145 + 160*x152
-        x478 = 1200*x210
-        x479 = 1800*x68
-        x480 = x24*x38
-        x481 = x480*x8
-        x482 = x61*x8
-        x483 = x12*x202
-        x484 = T3*x483
-        x485 = x24*x57
-        x486 = x29*x485
-        x487 = 5400*x486
-        x488 = x57*x9
-        x489 = T3*x488
-        x490 = x434*x57
-        x491 = 1200*x490
-        x492 = x202*x54
-        x493 = x491 + 4860*x492
-        x494 = x442*x8
-        x495 = x202*x82 + 360*x494
-        x496 = x472 + x478 + x479 + 1620*x481 + 2160*x482 + 5040*x484 + x487 + 6480*x489 + x493 + x495
-        x497 = 720*x8
-        x498 = x16*x57
-        x499 = T2*x498
-        x500 = 3240*x202
-        x501 = x202*x52
-        x502 = 180*x97
-        x503 = 4800*x490 + 3600*x492 + x502
-        x504 = x202*x6
-        x505 = 60*x203 + x461 + 720*x504
-        x506 = x279*x500 + x442*x497 + x480*x497 + 3600*x486 + 1920*x499 + 6000*x501 + x503 + x505
-        x507 = x202*x63
-        x508 = x54*x57
-        x509 = T2*x502
-        x510 = x52*x57
-        x511 = 3000*x510
-        x512 = 3360*x432 + x509 + x511
-        x513 = x126*x202
-        x514 = x279*x57
-        x515 = 600*x514
-        x516 = 600*x513 + x515
-        x517 = 5400*x501
-        x518 = x139*x15
-        x519 = 3480*x105
-        x520 = 4200*x45
-        x521 = x202*x279
-        x522 = x500*x54
-        x523 = T1*x50
-        x524 = T1*x63
-        x525 = 150*x38
-        x526 = x1*x525
-        x527 = x5*x81
-        x528 = 2160*T1
-        x529 = 180*T1*x2 + x47*x528 + 540*x504 + x526 + x527
-        x530 = 7920*T1*x126 + x517 + x518 + x519 + x520 + 2970*x521 + x522 + 5760*x523 + 11520*x524 + x529
-        x531 = 660*x127
-        x532 = 198*x119 + 360*x211 + 1080*x64
-        x533 = 120*x125 + 36*x132 + 120*x309
-        x534 = 60*x232
-        x535 = 60*x235 + 36*x98
-        x536 = 3*x224
-        x537 = 10*x227 + 10*x312 + x536
-        x538 = x202*x278 + x511
-        x539 = x57*x6
-        x540 = T1*x526 + T1*x527 + x202*x275 + x441 + 300*x539
-        x541 = 660*x133
-        x542 = 1320*x127
-        x543 = 363*x119 + 540*x211 + x330
-        x544 = 360*x125 + 66*x132 + 45*x204 + 30*x292 + 360*x309
-        x545 = 60*x113
-        x546 = 6*x311
-        x547 = 140*x235 + x546 + 132*x98
-        x548 = 40*x232 + 5*x312 + 36*x313 + x536
-        x549 = x12*x203
-        x550 = x210*x5
-        x551 = x16*x230
-        x552 = x202*x23
-        x553 = x20*x552
-        x554 = T2*x27
-        x555 = x24*x554
-        x556 = x430 + 720*x555 + 60*x92
-        x557 = 3960*x481 + 9600*x486 + 9600*x490 + 7200*x492 + 2640*x494 + 2640*x499 + 9600*x501 + x505 + 3960*x521 + x556 + 360*x97
-        x558 = 3000*x46
-        x559 = 4200*x105
-        x560 = 6000*x45
-        x561 = x485*x81 + 360*x499
-        x562 = x491 + 8100*x492
-        x563 = x126*x459 + 10800*x501 + 4590*x521 + 10800*x523 + 18000*x524 + x529 + x558 + x559 + x560 + x561 + x562
-        x564 = 3000*x210
-        x565 = 4200*x84
-        x566 = 6000*x68
-        x567 = x40*x525
-        x568 = T3*x40
-        x569 = 180*T2*x568 + 2160*T3*x71 + x368 + 540*x555 + x567
-        x570 = 4590*x481 + 10080*x482 + 10800*x484 + 10800*x486 + 18000*x489 + x495 + x562 + x564 + x565 + x566 + x569
-        x571 = 120*T2
-        x572 = T3*x368 + T3*x567 + x37*x480 + 300*x443 + x571*x92
-        x573 = 7200*x432 + x509 + 6000*x510
-        x574 = x436 + 600*x438
-        x575 = 66*x138 + 360*x72 + 360*x75 + 30*x90 + 45*x93
-        x576 = x139*x68
-        x577 = 561*x119 + 900*x211 + x447 + x576 + 3000*x64
-        x578 = 1320*x133
-        x579 = 36*x138 + 120*x72 + 120*x75
-        x580 = T2*x44
-        x581 = 3*x580
-        x582 = 40*x113 + 36*x228 + 5*x291 + x581
-        x583 = 200*x235 + x546 + 168*x98
-        x584 = 10*x107 + 10*x291 + x581
-        x585 = T3*x55
-        x586 = T3*x552
-        x587 = T3*x33
-        x588 = T3*x58
-        x589 = T3*x79
-        x590 = 19200*x111 + 7680*x114 + 18480*x117 + x81*x92
-        x591 = 900*x13
-        x592 = 600*x125
-        x593 = 2400*x17
-        x594 = 2400*x127 + 9720*x214 + 10080*x383 + x593
-        x595 = 8640*x213 + 9720*x215 + x253 + 2700*x309 + x372 + 3240*x382 + x591 + x592 + x594
-        x596 = T1*x593 + 5400*x106 + x150*x209
-        x597 = 1680*x151 + 720*x254
-        x598 = 240*x155 + x597
-        x599 = 5*x174
-        x600 = 20*x178 + 80*x181 + 108*x185
-        x601 = T3*x230
-        x602 = 43200*x286 + 2700*x288 + x293 + x317 + x384 + 2160*x55 + 7200*x552 + 21600*x58 + 16200*x601 + 4800*x75 + 17280*x77 + 23760*x79 + 13920*x85 + 41580*x87 + 600*x93
-        x603 = 2400*x125
-        x604 = 12000*x127 + 7200*x214
-        x605 = 1440*x138 + x300 + x604
-        x606 = 960*x132 + 9720*x133 + 7200*x215 + 1800*x309 + x387 + x603 + x605 + 2880*x72 + 360*x90
-        x607 = x101 + x223 + 3600*x234
-        x608 = 3600*x58
-        x609 = 3960*x79
-        x610 = 30*x178
-        x611 = 480*x181 + 192*x185 + 180*x551 + x610
-        x612 = 192*x184 + 396*x189 + 36*x193 + 120*x553
-        x613 = 1200*x17
-        x614 = x498*x81
-        x615 = 1200*x21
-        x616 = 5760*x213 + 6480*x215 + x330 + x615
-        x617 = -240*x10 - x124 - 720*x205 + 4860*x214 + 5040*x383 - x410 + x613 + x614 + x616
-        x618 = T1*x615 + 960*x116 + 3840*x234
-        x619 = 72*x184 + 96*x189 + 16*x193
-        x620 = 192*x156 + 792*x160 + 360*x416
-        x621 = 6480*x133 + 4800*x215 + 1920*x72
-        x622 = -240*x1*x202*x38 + 6000*x127 - x130 + x137 + 720*x138 - x199 + 3600*x214 + x408 + x621
-        x623 = 1200*x552
-        x624 = 5280*x133 + 3840*x215 - x242 - x342 + x37*x434 + x411 - x608 - x609 - x623 + 15120*x69 + 4320*x75 + 12420*x85 + x95
-        x625 = 132*x189
-        x626 = 64*x184
-        x627 = 40*x553
-        x628 = 12*x193
-        x629 = 480*x147
-        x630 = 900*x150
-        x631 = x202*x47
-        x632 = -x24*x426 + x433 + 1440*x457 + 3240*x458 - 2880*x460 + x462 - 960*x508 + 2700*x513 + x515 + x629 + x630 + 1080*x631
-        x633 = -120*T2*x24*x40 - 960*x24*x27*x38 - 3240*x24*x29*x8 - 4800*x24*x57*x9 + x445 + 1800*x513 + 2400*x514 + 480*x539 + 480*x631
-        x634 = 1800*x230
-        x635 = x454*x57
-        x636 = 4620*x86
-        x637 = 1920*x76
-        x638 = x40*x450
-        x639 = 4320*T3*x210 + 10080*T3*x68 - 1440*x20*x202*x9 - 1320*x20*x38*x8 + 360*x38*x568 + 8280*x429 - x431 + x463 + x634 + x635 + x636 + x637 + x638 + x66*x74
-        x640 = x131*x39
-        x641 = 144*x389
-        x642 = x29*x461
-        x643 = 720*x105
-        x644 = 1200*x46
-        x645 = x109 + x126*x528 + x493 + x517 + 1620*x521 + 5040*x523 + 6480*x524 + x561 + x643 + x644
-        x646 = T2*x16*x226 + 3240*x481 + 6000*x486 + 1920*x494 + 3600*x501 + x503 + 720*x521 + x556
-        x647 = 1800*x210
-        x648 = 3480*x84
-        x649 = 4200*x68
-        x650 = 2970*x481 + 7920*x482 + 5760*x484 + x487 + 11520*x489 + x522 + x569 + x647 + x648 + x649
-        x651 = x276*x8
-        x652 = T3**9
-        x653 = T3**8
-        x654 = x40*x653
-        x655 = x202*x9
-        x656 = T3**7
-        x657 = 480*x552
-        x658 = 3840*x1
-        x659 = x40*x656
-        x660 = 600*x21
-        x661 = 960*x10
-        x662 = 2700*x13
-        x663 = 1800*x125 + 2160*x204 + 2880*x205 + 2880*x213 + 3240*x215 + 480*x292 + 8100*x309 + 9720*x382 + x594 + x65 + x660 + x661 + x662
-        x664 = x128 + 240*x129 + 3240*x133 + 960*x204 + 2400*x215 + 960*x292 + x308 + 5400*x309 + 360*x31 + x353 + x386 + x605 + 960*x72 + x91
-        x665 = 4752*x119 + 8640*x127 + 16896*x133 + 864*x138 + 9504*x211 + 5184*x214 + 12288*x215 + 540*x288 + x373 + x399 + x400 + x401 + x402 + 3240*x601 + 24576*x64 + x657 + 22176*x69 + 4608*x72 + 6336*x75 + 3456*x77 + 18288*x85 + 8316*x87 + 384*x90 + 792*x93
-        x666 = x554*x656
-        x667 = x38*x8
-        x668 = x656*x667
-        x669 = 120*x656
-        x670 = x29*x57
-        x671 = T3**10
-        x672 = 1200*x10
-        x673 = 3600*x13
-        x674 = 3600*x17
-        x675 = 3600*x127 + 2700*x204 + 3600*x205 + 14580*x214 + 10800*x309 + x352 + 12960*x382 + 15120*x383 + x603 + x616 + x672 + x673 + x674
-        x676 = 9600*x125 + 18000*x127 + 300*x129 + 3840*x132 + x136 + 2160*x138 + 1200*x204 + 10800*x214 + 1200*x292 + 7200*x309 + x340 + 180*x44 + x621
-        x677 = 26400*x133 + 1200*x138 + 19200*x215 + x242 + 19200*x286 + x328 + x342 + x356 + x568*x81 + 7200*x601 + x604 + x608 + x609 + x623 + 42000*x69 + 7200*x72 + 12000*x75 + 7680*x77 + 34620*x85 + 18480*x87 + 1500*x93
-        out[k, 0] = P_s_1
-        out[k, 1] = V_s_1
-        out[k, 2] = (1/2)*A_s_1
-        out[k, 3] = (1/6)*J_s_1
-        out[k, 4] = (A_e_3*(x144 + x146 + 96*x148 + 180*x149 + 396*x151 + x153 + x157 + x161 + x164 + x168) + A_s_1*(-720*x143 - 6234*x145 - 2496*x148 - 2340*x149 - 6006*x151 - 6240*x152 - 2640*x155 - 3840*x156 - 3240*x159 - 7560*x160 - 396*x163 - 432*x165 - 720*x167 - x229*x29 - x243 - x245 - x246 - 270*x247 - 390*x248 - x255) + J_e_3*(-x170 - x172 - x173 - x175 - x177 - x179 - 36*x180 - 48*x181 - x187 - x192 - x196) + J_s_1*(-440*x169 - 1386*x171 - 11*x173 - 48*x176 - 484*x178 - 256*x180 - 528*x181 - 55*x182 - 1540*x184 - 1270*x185 - 90*x188 - 1440*x189 - 576*x190 - 704*x193 - 480*x195 - 12*x256 - 160*x257 - 540*x258 - 660*x259 - 352*x260 - 66*x261 - 120*x262 - 72*x263 - x39*x43) + P_e_1*x222 - P_e_2*x142 + P_e_3*x96 - P_s_1*x222 + P_s_2*x142 - P_s_3*x96 + V_e_3*(-T3*x59 - x101 - x103 - x104 - 480*x106 - x108 - x110 - 1920*x111 - x115 - x118 - x99) + V_s_1*(-16620*x106 - 1440*x114 - 11520*x116 - 5760*x117 - x135*x31 - x202*x207 - x202*x212 - x223 - 180*x224 - x225*x226 - 900*x227 - 1320*x228 - x229*x38 - 5400*x231 - 5760*x232 - x233 - 14400*x234 - 20160*x235 - x241 - 7920*x98))/(x0*x3 + 288*x0*x47 + 768*x0*x50 + x11*x8 + x14*x8 + 3696*x16*x33 + x18*x8 + x22*x8 + x25*x26 + x28*x30 + x31*x32 + x32*x49 + x34*x35 + x36*x37 + x39*x41 + x39*x51 + x4*x53 + 144*x4*x54 + x4*x7 + 3696*x40*x45 + 1584*x40*x46 + x42*x43 + x42*x48 + 3048*x44*x9)
-        out[k, 5] = (A_e_3*(-540*x143 - 4752*x145 - 672*x148 - 1260*x149 - 2772*x151 - 2430*x154 - 2970*x155 - 4860*x156 - 2880*x159 - 6720*x160 - 660*x163 - 720*x165 - x295 - x296 - 960*x297 - x81*x89) + A_s_1*(4320*x143 + 33252*x145 + 11712*x148 + 10980*x149 + 28182*x151 + 29280*x152 + 15840*x155 + 23040*x156 + 17280*x159 + 40320*x160 + 480*x162 + 2640*x163 + 2880*x165 + 4800*x167 + x202*x268 + x24*x317 + 360*x244 + 1440*x247 + 1830*x248 + 2400*x250 + 7920*x254 + 11520*x297 + x315 + x316) + J_e_3*(270*x169 + 672*x171 + 10*x173 + 56*x176 + 252*x180 + 336*x181 + 45*x182 + 270*x184 + 486*x185 + 320*x189 + 432*x190 + 80*x193 + 140*x195 + x29*x300 + x298 + x299) + J_s_1*(1800*x169 + 5082*x171 + 50*x173 + 600*x174 + 156*x176 + 2200*x178 + 832*x180 + 1716*x181 + 225*x182 + 6300*x184 + 5196*x185 + 5280*x189 + 2112*x190 + 3200*x193 + 1560*x195 + 60*x256 + 520*x257 + 1980*x258 + 2700*x259 + 1600*x260 + 330*x261 + 600*x262 + 360*x263 + x318) - P_e_1*x310 + P_e_2*x294 - P_e_3*x289 + P_s_1*x310 - P_s_2*x294 + P_s_3*x289 + V_e_3*(T2*x290 + T3*x282 + T3*x283 + T3*x284 + T3*x285 + 3360*x106 + 4800*x107 + 13440*x111 + 13500*x113 + 19440*x114 + 21600*x116 + 26880*x117 + 2700*x228 + 12600*x235 + 3000*x291 + 4800*x98) + V_s_1*(96960*x106 + 50400*x111 + 18000*x113 + 10800*x114 + 76800*x116 + 38400*x117 + x202*x306 + x202*x307 + 1200*x224 + 4500*x227 + 9900*x228 + 27000*x231 + 33600*x232 + 72000*x234 + 117600*x235 + 1800*x311 + 4200*x312 + 14400*x313 + x314 + 52800*x98))/(x0*x270 + x0*x271 + x0*x272 + x0*x274 + 18480*x12*x44 + x123*x4 + x13*x35 + 7200*x19*x92 + x264*x265 + x264*x280 + x264*x281 + x264*x82 + x266*x27 + x267*x27 + x268*x27 + x269*x27 + x273*x45 + x275*x4 + x276*x51 + x277*x4 + x278*x4 + 19200*x34*x40 + x41*x81 + 7680*x5*x55)
-        out[k, 6] = (A_e_3*(1080*x154 + 1320*x155 + 2160*x156 + 1080*x159 + 2520*x160 + 60*x162 + 330*x163 + 600*x167 + 360*x297 + x343 + x344 + x346) + A_s_1*(-3072*x148 - 2880*x149 - 7392*x151 - 3840*x154 - 5280*x155 - 7680*x156 - 5040*x159 - 11760*x160 - 180*x162 - 990*x163 - 1080*x165 - 1800*x167 - 420*x247 - x255 - 3360*x297 - x361 - x362 - x363) + J_e_3*(-x102*x29 - 30*x174 - 20*x182 - 120*x184 - 216*x185 - 120*x189 - 40*x193 - x347 - x348 - x349 - x351) + J_s_1*(-180*x174 - 660*x178 - 1680*x184 - 1386*x185 - 1280*x189 - 512*x190 - 960*x193 - 20*x256 - 720*x259 - x26*x36 - 480*x260 - 110*x261 - 200*x262 - 120*x263 - x298 - x364 - x365 - x367) + P_e_1*x357 - P_e_2*x341 + P_e_3*x332 - P_s_1*x357 + P_s_2*x341 - P_s_3*x332 + V_e_3*(-T2*x333 - T3*x325 - T3*x326 - T3*x327 - 2400*x107 - 6000*x113 - 8640*x114 - 8100*x116 - 10080*x117 - 1200*x228 - 1500*x291 - x334 - x336) + V_s_1*(-29100*x106 - 15120*x111 - 7200*x113 - 4320*x114 - 26880*x116 - 13440*x117 - 420*x224 - 3960*x228 - 10080*x232 - x241 - 1260*x312 - 5040*x313 - x359 - x360))/(x0*x322 + x0*x323 + 7200*x0*x36 + x123*x264 + 19200*x15*x49 + x150*x273 + x264*x275 + x264*x277 + x264*x278 + x264*x324 + x265*x319 + x267*x40 + x268*x40 + x269*x40 + x270*x4 + x271*x4 + x272*x4 + x274*x4 + x280*x319 + x281*x319 + x319*x82 + x320 + x321*x40 + 18480*x4*x45)
-        out[k + 1, 0] = P_s_2
-        out[k + 1, 1] = (A_e_3*(-288*x148 - 540*x149 - 1188*x151 - x157 - 240*x297 - x377 - x379) + A_s_1*(-x130*x38 - 2112*x148 - 1980*x149 - 5082*x151 - x202*x218 - x202*x219 - x202*x220 - 330*x248 - 480*x297 - x377 - x395 - x396) + J_e_3*(24*x176 + 108*x180 + 144*x181 + x187 + 20*x188 + 80*x189 + 108*x190 + x381) + J_s_1*(-x183 - 140*x184 - 116*x185 - 480*x189 - 192*x190 - 180*x258 - 60*x259 - x347 - x365 - x398) + P_e_1*x385 + P_e_2*x388 - P_e_3*x374 - P_s_1*x385 - P_s_2*x388 + P_s_3*x374 + V_e_3*(T3*x370 + T3*x371 + 1440*x106 + 5760*x111 + x115 + 5400*x116 + 6720*x117 + x376) + V_s_1*(-6960*x106 - 1500*x227 - 24000*x234 - x314 - 9600*x389 - 23100*x390 - x392 - x394))/(T1*x266 + T1*x267 + T1*x268 + T1*x269 + T1*x321 + 15240*x106 + 7920*x111 + 720*x114 + 7680*x116 + 3840*x117 + x123*x8 + x20*x368 + 660*x228 + 5280*x232 + x270*x57 + 1440*x313 + x360 + x369)
-        out[k + 1, 2] = x403*(A_e_3*(12*T2*x40*x5 + 66*x16*x38*x40 - x161 + 120*x20*x29*x40 + 72*x24*x40*x9 - x344 - x406) + A_s_1*(-108*x249 - 576*x252 - 1188*x254 - 1080*x416 + x420 + x422) + J_e_3*(-x175 - x179 + x192 - x194 + x349 + x407) + J_s_1*(12*x174 - 12*x176 + 44*x178 - 64*x180 - 132*x181 + 6*x182 + 168*x184 + 138*x185 + 64*x193 - 40*x257 + 72*x259 + 32*x260 + x415) - P_e_1*x412 + P_e_2*x409 - P_e_3*x404 + P_s_1*x412 - P_s_2*x409 + P_s_3*x404 + V_e_3*(-x101 - x103 - x104 - x108 + x118 + x334 + x405) + V_s_1*(6900*x106 + 3840*x116 + 1920*x117 + 60*x224 - x236 - x237 - x238 - x239 - x240 + 720*x313 + x394 + x413))
-        out[k + 1, 3] = x425*(A_e_3*(540*x116 + 270*x117 - 480*x234 + 60*x313 - 96*x389 - 396*x390 + x465 + x466 + x467 + x469) + A_s_1*(1380*x106 + 720*x111 + 90*x227 + 480*x232 + 1440*x234 + 60*x312 + 576*x389 + 1386*x390 - x465 - x466 - x467 + x475) + J_e_3*(8*x1*x202*x9 + 36*x12*x202*x5 + 48*x15*x16*x202 - 24*x155 - 16*x156 - 30*x160 + 20*x19*x20*x202 - 5*x247 - 30*x297 - x470 - x471) + J_s_1*(64*x148 + 60*x149 + 154*x151 + 72*x159 + 168*x160 - 11*x163 - 12*x165 - 20*x167 + 6*x247 + 10*x248 + 48*x297 - x476 + x477) - P_e_1*x464 - P_e_2*x446 + P_e_3*x440 + P_s_1*x464 + P_s_2*x446 - P_s_3*x440 + V_e_3*(600*T3*x19*x202 - T3*x427 - T3*x428 - 1500*x133 + 480*x16*x202*x9 - x197 + x447 - x448 - x449 - x73 - 960*x75) + V_s_1*(T1*x451 + T1*x452 + T1*x453 + T1*x455 + T1*x456 + 240*x204 + x209*x45 + 5520*x214 - x24*x472 + 1920*x309 - x473 + x474 - x83))
-        out[k + 1, 4] = x425*(A_e_3*(360*x133 + 594*x214 + 840*x215 + x531 + x532 + x533 + 540*x69 + 216*x85) + A_s_1*(-1044*x214 - 1260*x215 - x541 - x542 - x543 - x544 - 960*x69 - 396*x85) + J_e_3*(-108*x106 - 24*x116 - 40*x234 - 18*x313 - 54*x389 - 84*x390 - x534 - x535 - x537) + J_s_1*(-116*x106 - 60*x111 - 36*x114 - 192*x116 - 96*x117 - 33*x228 - x545 - x547 - x548) + P_e_1*x530 - P_e_2*x506 + P_e_3*x496 - P_s_1*x530 + P_s_2*x506 - P_s_3*x496 + V_e_3*(-T3*x472 - T3*x478 - T3*x479 - 900*x435 - 1440*x438 - 2700*x507 - 4320*x508 - x512 - x516) + V_s_1*(-T1*x518 - T1*x519 - T1*x520 - x139*x488 - x202*x277 - x202*x324 - 1650*x514 - x538 - x540))
-        out[k + 1, 5] = (A_e_3*(-1680*x133 - 990*x214 - x533 - x542 - x575 - x577 - 1260*x85) + A_s_1*(1680*x127 + 1260*x214 + x544 + x577 + x578 + x579 + 990*x85) + J_e_3*(300*x106 + 140*x116 + 120*x232 + 100*x234 + 51*x313 + 90*x389 + 180*x390 + x537 + x582 + x583) + J_s_1*(140*x106 + 100*x111 + 120*x113 + 90*x114 + 300*x116 + 180*x117 + 51*x228 + x548 + x583 + x584) - P_e_1*x563 + P_e_2*x557 - P_e_3*x570 + P_s_1*x563 - P_s_2*x557 + P_s_3*x570 + V_e_3*(T3*x564 + T3*x565 + T3*x566 + 2550*x435 + 6720*x438 + 4500*x507 + 12000*x508 + x516 + x572 + x573) + V_s_1*(T1*x558 + T1*x559 + T1*x560 + x126*x209 + 12000*x507 + 4500*x508 + 2550*x514 + x540 + x573 + x574))/(1200*T2**9*x202*x24 + 720*x169 + 7620*x171 + 600*x176 + 330*x178 + 3840*x180 + 9240*x181 + 3840*x184 + 2640*x185 + 9240*x189 + 2640*x190 + 600*x193 + 9600*x195 + 3600*x257 + 3960*x258 + 1920*x259 + 360*x260 + x299 + x318 + x364 + 360*x549 + 1920*x550 + 3960*x551 + 3600*x553)
-        out[k + 2, 0] = P_s_3
-        out[k + 2, 1] = (A_e_3*(x102*x38 + 480*x155 + 2112*x156 + 5082*x160 + 330*x167 + x24*x608 + x24*x609 + x243 + x343 + x396 + 1980*x416 + x597) + A_s_1*(540*x148 + 288*x156 + 1188*x160 + 270*x252 + 330*x297 + x379 + 540*x416 + x598) + J_e_3*(-140*x180 - 116*x190 - x398 - 60*x550 - x599 - x611 - x612) + J_s_1*(30*x180 + 108*x184 + 144*x189 + x191 + 24*x193 + x381 + x599 + x600) - P_e_1*x595 + P_e_2*x606 + P_e_3*x602 + P_s_1*x595 - P_s_2*x606 - P_s_3*x602 + V_e_3*(-1500*x107 - 24000*x111 - 9600*x114 - 6960*x116 - 23100*x117 - x392 - 1440*x585 - 4800*x586 - 7680*x587 - 14400*x588 - 15840*x589 - x607) + V_s_1*(T1*x253 + T1*x591 + x100*x131 + 1440*x116 + 1500*x232 + 5760*x234 + x376 + 2160*x389 + x596))/(T2*x300 + 7680*x106 + 5280*x113 + 15240*x116 + 1440*x228 + 7920*x234 + 660*x291 + 660*x313 + x369 + 720*x389 + 3840*x390 + x527*x57 + 720*x585 + 2400*x586 + 3840*x587 + 7200*x588 + 7920*x589 + x590)
-        out[k + 2, 2] = x403*(A_e_3*(-1080*x149 - 576*x154 - 1188*x159 - 108*x165 + x420 + x423) + A_s_1*(12*T2*x1*x27 + 72*x1*x202*x9 + 120*x1*x29*x57 + 66*x1*x38*x8 - 840*x151 - 360*x254 - x29*x444 - x406 - x620) + J_e_3*(-x175 - 64*x176 - 168*x180 - 12*x182 - 44*x188 - 138*x190 - x415 - 32*x549 - 72*x550 + x625 + x626 + x627 + x628) + J_s_1*(6*x1*x27*x38 + 12*x1*x29*x8 + x177 - 10*x178 - 40*x181 - x186 - x407 - x619) + P_e_1*x617 - P_e_2*x622 + P_e_3*x624 - P_s_1*x617 + P_s_2*x622 - P_s_3*x624 + V_e_3*(1920*T3*x12*x27 + 3960*T3*x15*x8 + 3600*T3*x19*x57 + 1200*T3*x202*x23 + 360*T3*x40*x9 - x103 - 3840*x106 - 6900*x116 - 720*x228 - 1920*x390 - x413 - x607) + V_s_1*(240*T1*x1*x9 - T1*x613 + 60*T2*x1*x8 + 480*x1*x202*x29 - 2700*x106 - 3360*x390 + x393 - x405 - x618))
-        out[k + 2, 3] = x425*(A_e_3*(-90*x107 - 1440*x111 - 480*x113 - 576*x114 - 1380*x116 - 1386*x117 - 720*x234 - 60*x291 - x475 + x640 + x641 + x642) + A_s_1*(-540*x106 + 396*x12*x24*x8 + 480*x15*x24*x57 - 60*x228 + 96*x24*x27*x9 - 270*x390 - x469 - x640 - x641 - x642) + J_e_3*(168*x151 + 48*x155 + 64*x156 + 154*x160 + 6*x163 + 10*x167 - 11*x247 - 20*x248 - 12*x249 + 72*x254 + 60*x416 - x470 + x477) + J_s_1*(36*x12*x24*x27 - 16*x148 + 48*x15*x24*x8 - 30*x151 - 30*x155 - 5*x163 + 20*x19*x24*x57 + 8*x24*x40*x9 - 24*x297 - x471 - x476) + P_e_1*x632 - P_e_2*x633 - P_e_3*x639 - P_s_1*x632 + P_s_2*x633 + P_s_3*x639 + V_e_3*(T3*x634 + T3*x635 + T3*x636 + T3*x637 + T3*x638 + x122 - x202*x643 - x448 + x474 - x614 + 6720*x69 + 1920*x75 + 5520*x85) + V_s_1*(600*T1*x19*x24 - T1*x629 - T1*x630 - 1500*x127 - 2160*x214 + 480*x24*x8*x9 - 960*x309 - x449 - x473 + x576 - x592))
-        out[k + 2, 4] = x425*(A_e_3*(-396*x214 - 960*x215 - x531 - x543 - x575 - x578 - 1260*x69 - 1044*x85) + A_s_1*(360*x127 + 216*x214 + 540*x215 + x532 + x541 + x579 + 840*x69 + 594*x85) + J_e_3*(192*x106 + 116*x116 + 60*x234 + 33*x313 + 36*x389 + 96*x390 + x534 + x547 + x582) + J_s_1*(24*x106 + 40*x111 + 54*x114 + 108*x116 + 84*x117 + 18*x228 + x535 + x545 + x584) - P_e_1*x645 + P_e_2*x646 - P_e_3*x650 + P_s_1*x645 - P_s_2*x646 + P_s_3*x650 + V_e_3*(T3*x647 + T3*x648 + T3*x649 + x24*x651 + 1650*x435 + 1800*x507 + 7680*x508 + x538 + x572) + V_s_1*(T1*x109 + T1*x643 + T1*x644 + 4320*x507 + 2700*x508 + x512 + 1440*x513 + 900*x514 + x574))
-        out[k + 2, 5] = (A_e_3*(864*x143 + 4992*x145 + 4608*x148 + 6048*x151 + 1728*x155 + 1344*x156 + 3234*x160 + 216*x163 + x166 + 210*x167 + x246 + 660*x247 + 2304*x252 + 2592*x254 + x296 + 3168*x297 + x315 + x322*x57 + x362 + 1260*x416 + x421 + x424) + A_s_1*(-180*x143 - 1620*x148 - x153 - 96*x156 - 396*x160 - 48*x244 - 264*x247 - 288*x249 - 810*x252 - 990*x297 - x361 - x378 - 180*x416 - x598) + J_e_3*(-216*x169 - 8*x173 - 27*x174 - 512*x176 - 756*x180 - 96*x182 - 352*x188 - 624*x190 - x397 - x414 - 256*x549 - 324*x550 - x611 - x625 - x626 - x627 - x628 - 72*x655*x656 - 12*x666 - 66*x668 - x669*x670) + J_s_1*(-90*x169 - 4*x173 - 15*x174 - 32*x176 - 90*x180 - 24*x182 - 36*x184 - 48*x188 - 48*x189 - x196 - x348 - x380 - x600) + P_e_1*x663 - P_e_2*x664 + P_e_3*x665 - P_s_1*x663 + P_s_2*x664 - P_s_3*x665 + V_e_3*(-T3*x399 - T3*x400 - T3*x401 - T3*x402 - T3*x657 - 16896*x106 - 540*x107 - 5376*x113 - 3456*x114 - 15528*x116 - 8316*x117 - 3168*x228 - 3240*x231 - 5040*x232 - x233 - 8064*x234 - 18816*x235 - 672*x291 - 504*x311 - 2772*x313 - 3024*x389 - 8448*x390 - 264*x580 - 11616*x98) + V_s_1*(-T1*x660 - T1*x661 - T1*x662 - x110 - 480*x116 - 240*x224 - 1920*x227 - 4500*x232 - 1920*x234 - 1200*x312 - 900*x313 - x375 - 6480*x389 - x596))/(24*T2*x654 + 1536*x10*x27 + 3696*x12*x129 + x14*x27 + 1440*x19*x203 + x198*x29*x652 + 1584*x210*x656 + x27*x42*x656 + 240*x29*x41 + x32*x57*x653 + x39*x652*x8 + x39*x659 + x399*x5 + x400*x5 + x402*x5 + x42*x653*x8 + 768*x483*x653 + x5*x657 + 24*x554*x652 + 144*x652*x655 + 288*x653*x71 + 3696*x656*x68 + 3048*x656*x84 + x658*x67)
-        out[k + 2, 6] = (A_e_3*(-x131*x276 - 7680*x148 - 11760*x151 - 960*x154 - 3360*x155 - 3072*x156 - 1980*x159 - 7392*x160 - 420*x163 - 180*x165 - 480*x167 - x24*x370 - 180*x244 - 990*x247 - 1800*x248 - 1080*x249 - x251 - 5040*x254 - x295 - x316 - x363 - 2880*x416) + A_s_1*(2160*x148 + 2520*x151 + 360*x155 + x245 + 330*x247 + 600*x248 + 1080*x252 + 1080*x254 + 1320*x297 + x346 + x395 + x620) + J_e_3*(80*x178 + 1680*x180 + 1280*x181 + 180*x182 + 512*x185 + 660*x188 + 1386*x190 + x299 + x367 + 480*x549 + 720*x550 + 480*x551 + x57*x661 + x612 + x655*x669 + 200*x656*x670 + 20*x666 + 110*x668) + J_s_1*(x130*x29 + 20*x174 + 40*x176 + 120*x180 + 120*x181 + 30*x182 + 162*x185 + 216*x190 + x351 + x610 + x619) - P_e_1*x675 + P_e_2*x676 - P_e_3*x677 + P_s_1*x675 - P_s_2*x676 + P_s_3*x677 + V_e_3*(T3*x242 + T3*x342 + T3*x608 + T3*x609 + T3*x623 + 26880*x106 + 10080*x113 + 29100*x116 + 5040*x228 + 7200*x232 + 15120*x234 + 1260*x291 + 3960*x313 + x359 + 4320*x389 + 13440*x390 + 420*x580 + x590) + V_s_1*(T1*x672 + T1*x673 + T1*x674 + 8100*x106 + 300*x224 + 2400*x227 + 6000*x232 + 1500*x312 + 1200*x313 + x336 + 8640*x389 + 10080*x390 + x618))/(7200*x1*x58 + 7920*x129*x15 + 2400*x203*x23 + 7920*x210*x653 + 7200*x230*x656 + x320 + x33*x658 + x37*x38*x652 + 660*x38*x654 + x40*x571*x652 + 3840*x483*x652 + 7680*x488*x652 + 120*x554*x671 + x57*x671*x81 + x651*x652 + 18480*x653*x68 + 5280*x653*x74 + 15240*x653*x84 + 720*x655*x671 + 19200*x656*x67 + 7680*x656*x76 + 18480*x656*x86 + x659*x81 + 660*x667*x671)
+        c = _phase((T1, T2, T3, P_s_1, V_s_1, A_s_1, J_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3, A_e_3, J_e_3))
+        out[k, 0] = c[0]
+        out[k, 1] = c[1]
+        out[k, 2] = c[2]
+        out[k, 3] = c[3]
+        out[k, 4] = c[4]
+        out[k, 5] = c[5]
+        out[k, 6] = c[6]
+        out[k + 1, 0] = c[7]
+        out[k + 1, 1] = c[8]
+        out[k + 1, 2] = c[9]
+        out[k + 1, 3] = c[10]
+        out[k + 1, 4] = c[11]
+        out[k + 1, 5] = c[12]
+        out[k + 2, 0] = c[13]
+        out[k + 2, 1] = c[14]
+        out[k + 2, 2] = c[15]
+        out[k + 2, 3] = c[16]
+        out[k + 2, 4] = c[17]
+        out[k + 2, 5] = c[18]
+        out[k + 2, 6] = c[19]
         out[k + 1, 6] = 0.0
     return out
 

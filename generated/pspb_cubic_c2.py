@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: db96be15fc3093ed5dc8d50a0aac8ca9217bf5f686a03c6ddd77da4a1a53ae74
+# content-sha256: 27111ef5a241f5b8c0a1bddaa4d38aa44cacad5c790407ace32349dd510f4304
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,10 +48,16 @@ Bad input raises KernelArgumentError (a ValueError), one line naming the
 argument.
 """
 
+import ast
+import inspect
+import textwrap
 from types import ModuleType
 
 import numpy as np
-from numba import float64, jit, njit, prange
+from llvmlite import ir
+from numba import float64, jit, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 TABLE_NAME = 'cubic-c2'
 DESCRIPTION = 'Clamped cubic spline: P at every knot, V at the phase ends, V and A continuous at the via points'
@@ -165,13 +171,274 @@ def _check_times(t):
                 raise KernelArgumentError("t: entry ", j, " is not finite")
 
 
+# From pspb_codegen/straight_line.py, verbatim: how the closed forms below
+# reach compiled code.
+_FLOAT = ir.DoubleType()
+_INDEX = ir.IntType(64)
+_ARITHMETIC = {ast.Add: "fadd", ast.Sub: "fsub", ast.Mult: "fmul", ast.Div: "fdiv"}
+
+
+def _straight_line(closed_form, alone=False):
+    """The njit-callable kernel of a closed form, emitted as LLVM instructions.
+
+    ``closed_form`` is a plain Python function as this module prints them:
+    float arguments, assignments ``name = expression`` over ``+ - * /``,
+    unary minus, numbers and integer powers, and one returned tuple.  numba
+    types and lowers the operations of a jitted function one at a time, about
+    a millisecond each: seconds on first use for the thousands of a coupled
+    table (docs/performance.md, "First use").  The kernel returned takes the
+    arguments as one tuple of floats and returns the tuple.  Its instructions
+    compute each expression in the source's order of evaluation, with no
+    fast-math flags (so no FMA contraction) and integer powers by squaring as
+    numba computes them: the bits numba gives the same source.  Assignments
+    are emitted when first needed, not in source order: shorter live ranges,
+    less work for LLVM's register allocator.
+
+    ``alone``: emit the code as an LLVM function of its own that LLVM does not
+    optimise (its code is CSE'd already) and compiles with its quick
+    register allocator.  numba compiles a copy of every callee into each
+    kernel that calls it (five for a parallel batch), and for thousands of
+    operations the optimised copies cost about 0.5 s each against 0.2 s;
+    the code runs about 5 % slower.  The source is read when a caller is
+    compiled, never on import or on a load from numba's cache.
+    """
+    @intrinsic
+    def kernel(typingctx, inputs):
+        parameters, statements, results = _parsed(closed_form)
+        if inputs != types.UniTuple(types.float64, len(parameters)):
+            return None
+        signature = types.UniTuple(types.float64, len(results))(inputs)
+
+        def codegen(context, builder, signature, arguments):
+            values = cgutils.unpack_tuple(builder, arguments[0], len(parameters))
+            if alone:
+                name = closed_form.__module__ + "." + closed_form.__name__
+                function = builder.module.globals.get(name) or _function(
+                    builder.module, name, parameters, statements, results)
+                out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
+                builder.call(function, [out, *values])
+                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                            for j in range(len(results))]
+            else:
+                results_ = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, results_)
+
+        return signature, codegen
+
+    return kernel
+
+
+def _function(module, name, parameters, statements, results):
+    # void name(double *out, double inputs...): out[j] = result j.
+    function_type = ir.FunctionType(ir.VoidType(), [_FLOAT.as_pointer()]
+                                    + [_FLOAT] * len(parameters))
+    function = ir.Function(module, function_type, name=name)
+    function.linkage = "internal"
+    function.attributes.add("noinline")
+    function.attributes.add("optnone")
+    builder = ir.IRBuilder(function.append_basic_block())
+    out, *values = function.args
+    for j, value in enumerate(_emit(builder, parameters, values, statements, results)):
+        builder.store(value, builder.gep(out, [ir.Constant(_INDEX, j)]))
+    builder.ret_void()
+    return function
+
+
+def _parsed(closed_form):
+    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
+    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    *assignments, returned = function.body
+    return ([a.arg for a in function.args.args],
+            [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)
+
+
+def _emit(builder, parameters, inputs, statements, results):
+    """Emit the assignments in the order the results first need them; the results' values."""
+    values = dict(zip(parameters, inputs, strict=True))
+    for name, expression in _demand_order(statements, results):
+        values[name] = _instructions(builder, expression, values)
+    return [_instructions(builder, r, values) for r in results]
+
+
+def _demand_order(statements, results):
+    # Depth first from each result in turn, without recursion (a chain of
+    # assignments can be longer than Python's recursion limit).
+    expressions = dict(statements)
+    order = []
+    done = set()
+    stack = [(n, False) for r in reversed(results) for n in reversed(_names(r))]
+    while stack:
+        name, ready = stack.pop()
+        if name in done or name not in expressions:
+            continue
+        if ready:
+            done.add(name)
+            order.append((name, expressions[name]))
+        else:
+            stack.append((name, True))
+            stack.extend((n, False) for n in reversed(_names(expressions[name])))
+    return order
+
+
+def _names(expression):
+    return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
+
+
+def _number(node):
+    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
+    # double precision, -3 is the float -3.0.  None if node is not constant.
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+        a, b = _number(node.left), _number(node.right)
+        return None if a is None or b is None else a / b
+    return None
+
+
+def _instructions(builder, node, values):
+    """Emit the instructions of one expression; its value."""
+    number = _number(node)
+    if number is not None:
+        return ir.Constant(_FLOAT, number)
+    if isinstance(node, ast.Name):
+        return values[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return builder.fneg(_instructions(builder, node.operand, values))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        exponent = _number(node.right)
+        if exponent is None or exponent != int(exponent):
+            raise NotImplementedError("closed form: power " + ast.unparse(node))
+        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+    if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
+        left = _instructions(builder, node.left, values)
+        right = _instructions(builder, node.right, values)
+        return getattr(builder, _ARITHMETIC[type(node.op)])(left, right)
+    raise NotImplementedError("closed form: " + ast.unparse(node))
+
+
+def _power(builder, base, exponent):
+    # numba's order for a literal exponent: r = 1; for each bit from the
+    # lowest, r *= base if it is set, then base *= base.
+    result = None
+    power = abs(exponent)
+    while power:
+        if power & 1:
+            result = base if result is None else builder.fmul(result, base)
+        power >>= 1
+        if power:
+            base = builder.fmul(base, base)
+    if result is None:
+        result = ir.Constant(_FLOAT, 1.0)
+    if exponent < 0:
+        result = builder.fdiv(ir.Constant(_FLOAT, 1.0), result)
+    return result
+
+
+def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3):
+    # All segments of the phase at once: continuity couples them.
+    # Closed forms derived by SymPy; h = 1/T.  Compiled code calls the
+    # kernel _phase made from this source by _straight_line.
+    x0 = T2**3
+    x1 = T3*x0
+    x2 = T1**2
+    x3 = 4*x2
+    x4 = x1*x3
+    x5 = T1**3
+    x6 = T3**2
+    x7 = 3*x6
+    x8 = T2*x7
+    x9 = T2**2
+    x10 = T3*x9
+    x11 = 4*x5
+    x12 = x6*x9
+    x13 = x2*x9
+    x14 = 3*x13
+    x15 = P_e_3*x14
+    x16 = P_s_3*x14
+    x17 = x10*x2
+    x18 = V_e_3*x17
+    x19 = T3*x2
+    x20 = T2*x19
+    x21 = 6*x20
+    x22 = x2*x7
+    x23 = x21 + x22
+    x24 = -x23
+    x25 = T2*x6
+    x26 = 9*x25
+    x27 = 12*x10
+    x28 = 6*x1
+    x29 = 6*x12
+    x30 = x28 + x29
+    x31 = T1*x26 + T1*x27 + x30
+    x32 = T1**4
+    x33 = 4*x10
+    x34 = 2*x1
+    x35 = 6*T1
+    x36 = x25*x35
+    x37 = 8*T1
+    x38 = x10*x37
+    x39 = 2*x12
+    x40 = x34 + x36 + x38 + x39
+    x41 = T1*x34
+    x42 = T1*x39 + x41
+    x43 = T2*x22
+    x44 = x10*x3 + x43
+    x45 = P_e_2*x23 + P_s_2*x24 - x15 + x16 + x18
+    x46 = 4*T1
+    x47 = x12*x46
+    x48 = 1/(x1*x46 + x44 + x47)
+    x49 = x35*x9
+    x50 = 2*T1
+    x51 = x10*x50
+    x52 = 12*T1
+    x53 = T2*T3
+    x54 = x52*x53
+    x55 = T1*x6
+    x56 = x54 + 6*x55
+    x57 = x26 + x27
+    x58 = T1*x33
+    x59 = 3*x12
+    x60 = 6*x10
+    x61 = x60 + x8
+    x62 = T2*x2
+    x63 = 3*x62
+    x64 = x49 + x63
+    x65 = 2*x19 + x37*x53 + 2*x55
+    x66 = x0*x35 + 6*x13
+    x67 = 2*x17 + x41
+    x68 = x22 + x36
+    x69 = -P_e_1*x59 + P_e_2*x68 + P_s_1*x59 - P_s_2*x68 + T1*V_s_1*x12
+    x70 = 6*x19 + x54
+    x71 = x52*x9 + 9*x62
+    x72 = T3**4
+    x73 = T3**3
+    x74 = x0*x50 + 2*x13 + x21 + x38
+    return (
+        P_s_1,
+        V_s_1,
+        (P_e_1*x31 + P_e_2*x24 - P_s_1*x31 + P_s_2*x23 + V_s_1*(-T1*x28 - T1*x29 - 8*x17 - 6*x2*x25) + x15 - x16 - x18)/(x10*x11 + x12*x3 + x4 + x5*x8),
+        (-P_e_1*x40 + P_s_1*x40 + V_s_1*(x42 + x44) + x45)/(x1*x11 + x11*x12 + x32*x33 + x32*x8),
+        P_s_2,
+        x48*(P_e_1*x30 - P_s_1*x30 - V_s_1*x42 + x45),
+        x48*(-P_e_1*x57 + P_e_2*x56 - P_e_3*x49 + P_s_1*x57 - P_s_2*x56 + P_s_3*x49 + V_e_3*x51 + V_s_1*(T1*x8 + x58)),
+        (P_e_1*x61 - P_e_2*x65 + P_e_3*x64 - P_s_1*x61 + P_s_2*x65 - P_s_3*x64 + V_e_3*(-x20 - x51) + V_s_1*(-T1*x25 - x51))/(T2**4*T3*x46 + 4*x0*x55 + x2*x59 + x4),
+        P_s_3,
+        x48*(P_e_3*x66 - P_s_3*x66 - V_e_3*x67 + x69),
+        x48*(P_e_1*x60 - P_e_2*x70 + P_e_3*x71 - P_s_1*x60 + P_s_2*x70 - P_s_3*x71 + V_e_3*(-3*x20 - x58) - V_s_1*x51),
+        (-P_e_3*x74 + P_s_3*x74 + V_e_3*(x43 + x47 + x67) + x69)/(x0*x46*x73 + 4*x13*x73 + x46*x72*x9 + x63*x72),
+    )
+
+
+_phase = _straight_line(_closed_form_phase)
+
+
+
 @njit(**_HELPER)
 def _solve(knots, states, interior, n_phases, out):
-    # Closed forms derived by SymPy; h = 1/T, tau = t - (segment start).
-    # No FMA contraction here: numba contracted this function differently
-    # when it compiled it and when it loaded it from its cache, so the same
-    # inputs gave coefficients differing in the last bits from one process
-    # to the next (docs/performance.md, "Compiled and cached kernels").
+    # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
         k = phase * N_SEGMENTS
 
@@ -187,93 +454,19 @@ def _solve(knots, states, interior, n_phases, out):
         P_s_3 = states[k + 2, 0]
         P_e_3 = states[k + 3, 0]
         V_e_3 = states[k + 3, 1]
-        x0 = T2**3
-        x1 = T3*x0
-        x2 = T1**2
-        x3 = 4*x2
-        x4 = x1*x3
-        x5 = T1**3
-        x6 = T3**2
-        x7 = 3*x6
-        x8 = T2*x7
-        x9 = T2**2
-        x10 = T3*x9
-        x11 = 4*x5
-        x12 = x6*x9
-        x13 = x2*x9
-        x14 = 3*x13
-        x15 = P_e_3*x14
-        x16 = P_s_3*x14
-        x17 = x10*x2
-        x18 = V_e_3*x17
-        x19 = T3*x2
-        x20 = T2*x19
-        x21 = 6*x20
-        x22 = x2*x7
-        x23 = x21 + x22
-        x24 = -x23
-        x25 = T2*x6
-        x26 = 9*x25
-        x27 = 12*x10
-        x28 = 6*x1
-        x29 = 6*x12
-        x30 = x28 + x29
-        x31 = T1*x26 + T1*x27 + x30
-        x32 = T1**4
-        x33 = 4*x10
-        x34 = 2*x1
-        x35 = 6*T1
-        x36 = x25*x35
-        x37 = 8*T1
-        x38 = x10*x37
-        x39 = 2*x12
-        x40 = x34 + x36 + x38 + x39
-        x41 = T1*x34
-        x42 = T1*x39 + x41
-        x43 = T2*x22
-        x44 = x10*x3 + x43
-        x45 = P_e_2*x23 + P_s_2*x24 - x15 + x16 + x18
-        x46 = 4*T1
-        x47 = x12*x46
-        x48 = 1/(x1*x46 + x44 + x47)
-        x49 = x35*x9
-        x50 = 2*T1
-        x51 = x10*x50
-        x52 = 12*T1
-        x53 = T2*T3
-        x54 = x52*x53
-        x55 = T1*x6
-        x56 = x54 + 6*x55
-        x57 = x26 + x27
-        x58 = T1*x33
-        x59 = 3*x12
-        x60 = 6*x10
-        x61 = x60 + x8
-        x62 = T2*x2
-        x63 = 3*x62
-        x64 = x49 + x63
-        x65 = 2*x19 + x37*x53 + 2*x55
-        x66 = x0*x35 + 6*x13
-        x67 = 2*x17 + x41
-        x68 = x22 + x36
-        x69 = -P_e_1*x59 + P_e_2*x68 + P_s_1*x59 - P_s_2*x68 + T1*V_s_1*x12
-        x70 = 6*x19 + x54
-        x71 = x52*x9 + 9*x62
-        x72 = T3**4
-        x73 = T3**3
-        x74 = x0*x50 + 2*x13 + x21 + x38
-        out[k, 0] = P_s_1
-        out[k, 1] = V_s_1
-        out[k, 2] = (P_e_1*x31 + P_e_2*x24 - P_s_1*x31 + P_s_2*x23 + V_s_1*(-T1*x28 - T1*x29 - 8*x17 - 6*x2*x25) + x15 - x16 - x18)/(x10*x11 + x12*x3 + x4 + x5*x8)
-        out[k, 3] = (-P_e_1*x40 + P_s_1*x40 + V_s_1*(x42 + x44) + x45)/(x1*x11 + x11*x12 + x32*x33 + x32*x8)
-        out[k + 1, 0] = P_s_2
-        out[k + 1, 1] = x48*(P_e_1*x30 - P_s_1*x30 - V_s_1*x42 + x45)
-        out[k + 1, 2] = x48*(-P_e_1*x57 + P_e_2*x56 - P_e_3*x49 + P_s_1*x57 - P_s_2*x56 + P_s_3*x49 + V_e_3*x51 + V_s_1*(T1*x8 + x58))
-        out[k + 1, 3] = (P_e_1*x61 - P_e_2*x65 + P_e_3*x64 - P_s_1*x61 + P_s_2*x65 - P_s_3*x64 + V_e_3*(-x20 - x51) + V_s_1*(-T1*x25 - x51))/(T2**4*T3*x46 + 4*x0*x55 + x2*x59 + x4)
-        out[k + 2, 0] = P_s_3
-        out[k + 2, 1] = x48*(P_e_3*x66 - P_s_3*x66 - V_e_3*x67 + x69)
-        out[k + 2, 2] = x48*(P_e_1*x60 - P_e_2*x70 + P_e_3*x71 - P_s_1*x60 + P_s_2*x70 - P_s_3*x71 + V_e_3*(-3*x20 - x58) - V_s_1*x51)
-        out[k + 2, 3] = (-P_e_3*x74 + P_s_3*x74 + V_e_3*(x43 + x47 + x67) + x69)/(x0*x46*x73 + 4*x13*x73 + x46*x72*x9 + x63*x72)
+        c = _phase((T1, T2, T3, P_s_1, V_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e_3, V_e_3))
+        out[k, 0] = c[0]
+        out[k, 1] = c[1]
+        out[k, 2] = c[2]
+        out[k, 3] = c[3]
+        out[k + 1, 0] = c[4]
+        out[k + 1, 1] = c[5]
+        out[k + 1, 2] = c[6]
+        out[k + 1, 3] = c[7]
+        out[k + 2, 0] = c[8]
+        out[k + 2, 1] = c[9]
+        out[k + 2, 2] = c[10]
+        out[k + 2, 3] = c[11]
     return out
 
 

@@ -2,7 +2,7 @@
 
 The block between the two marker lines below is the peaks algorithm of the
 generated numba modules: the numba target copies it verbatim into every
-module (``target_numba.shared_peak_roots``; the modules stay self-contained,
+module (``target_numba.shared_block``; the modules stay self-contained,
 nothing in them imports this package), and this package's own analyses
 (``report``, ``limits``, the limit screen of ``fit``) call
 :func:`piecewise_peaks`, which runs the same functions.  The modules'

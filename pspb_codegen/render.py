@@ -54,7 +54,8 @@ class Target:
     package_files : tuple of (str, str)
         ``(file name, template)`` written once per output folder.
     filters : tuple of (str, callable)
-        Jinja2 filters the templates use to make user text inert.
+        Jinja2 filters of the target's templates (making user text inert,
+        counting a block's operations).
     context : tuple of (str, object)
         Template variables of this target only, added to every table's
         context (the numba target's table of public kernels).
@@ -112,6 +113,15 @@ class BlockCode:
     subexpressions: tuple[tuple[str, str], ...]
     coefficients: tuple[tuple[int, int, str], ...]
     padding: tuple[tuple[int, int], ...]
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """Names the block's expressions read: the durations it uses, then its inputs."""
+        durations = [str(symbol) for d in self.durations
+                     for symbol, used in ((d.duration, d.uses_duration),
+                                          (d.reciprocal, d.uses_reciprocal))
+                     if used]
+        return (*durations, *(b.name for b in self.bindings))
 
 
 def block_code(block: Block, layout: str, printer: CodePrinter) -> BlockCode:

@@ -15,13 +15,14 @@ kernel group's template defines the njit functions ``_jit_NAME`` and
 
 from __future__ import annotations
 
+import ast
 from dataclasses import dataclass
 from functools import partial
 from importlib import resources
 
 from sympy.printing.pycode import PythonCodePrinter
 
-from .render import Target
+from .render import BlockCode, Target
 
 
 @dataclass(frozen=True)
@@ -120,15 +121,29 @@ PUBLIC_KERNELS = (
 )
 
 
-def shared_peak_roots() -> str:
-    """The peaks algorithm every module copies: the marked block of ``peak_roots.py``.
+def shared_block(module_file: str) -> str:
+    """The marked block of a package module that every generated module copies.
 
-    Read as text, not imported (that would import numba into every build).
+    ``peak_roots.py`` (the peaks algorithm) and ``straight_line.py`` (the
+    closed forms' path into compiled code).  Read as text, not imported:
+    that would import numba into every build.
     """
-    text = resources.files("pspb_codegen").joinpath("peak_roots.py").read_text("utf-8")
+    text = resources.files("pspb_codegen").joinpath(module_file).read_text("utf-8")
     begin = "# ---- shared with the generated numba modules: begin ----\n"
     end = "# ---- shared with the generated numba modules: end ----\n"
     return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
+
+
+def operation_count(block: BlockCode) -> int:
+    """Arithmetic operations of a printed block: what its closed form compiles to."""
+    texts = [rhs for _, rhs in block.subexpressions] + [rhs for _, _, rhs in block.coefficients]
+    return sum(isinstance(node, (ast.BinOp, ast.UnaryOp))
+               for text in texts for node in ast.walk(ast.parse(text, mode="eval")))
+
+
+#: A closed form of more operations than this is compiled as an LLVM function
+#: of its own, unoptimised (``straight_line._straight_line``, ``alone``).
+COMPILED_ALONE_ABOVE = 1000
 
 
 NUMBA = Target(
@@ -137,6 +152,8 @@ NUMBA = Target(
     files=(("{table.module_name}.py", "numba_module.py.j2"),),
     header="header.py.j2",
     package_files=(("__init__.py", "package_init.py.j2"),),
-    filters=(("pyrepr", repr),),
-    context=(("public_kernels", PUBLIC_KERNELS), ("peak_roots", shared_peak_roots())),
+    filters=(("pyrepr", repr), ("operations", operation_count)),
+    context=(("public_kernels", PUBLIC_KERNELS), ("peak_roots", shared_block("peak_roots.py")),
+             ("straight_line_block", shared_block("straight_line.py")),
+             ("compiled_alone_above", COMPILED_ALONE_ABOVE)),
 )

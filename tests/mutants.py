@@ -229,6 +229,20 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "peaks-end-dropped": ("pspb_codegen/peak_roots.py", "for p in range(-1, counts[r + 1]):",
                           "for p in range(0, counts[r + 1]):", ["tests/test_peak_roots.py"],
                           "the shared peaks forget each segment's end value"),
+    # ---- the closed forms' path into compiled code ----
+    "straight-line-constant-rounding": ("pspb_codegen/straight_line.py",
+                                        "return None if a is None or b is None else a / b",
+                                        "return None if a is None or b is None else a * (1.0 / b)",
+                                        ["tests/test_straight_line.py::"
+                                         "test_every_construct_gives_numbas_bits"],
+                                        "constant fractions folded as a * (1/b), not as a / b"),
+    "straight-line-power-bits": ("generated/pspb_656_1.py",
+                                 "result = base if result is None else builder.fmul(result, base)",
+                                 "result = base", ["tests/test_kernels.py"],
+                                 "integer powers keep only their highest bit (656-1)"),
+    "straight-line-alone-sub": ("generated/pspb_656_c.py", 'ast.Sub: "fsub"', 'ast.Sub: "fadd"',
+                                ["tests/test_coupled.py"],
+                                "differences emitted as sums in 656-c's unoptimised closed form"),
     # ---- work in forked processes ----
     "costliest-first-order": ("pspb_codegen/forking.py",
                               "        yield order[k], result, seconds",

@@ -68,7 +68,7 @@ def test_coupled_bindings_carry_the_segment_number():
 def test_blocks_emit_only_the_durations_they_read(user_tables):
     files = compiler.compile_table(user_tables["t_only"], compiler.TARGETS)
     python, c = files["python"]["pspb_t_only.py"], files["c"]["pspb_t_only.c"]
-    solve = python.split("# segment 1")[1].split("return out")[0]
+    solve = python.split("def _solve(")[1].split("# segment 1")[1].split("return out")[0]
     first, second = solve.split("# segment 2")
     assert "        T = knots[k + 1] - knots[k]\n" in first and "h = " not in first
     assert "        h = 1.0 / (knots[k + 2] - knots[k + 1])\n" in second and "T = " not in second

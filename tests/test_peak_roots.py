@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pspb_codegen.peak_roots import piecewise_peaks
-from pspb_codegen.target_numba import shared_peak_roots
+from pspb_codegen.target_numba import shared_block
 
 
 def _random_cycle(kernel, rng):
@@ -88,7 +88,7 @@ def test_bad_arguments_are_refused(coeffs, knots, message):
 
 
 def test_every_module_holds_the_shared_block_verbatim(kernels, all_tables):
-    block = shared_peak_roots()
+    block = shared_block("peak_roots.py")
     assert "def _one_segment_peaks(" in block and "def _refine_root(" in block
     for name in all_tables:
         source = Path(kernels[name].__file__).read_text(encoding="utf-8")
