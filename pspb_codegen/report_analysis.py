@@ -154,9 +154,9 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
     ``progress(message)`` is called as each table is scored.  ``jobs`` > 1
     scores the tables in that many forked processes
     (:func:`~pspb_codegen.forking.run_forked`): the first report after a
-    build compiles each table's kernels there, in parallel, into numba's
-    cache, from which this process then loads them.  The scores do not
-    depend on ``jobs`` (tested).
+    build compiles each table's kernels there, in parallel, and this process
+    takes their plans as they computed them.  The scores do not depend on
+    ``jobs`` (tested).
     """
     if choices is None:
         choices = resolve_tables(settings.tables, settings.files, settings.kernels)
@@ -169,8 +169,8 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
         scored[index] = result
         if progress:
             progress(f"scored {choices[index].name} ({len(scored)}/{len(choices)})")
-    # The plans again, here: the kernels load from numba's cache the workers filled.
-    tables = {choice.name: replace(scored[i], plan=choice.plan(reference))
+    # The workers' plans, with their kernels again (a module does not pickle).
+    tables = {choice.name: replace(scored[i], plan=replace(scored[i].plan, kernel=choice.kernel))
               for i, choice in enumerate(choices)}
     checks = paper_checks.paper_checks(
         reference.knots, reference.model.pvaj(grid),
@@ -187,9 +187,12 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
 
 def _portable_scores(choice: TableChoice, reference: Reference,
                      grid: np.ndarray) -> TableAnalysis:
-    """:func:`analyse_table` of one table without its plan (which holds a module, and so
-    cannot be pickled back from a worker process); :func:`analyse` puts the plan back."""
-    return replace(analyse_table(choice.plan(reference), grid), plan=None)
+    """:func:`analyse_table` of one table, its plan without the kernel (a module, which
+    cannot be pickled back from a worker process); :func:`analyse` puts the kernel back.
+    So the parent computes no plan again: a warm report loaded every table's kernels
+    twice, and forking cost it 0.4 s instead of saving time."""
+    scores = analyse_table(choice.plan(reference), grid)
+    return replace(scores, plan=replace(scores.plan, kernel=None))
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
