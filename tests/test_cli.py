@@ -248,6 +248,19 @@ def test_help_teaches_each_command():
     assert "constraints" in run_cli("list", "--help").stdout
 
 
+def test_no_help_shows_argparse_escapes():
+    # argparse %-formats option help but prints descriptions as written, so
+    # a "%%" meant for one shows up doubled in the other.
+    import argparse
+
+    from pspb_codegen.cli import parser
+
+    top = parser()
+    commands = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in [("", top), *commands.choices.items()]:
+        assert "%%" not in command.format_help(), name
+
+
 def test_list_shows_every_preset_layout():
     result = run_cli("list", check=True)
     for name in ("434-1", "434-2", "545-1", "545-2", "656-1", "656-2"):

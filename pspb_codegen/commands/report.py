@@ -37,7 +37,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     report = commands.add_parser(
         "report", help="score the tables against a real hip trajectory",
         description="Plan every table on a real hip stride (two phases, stance then swing, "
-        "via points at 20 %% and 80 %% of each), score it against the stride's smooth "
+        "via points at 20 % and 80 % of each), score it against the stride's smooth "
         "reference model (RMSE, the paper's ADE, MAE, max; accuracy in ±0.01 s windows at "
         "the via points; jumps at the knots; jerk) and write report.md, metrics.json and "
         "PNG figures.",
