@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 0b3bce93d616002a9f8ef8c2d5d656897d0ee46f1250671154aac405a70f39b0
+# content-sha256: b9156e91c0fae86a0e4a911bf328f28a3923672567af92d19a1ecf777cd2ad54
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,6 +48,7 @@ argument.
 
 import ast
 import inspect
+import operator
 import textwrap
 from types import ModuleType
 
@@ -184,7 +185,7 @@ def _straight_line(closed_form, alone=False):
     unary minus, numbers and integer powers, and one returned tuple.  numba
     types and lowers the operations of a jitted function one at a time, about
     a millisecond each: seconds on first use for the thousands of a coupled
-    table (docs/performance.md, "First use").  The kernel returned takes the
+    table (docs/performance.md, "Process start").  The kernel returned takes the
     arguments as one tuple of floats and returns the tuple.  Its instructions
     compute each expression in the source's order of evaluation, with no
     fast-math flags (so no FMA contraction) and integer powers by squaring as
@@ -193,11 +194,11 @@ def _straight_line(closed_form, alone=False):
     less work for LLVM's register allocator.
 
     ``alone``: emit the code as an LLVM function of its own that LLVM does not
-    optimise (its code is CSE'd already) and compiles with its quick
-    register allocator.  numba compiles a copy of every callee into each
-    kernel that calls it (five for a parallel batch), and for thousands of
-    operations the optimised copies cost about 0.5 s each against 0.2 s;
-    the code runs about 5 % slower.  The source is read when a caller is
+    optimise (``optnone``: its code is CSE'd already).  numba compiles a copy
+    of every callee into each kernel that calls it (five for a parallel
+    batch); for thousands of operations the machine code of each copy then
+    takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
+    slower.  The source is read when a caller is
     compiled, never on import or on a load from numba's cache.
     """
     @intrinsic
@@ -215,11 +216,11 @@ def _straight_line(closed_form, alone=False):
                     builder.module, name, parameters, statements, results)
                 out = cgutils.alloca_once(builder, _FLOAT, size=len(results))
                 builder.call(function, [out, *values])
-                results_ = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
+                computed = [builder.load(builder.gep(out, [ir.Constant(_INDEX, j)]))
                             for j in range(len(results))]
             else:
-                results_ = _emit(builder, parameters, values, statements, results)
-            return context.make_tuple(builder, signature.return_type, results_)
+                computed = _emit(builder, parameters, values, statements, results)
+            return context.make_tuple(builder, signature.return_type, computed)
 
         return signature, codegen
 
@@ -282,34 +283,39 @@ def _names(expression):
     return [n.id for n in ast.walk(expression) if isinstance(n, ast.Name)]
 
 
-def _number(node):
-    # A constant subexpression as numba evaluates it: (1/6) is 1 / 6 in
-    # double precision, -3 is the float -3.0.  None if node is not constant.
+_FOLDED = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+
+
+def _constant(node):
+    # A constant subexpression as CPython folds it before numba sees the
+    # bytecode ((1/6) is 1 / 6 in double precision, -3/2 is -1.5, 2*3 is
+    # 6): a Python int or float, or None if node is not constant.
     if isinstance(node, ast.Constant) and type(node.value) in (int, float):
-        return float(node.value)
+        return node.value
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
-        value = _number(node.operand)
+        value = _constant(node.operand)
         return None if value is None else -value
-    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
-        a, b = _number(node.left), _number(node.right)
-        return None if a is None or b is None else a / b
+    if isinstance(node, ast.BinOp) and type(node.op) in _FOLDED:
+        a, b = _constant(node.left), _constant(node.right)
+        return None if a is None or b is None else _FOLDED[type(node.op)](a, b)
     return None
 
 
 def _instructions(builder, node, values):
     """Emit the instructions of one expression; its value."""
-    number = _number(node)
+    number = _constant(node)
     if number is not None:
-        return ir.Constant(_FLOAT, number)
+        return ir.Constant(_FLOAT, float(number))
     if isinstance(node, ast.Name):
         return values[node.id]
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
         return builder.fneg(_instructions(builder, node.operand, values))
     if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
-        exponent = _number(node.right)
-        if exponent is None or exponent != int(exponent):
+        exponent = _constant(node.right)
+        if type(exponent) is not int:
             raise NotImplementedError("closed form: power " + ast.unparse(node))
-        return _power(builder, _instructions(builder, node.left, values), int(exponent))
+        return _power(builder, _instructions(builder, node.left, values), exponent)
     if isinstance(node, ast.BinOp) and type(node.op) in _ARITHMETIC:
         left = _instructions(builder, node.left, values)
         right = _instructions(builder, node.right, values)

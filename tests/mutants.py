@@ -231,8 +231,8 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                           "the shared peaks forget each segment's end value"),
     # ---- the closed forms' path into compiled code ----
     "straight-line-constant-rounding": ("pspb_codegen/straight_line.py",
-                                        "return None if a is None or b is None else a / b",
-                                        "return None if a is None or b is None else a * (1.0 / b)",
+                                        "ast.Div: operator.truediv",
+                                        "ast.Div: lambda a, b: a * (1.0 / b)",
                                         ["tests/test_straight_line.py::"
                                          "test_every_construct_gives_numbas_bits"],
                                         "constant fractions folded as a * (1/b), not as a / b"),

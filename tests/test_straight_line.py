@@ -26,8 +26,9 @@ from pspb_codegen.target_numba import shared_block
 def every_construct(a, b, c):
     # What SymPy's Python printer writes: integer powers (high, low, one,
     # negative), unary minus, integer and float numbers, constant fractions
-    # ((1/6), (5/3), -3/2), and sums, differences, products and quotients.
-    x0 = a**7
+    # ((1/6), (5/3), -3/2), and sums, differences, products and quotients;
+    # and constant products and powers CPython folds before numba sees them.
+    x0 = a**7 + 2*3*b - 2**-2*c
     x1 = (1/6)*b + (5/3)*c
     x2 = -3/2*c + x0*x1
     x3 = b**2 - a**(-3)
