@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 7e4579f422debdc077255d27ab0c7f3ba540df4c828645105c0759c98b35127a
+# content-sha256: ac4d279d8448fbb2728114c974261312a39c35a8158e40a05fb29f03bdc53247
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -349,11 +349,11 @@ def _closed_form_segment_1(h, P_s, V_s, A_s, P_e, V_e):
     x1 = h**2
     x2 = h**3
     return (
-        P_s,
-        V_s,
-        x0,
-        -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s),
-        h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s),  # a_3
+        h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s),  # a_4
     )
 
 
@@ -366,10 +366,10 @@ def _closed_form_segment_2(h, P_s, V_s, P_e, V_e):
     # kernel _segment_2 made from this source by _straight_line.
     x0 = h**2
     return (
-        P_s,
-        V_s,
-        h*(-V_e - 2*V_s) + x0*(3*P_e - 3*P_s),
-        h**3*(-2*P_e + 2*P_s) + x0*(V_e + V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(-V_e - 2*V_s) + x0*(3*P_e - 3*P_s),  # a_2
+        h**3*(-2*P_e + 2*P_s) + x0*(V_e + V_s),  # a_3
     )
 
 
@@ -385,11 +385,11 @@ def _closed_form_segment_3(h, P_s, V_s, P_e, V_e, A_e):
     x2 = h**2
     x3 = h**3
     return (
-        P_s,
-        V_s,
-        h*(-3*V_e - x1) + x0 + x2*(6*P_e - 6*P_s),
-        -A_e*h + x2*(5*V_e + x1) + x3*(-8*P_e + 8*P_s),
-        h**4*(3*P_e - 3*P_s) + x0*x2 + x3*(-2*V_e - V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(-3*V_e - x1) + x0 + x2*(6*P_e - 6*P_s),  # a_2
+        -A_e*h + x2*(5*V_e + x1) + x3*(-8*P_e + 8*P_s),  # a_3
+        h**4*(3*P_e - 3*P_s) + x0*x2 + x3*(-2*V_e - V_s),  # a_4
     )
 
 

@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 515160593838dcea1d010b582ed81f6731321ac3cdcea245f0b695dae0e45f01
+# content-sha256: fe55438b25678ce970e7a54beb4613c1d7523d3db40140654c5a761db85cfab8
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -349,11 +349,11 @@ def _closed_form_segment_1(h, P_s, V_s, P_e, V_e, P_i0):
     x1 = -16*P_i0
     x2 = h**3
     return (
-        P_s,
-        V_s,
-        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),
-        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),
-        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),  # a_2
+        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),  # a_3
+        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),  # a_4
     )
 
 
@@ -366,10 +366,10 @@ def _closed_form_segment_2(h, P_s, V_s, P_e, V_e):
     # kernel _segment_2 made from this source by _straight_line.
     x0 = h**2
     return (
-        P_s,
-        V_s,
-        h*(-V_e - 2*V_s) + x0*(3*P_e - 3*P_s),
-        h**3*(-2*P_e + 2*P_s) + x0*(V_e + V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(-V_e - 2*V_s) + x0*(3*P_e - 3*P_s),  # a_2
+        h**3*(-2*P_e + 2*P_s) + x0*(V_e + V_s),  # a_3
     )
 
 
@@ -384,11 +384,11 @@ def _closed_form_segment_3(h, P_s, V_s, P_e, V_e, P_i0):
     x1 = -16*P_i0
     x2 = h**3
     return (
-        P_s,
-        V_s,
-        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),
-        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),
-        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),  # a_2
+        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),  # a_3
+        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),  # a_4
     )
 
 

@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 4843eac06834f477a5c26811a789520f516655b014faae6ea126f444a9d0e9de
+# content-sha256: 52cf62c0143ab24626cb91654c9502e4052ac896a41ed337e8d4297268703474
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -450,20 +450,20 @@ def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, A_s_1, P_e_1, P_s_2, P_e_2, P_s
     x100 = 18*x69
     x101 = x100 + x15 + x24 + x43
     return (
-        P_s_1,
-        V_s_1,
-        (1/2)*A_s_1,
-        (A_s_1*(-x0*x10 - x0*x7 - 10*x20 - 15*x39) + P_e_1*x35 + P_e_2*x28 - P_s_1*x35 + P_s_2*x27 + V_s_1*(-T1*x32 - x13*x38 - x36 - 18*x37) + x16 - x17 - x19 + x21)/(x0*x12 + x0*x3 + x10*x4 + x4*x7),
-        (A_s_1*(x0*x18 + 3*x0*x29 + 6*x39 + x41) - P_e_1*x44 + P_s_1*x44 + V_s_1*(x13*x46 + x45 + x48) + x49)/(x10*x40 + x12*x4 + x3*x4 + x40*x7),
-        P_s_2,
-        x51*(A_s_1*(-3*x39 - x52) + P_e_1*x34 - P_s_1*x34 - V_s_1*x48 + x49),
-        x56*(-A_e_3*x54 + A_s_1*(x37 + 2*x55) - P_e_1*x66 + P_e_2*x63 - P_e_3*x58 + P_s_1*x66 - P_s_2*x63 + P_s_3*x58 + V_e_3*x59 + V_s_1*(x67 + x68)),
-        (A_e_3*(x37 + 3*x54) + A_s_1*(-x37 - 3*x55) + P_e_1*x71 - P_e_2*x78 + P_e_3*x74 - P_s_1*x71 + P_s_2*x78 - P_s_3*x74 + V_e_3*(-x75 - x77) + V_s_1*(-x67 - x75))/(18*T2**4*x60 + 6*x20 + 12*x39 + x5*x70),
-        P_s_3,
-        x51*(A_e_3*x79 + P_e_3*x81 - P_s_3*x81 - V_e_3*x82 + x89),
-        x56*(A_e_3*(x37 + 2*x54) - A_s_1*x55 + P_e_1*x10 - P_e_2*x90 + P_e_3*x91 - P_s_1*x10 + P_s_2*x90 - P_s_3*x91 + V_e_3*(-x68 - x77) - V_s_1*x59),
-        (A_e_3*(-x79 - x93*x94 - x94*x97) - P_e_3*x98 + P_s_3*x98 + V_e_3*(10*x37 + 12*x53 + 20*x54 + 8*x55) + x89)/(4*x14*x94 + x69*x95 + x92*x93 + x92*x97),
-        (A_e_3*(x1*x62 + x41 + x57*x95 + 3*x94*x96) + P_e_2*x84 + P_e_3*x101 + P_s_2*x83 - P_s_3*x101 + V_e_3*(-x36 - x45 - x82) + x85 - x86 - x87 - x88)/(x100*x92 + x15*x92 + x58*x99 + 6*x96*x99),
+        P_s_1,  # segment 1: a_0
+        V_s_1,  # segment 1: a_1
+        (1/2)*A_s_1,  # segment 1: a_2
+        (A_s_1*(-x0*x10 - x0*x7 - 10*x20 - 15*x39) + P_e_1*x35 + P_e_2*x28 - P_s_1*x35 + P_s_2*x27 + V_s_1*(-T1*x32 - x13*x38 - x36 - 18*x37) + x16 - x17 - x19 + x21)/(x0*x12 + x0*x3 + x10*x4 + x4*x7),  # segment 1: a_3
+        (A_s_1*(x0*x18 + 3*x0*x29 + 6*x39 + x41) - P_e_1*x44 + P_s_1*x44 + V_s_1*(x13*x46 + x45 + x48) + x49)/(x10*x40 + x12*x4 + x3*x4 + x40*x7),  # segment 1: a_4
+        P_s_2,  # segment 2: a_0
+        x51*(A_s_1*(-3*x39 - x52) + P_e_1*x34 - P_s_1*x34 - V_s_1*x48 + x49),  # segment 2: a_1
+        x56*(-A_e_3*x54 + A_s_1*(x37 + 2*x55) - P_e_1*x66 + P_e_2*x63 - P_e_3*x58 + P_s_1*x66 - P_s_2*x63 + P_s_3*x58 + V_e_3*x59 + V_s_1*(x67 + x68)),  # segment 2: a_2
+        (A_e_3*(x37 + 3*x54) + A_s_1*(-x37 - 3*x55) + P_e_1*x71 - P_e_2*x78 + P_e_3*x74 - P_s_1*x71 + P_s_2*x78 - P_s_3*x74 + V_e_3*(-x75 - x77) + V_s_1*(-x67 - x75))/(18*T2**4*x60 + 6*x20 + 12*x39 + x5*x70),  # segment 2: a_3
+        P_s_3,  # segment 3: a_0
+        x51*(A_e_3*x79 + P_e_3*x81 - P_s_3*x81 - V_e_3*x82 + x89),  # segment 3: a_1
+        x56*(A_e_3*(x37 + 2*x54) - A_s_1*x55 + P_e_1*x10 - P_e_2*x90 + P_e_3*x91 - P_s_1*x10 + P_s_2*x90 - P_s_3*x91 + V_e_3*(-x68 - x77) - V_s_1*x59),  # segment 3: a_2
+        (A_e_3*(-x79 - x93*x94 - x94*x97) - P_e_3*x98 + P_s_3*x98 + V_e_3*(10*x37 + 12*x53 + 20*x54 + 8*x55) + x89)/(4*x14*x94 + x69*x95 + x92*x93 + x92*x97),  # segment 3: a_3
+        (A_e_3*(x1*x62 + x41 + x57*x95 + 3*x94*x96) + P_e_2*x84 + P_e_3*x101 + P_s_2*x83 - P_s_3*x101 + V_e_3*(-x36 - x45 - x82) + x85 - x86 - x87 - x88)/(x100*x92 + x15*x92 + x58*x99 + 6*x96*x99),  # segment 3: a_4
     )
 
 

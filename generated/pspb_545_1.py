@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 4b41da5b45db319efb9d781560e08bf8c48cfd4ef1abe9d4e7fdea2a6d823096
+# content-sha256: 7fbd74c627d17eb45dc68e031080ba4d4dbc8924f7c7a1f23ca24c76d521167a
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -350,12 +350,12 @@ def _closed_form_segment_1(h, P_s, V_s, A_s, J_s, P_e, V_e):
     x2 = h**3
     x3 = h**4
     return (
-        P_s,
-        V_s,
-        (1/2)*A_s,
-        x0,
-        -3/2*A_s*x1 - 1/3*J_s*h + x2*(-V_e - 4*V_s) + x3*(5*P_e - 5*P_s),
-        A_s*x2 + h**5*(-4*P_e + 4*P_s) + x0*x1 + x3*(V_e + 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        (1/2)*A_s,  # a_2
+        x0,  # a_3
+        -3/2*A_s*x1 - 1/3*J_s*h + x2*(-V_e - 4*V_s) + x3*(5*P_e - 5*P_s),  # a_4
+        A_s*x2 + h**5*(-4*P_e + 4*P_s) + x0*x1 + x3*(V_e + 3*V_s),  # a_5
     )
 
 
@@ -370,11 +370,11 @@ def _closed_form_segment_2(h, P_s, V_s, A_s, P_e, V_e):
     x1 = h**2
     x2 = h**3
     return (
-        P_s,
-        V_s,
-        x0,
-        -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s),
-        h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        -A_s*h + x1*(-V_e - 3*V_s) + x2*(4*P_e - 4*P_s),  # a_3
+        h**4*(-3*P_e + 3*P_s) + x0*x1 + x2*(V_e + 2*V_s),  # a_4
     )
 
 
@@ -392,12 +392,12 @@ def _closed_form_segment_3(h, P_s, V_s, A_s, P_e, V_e, A_e):
     x4 = h**3
     x5 = h**4
     return (
-        P_s,
-        V_s,
-        x0,
-        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
-        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
-        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),  # a_3
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),  # a_4
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),  # a_5
     )
 
 

@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b9156e91c0fae86a0e4a911bf328f28a3923672567af92d19a1ecf777cd2ad54
+# content-sha256: 6dd08f87ce81484f0175555b27f8fd88a889c8698db4281815a7b58fe100afe5
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -352,12 +352,12 @@ def _closed_form_segment_1(h, P_s, V_s, A_s, P_e, V_e, A_e):
     x4 = h**3
     x5 = h**4
     return (
-        P_s,
-        V_s,
-        x0,
-        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
-        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
-        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),  # a_3
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),  # a_4
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),  # a_5
     )
 
 
@@ -372,11 +372,11 @@ def _closed_form_segment_2(h, P_s, V_s, P_e, V_e, P_i0):
     x1 = -16*P_i0
     x2 = h**3
     return (
-        P_s,
-        V_s,
-        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),
-        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),
-        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        h*(V_e - 4*V_s) + x0*(-5*P_e - 11*P_s - x1),  # a_2
+        x0*(-3*V_e + 5*V_s) + x2*(14*P_e - 32*P_i0 + 18*P_s),  # a_3
+        h**4*(-8*P_e - 8*P_s - x1) + x2*(2*V_e - 2*V_s),  # a_4
     )
 
 
@@ -394,12 +394,12 @@ def _closed_form_segment_3(h, P_s, V_s, A_s, P_e, V_e, A_e):
     x4 = h**3
     x5 = h**4
     return (
-        P_s,
-        V_s,
-        x0,
-        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
-        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
-        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),  # a_3
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),  # a_4
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),  # a_5
     )
 
 

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: be14054dcbe6d7ca699879a72316300fba990b05fbe6db0a6c3ed82c612a68e7
+# content-sha256: be3825a1540b98e9912b363145dd58735be7be319c342cd0024eaae8b9ec01b1
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -353,13 +353,13 @@ def _closed_form_segment_1(h, P_s, V_s, A_s, J_s, P_e, V_e, A_e):
     x5 = h**4
     x6 = h**5
     return (
-        P_s,
-        V_s,
-        (1/2)*A_s,
-        x0,
-        -h*x1 + x2*(-3*A_s + x3) + x4*(-5*V_e - 10*V_s) + x5*(15*P_e - 15*P_s),
-        x1*x2 + x4*(-A_e + 4*A_s) + x5*(9*V_e + 15*V_s) + x6*(-24*P_e + 24*P_s),
-        h**6*(10*P_e - 10*P_s) - x0*x4 + x5*(-3/2*A_s + x3) + x6*(-4*V_e - 6*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        (1/2)*A_s,  # a_2
+        x0,  # a_3
+        -h*x1 + x2*(-3*A_s + x3) + x4*(-5*V_e - 10*V_s) + x5*(15*P_e - 15*P_s),  # a_4
+        x1*x2 + x4*(-A_e + 4*A_s) + x5*(9*V_e + 15*V_s) + x6*(-24*P_e + 24*P_s),  # a_5
+        h**6*(10*P_e - 10*P_s) - x0*x4 + x5*(-3/2*A_s + x3) + x6*(-4*V_e - 6*V_s),  # a_6
     )
 
 
@@ -377,12 +377,12 @@ def _closed_form_segment_2(h, P_s, V_s, A_s, P_e, V_e, A_e):
     x4 = h**3
     x5 = h**4
     return (
-        P_s,
-        V_s,
-        x0,
-        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
-        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
-        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),  # a_3
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),  # a_4
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),  # a_5
     )
 
 
@@ -401,13 +401,13 @@ def _closed_form_segment_3(h, P_s, V_s, A_s, P_e, V_e, A_e, J_e):
     x5 = h**4
     x6 = h**5
     return (
-        P_s,
-        V_s,
-        (1/2)*A_s,
-        h*(2*A_e + x1) - x0 + x2*(-10*V_e - 10*V_s) + x3*(20*P_e - 20*P_s),
-        h*x4 + x2*(-11/2*A_e + 3*A_s) + x3*(25*V_e + 20*V_s) + x5*(-45*P_e + 45*P_s),
-        -x2*x4 + x3*(5*A_e + x1) + x5*(-21*V_e - 15*V_s) + x6*(36*P_e - 36*P_s),
-        h**6*(-10*P_e + 10*P_s) + x0*x3 + x5*(-3/2*A_e + (1/2)*A_s) + x6*(6*V_e + 4*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        (1/2)*A_s,  # a_2
+        h*(2*A_e + x1) - x0 + x2*(-10*V_e - 10*V_s) + x3*(20*P_e - 20*P_s),  # a_3
+        h*x4 + x2*(-11/2*A_e + 3*A_s) + x3*(25*V_e + 20*V_s) + x5*(-45*P_e + 45*P_s),  # a_4
+        -x2*x4 + x3*(5*A_e + x1) + x5*(-21*V_e - 15*V_s) + x6*(36*P_e - 36*P_s),  # a_5
+        h**6*(-10*P_e + 10*P_s) + x0*x3 + x5*(-3/2*A_e + (1/2)*A_s) + x6*(6*V_e + 4*V_s),  # a_6
     )
 
 

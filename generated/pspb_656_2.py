@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 25bb7d325b824c1d18fbcc2de7cce76fa26483ef7f6f68b0c071a97d5abf348b
+# content-sha256: 167c4954629d922c4ae58914e5192056a258caaa2f315c8777954b19edb54156
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -352,13 +352,13 @@ def _closed_form_segment_1(h, P_s, V_s, A_s, P_e, V_e, A_e, P_i0):
     x4 = -192*P_i0
     x5 = h**5
     return (
-        P_s,
-        V_s,
-        (1/2)*A_s,
-        h*(-1/2*A_e - 5/2*A_s) + x0*(6*V_e - 16*V_s) + x1*(-22*P_e - 42*P_s - x2),
-        x0*(2*A_e + (9/2)*A_s) + x1*(-23*V_e + 38*V_s) + x3*(81*P_e + 111*P_s + x4),
-        x1*(-5/2*A_e - 7/2*A_s) + x3*(27*V_e - 33*V_s) + x5*(-90*P_e - 102*P_s - x4),
-        h**6*(32*P_e + 32*P_s + x2) + x3*(A_e + A_s) + x5*(-10*V_e + 10*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        (1/2)*A_s,  # a_2
+        h*(-1/2*A_e - 5/2*A_s) + x0*(6*V_e - 16*V_s) + x1*(-22*P_e - 42*P_s - x2),  # a_3
+        x0*(2*A_e + (9/2)*A_s) + x1*(-23*V_e + 38*V_s) + x3*(81*P_e + 111*P_s + x4),  # a_4
+        x1*(-5/2*A_e - 7/2*A_s) + x3*(27*V_e - 33*V_s) + x5*(-90*P_e - 102*P_s - x4),  # a_5
+        h**6*(32*P_e + 32*P_s + x2) + x3*(A_e + A_s) + x5*(-10*V_e + 10*V_s),  # a_6
     )
 
 
@@ -376,12 +376,12 @@ def _closed_form_segment_2(h, P_s, V_s, A_s, P_e, V_e, A_e):
     x4 = h**3
     x5 = h**4
     return (
-        P_s,
-        V_s,
-        x0,
-        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),
-        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),
-        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        x0,  # a_2
+        h*(x1 + x2) + x3*(-4*V_e - 6*V_s) + x4*(10*P_e - 10*P_s),  # a_3
+        x3*(-A_e - x2) + x4*(7*V_e + 8*V_s) + x5*(-15*P_e + 15*P_s),  # a_4
+        h**5*(6*P_e - 6*P_s) + x4*(-x0 + x1) + x5*(-3*V_e - 3*V_s),  # a_5
     )
 
 
@@ -399,13 +399,13 @@ def _closed_form_segment_3(h, P_s, V_s, A_s, P_e, V_e, A_e, P_i0):
     x4 = -192*P_i0
     x5 = h**5
     return (
-        P_s,
-        V_s,
-        (1/2)*A_s,
-        h*(-1/2*A_e - 5/2*A_s) + x0*(6*V_e - 16*V_s) + x1*(-22*P_e - 42*P_s - x2),
-        x0*(2*A_e + (9/2)*A_s) + x1*(-23*V_e + 38*V_s) + x3*(81*P_e + 111*P_s + x4),
-        x1*(-5/2*A_e - 7/2*A_s) + x3*(27*V_e - 33*V_s) + x5*(-90*P_e - 102*P_s - x4),
-        h**6*(32*P_e + 32*P_s + x2) + x3*(A_e + A_s) + x5*(-10*V_e + 10*V_s),
+        P_s,  # a_0
+        V_s,  # a_1
+        (1/2)*A_s,  # a_2
+        h*(-1/2*A_e - 5/2*A_s) + x0*(6*V_e - 16*V_s) + x1*(-22*P_e - 42*P_s - x2),  # a_3
+        x0*(2*A_e + (9/2)*A_s) + x1*(-23*V_e + 38*V_s) + x3*(81*P_e + 111*P_s + x4),  # a_4
+        x1*(-5/2*A_e - 7/2*A_s) + x3*(27*V_e - 33*V_s) + x5*(-90*P_e - 102*P_s - x4),  # a_5
+        h**6*(32*P_e + 32*P_s + x2) + x3*(A_e + A_s) + x5*(-10*V_e + 10*V_s),  # a_6
     )
 
 

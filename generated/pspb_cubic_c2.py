@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: df1b54e689e0f3c9a1a5e971b968d36d480704dc3408534f1b57b875cccd203f
+# content-sha256: fe662e71ef279941d976a57f3217b011b012e9a8fb97325a1f313f87d5451d7a
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -423,18 +423,18 @@ def _closed_form_phase(T1, T2, T3, P_s_1, V_s_1, P_e_1, P_s_2, P_e_2, P_s_3, P_e
     x73 = T3**3
     x74 = x0*x50 + 2*x13 + x21 + x38
     return (
-        P_s_1,
-        V_s_1,
-        (P_e_1*x31 + P_e_2*x24 - P_s_1*x31 + P_s_2*x23 + V_s_1*(-T1*x28 - T1*x29 - 8*x17 - 6*x2*x25) + x15 - x16 - x18)/(x10*x11 + x12*x3 + x4 + x5*x8),
-        (-P_e_1*x40 + P_s_1*x40 + V_s_1*(x42 + x44) + x45)/(x1*x11 + x11*x12 + x32*x33 + x32*x8),
-        P_s_2,
-        x48*(P_e_1*x30 - P_s_1*x30 - V_s_1*x42 + x45),
-        x48*(-P_e_1*x57 + P_e_2*x56 - P_e_3*x49 + P_s_1*x57 - P_s_2*x56 + P_s_3*x49 + V_e_3*x51 + V_s_1*(T1*x8 + x58)),
-        (P_e_1*x61 - P_e_2*x65 + P_e_3*x64 - P_s_1*x61 + P_s_2*x65 - P_s_3*x64 + V_e_3*(-x20 - x51) + V_s_1*(-T1*x25 - x51))/(T2**4*T3*x46 + 4*x0*x55 + x2*x59 + x4),
-        P_s_3,
-        x48*(P_e_3*x66 - P_s_3*x66 - V_e_3*x67 + x69),
-        x48*(P_e_1*x60 - P_e_2*x70 + P_e_3*x71 - P_s_1*x60 + P_s_2*x70 - P_s_3*x71 + V_e_3*(-3*x20 - x58) - V_s_1*x51),
-        (-P_e_3*x74 + P_s_3*x74 + V_e_3*(x43 + x47 + x67) + x69)/(x0*x46*x73 + 4*x13*x73 + x46*x72*x9 + x63*x72),
+        P_s_1,  # segment 1: a_0
+        V_s_1,  # segment 1: a_1
+        (P_e_1*x31 + P_e_2*x24 - P_s_1*x31 + P_s_2*x23 + V_s_1*(-T1*x28 - T1*x29 - 8*x17 - 6*x2*x25) + x15 - x16 - x18)/(x10*x11 + x12*x3 + x4 + x5*x8),  # segment 1: a_2
+        (-P_e_1*x40 + P_s_1*x40 + V_s_1*(x42 + x44) + x45)/(x1*x11 + x11*x12 + x32*x33 + x32*x8),  # segment 1: a_3
+        P_s_2,  # segment 2: a_0
+        x48*(P_e_1*x30 - P_s_1*x30 - V_s_1*x42 + x45),  # segment 2: a_1
+        x48*(-P_e_1*x57 + P_e_2*x56 - P_e_3*x49 + P_s_1*x57 - P_s_2*x56 + P_s_3*x49 + V_e_3*x51 + V_s_1*(T1*x8 + x58)),  # segment 2: a_2
+        (P_e_1*x61 - P_e_2*x65 + P_e_3*x64 - P_s_1*x61 + P_s_2*x65 - P_s_3*x64 + V_e_3*(-x20 - x51) + V_s_1*(-T1*x25 - x51))/(T2**4*T3*x46 + 4*x0*x55 + x2*x59 + x4),  # segment 2: a_3
+        P_s_3,  # segment 3: a_0
+        x48*(P_e_3*x66 - P_s_3*x66 - V_e_3*x67 + x69),  # segment 3: a_1
+        x48*(P_e_1*x60 - P_e_2*x70 + P_e_3*x71 - P_s_1*x60 + P_s_2*x70 - P_s_3*x71 + V_e_3*(-3*x20 - x58) - V_s_1*x51),  # segment 3: a_2
+        (-P_e_3*x74 + P_s_3*x74 + V_e_3*(x43 + x47 + x67) + x69)/(x0*x46*x73 + 4*x13*x73 + x46*x72*x9 + x63*x72),  # segment 3: a_3
     )
 
 
