@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 52cf62c0143ab24626cb91654c9502e4052ac896a41ed337e8d4297268703474
+# content-sha256: 8e7346c103d91967e8f83f1dabd114f37834b0a80b316516a2ecb51e1ac48e4a
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -246,8 +246,22 @@ def _function(module, name, parameters, statements, results):
 
 
 def _parsed(closed_form):
-    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
-    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    """(parameter names, [(name, expression)], [result expression]) of a closed form.
+
+    The source is read from the module's file, so it is checked to be what the
+    function was compiled from: a file rebuilt after the import would
+    otherwise give other closed forms than the module's own.
+    """
+    tree = ast.parse(textwrap.dedent(inspect.getsource(closed_form)))
+    compiled = [c for c in compile(tree, "<closed form>", "exec").co_consts
+                if isinstance(c, type(closed_form.__code__))]
+    code = closed_form.__code__
+    if len(compiled) != 1 or any(getattr(compiled[0], a) != getattr(code, a) for a in (
+            "co_code", "co_consts", "co_names", "co_varnames")):
+        raise RuntimeError(closed_form.__module__ + "." + closed_form.__name__
+                           + ": its file changed after the module was imported; "
+                           "import it again in a new process")
+    function = tree.body[0]
     *assignments, returned = function.body
     return ([a.arg for a in function.args.args],
             [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)

@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 7fbd74c627d17eb45dc68e031080ba4d4dbc8924f7c7a1f23ca24c76d521167a
+# content-sha256: ca05c5b4f8ae47c02e1f2c44d3d6cc5fa2f3e96c22a5efdb595a56e6fc3f85c6
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -244,8 +244,22 @@ def _function(module, name, parameters, statements, results):
 
 
 def _parsed(closed_form):
-    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
-    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    """(parameter names, [(name, expression)], [result expression]) of a closed form.
+
+    The source is read from the module's file, so it is checked to be what the
+    function was compiled from: a file rebuilt after the import would
+    otherwise give other closed forms than the module's own.
+    """
+    tree = ast.parse(textwrap.dedent(inspect.getsource(closed_form)))
+    compiled = [c for c in compile(tree, "<closed form>", "exec").co_consts
+                if isinstance(c, type(closed_form.__code__))]
+    code = closed_form.__code__
+    if len(compiled) != 1 or any(getattr(compiled[0], a) != getattr(code, a) for a in (
+            "co_code", "co_consts", "co_names", "co_varnames")):
+        raise RuntimeError(closed_form.__module__ + "." + closed_form.__name__
+                           + ": its file changed after the module was imported; "
+                           "import it again in a new process")
+    function = tree.body[0]
     *assignments, returned = function.body
     return ([a.arg for a in function.args.args],
             [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)

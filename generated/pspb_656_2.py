@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 167c4954629d922c4ae58914e5192056a258caaa2f315c8777954b19edb54156
+# content-sha256: a049e8d9eff9e1741208adc2a3a6261c0d27cb4f7dad1a5d3aa4bbd305c2af4a
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -244,8 +244,22 @@ def _function(module, name, parameters, statements, results):
 
 
 def _parsed(closed_form):
-    """(parameter names, [(name, expression)], [result expression]) of a closed form."""
-    function = ast.parse(textwrap.dedent(inspect.getsource(closed_form))).body[0]
+    """(parameter names, [(name, expression)], [result expression]) of a closed form.
+
+    The source is read from the module's file, so it is checked to be what the
+    function was compiled from: a file rebuilt after the import would
+    otherwise give other closed forms than the module's own.
+    """
+    tree = ast.parse(textwrap.dedent(inspect.getsource(closed_form)))
+    compiled = [c for c in compile(tree, "<closed form>", "exec").co_consts
+                if isinstance(c, type(closed_form.__code__))]
+    code = closed_form.__code__
+    if len(compiled) != 1 or any(getattr(compiled[0], a) != getattr(code, a) for a in (
+            "co_code", "co_consts", "co_names", "co_varnames")):
+        raise RuntimeError(closed_form.__module__ + "." + closed_form.__name__
+                           + ": its file changed after the module was imported; "
+                           "import it again in a new process")
+    function = tree.body[0]
     *assignments, returned = function.body
     return ([a.arg for a in function.args.args],
             [(a.targets[0].id, a.value) for a in assignments], returned.value.elts)

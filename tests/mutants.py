@@ -236,6 +236,11 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                         ["tests/test_straight_line.py::"
                                          "test_every_construct_gives_numbas_bits"],
                                         "constant fractions folded as a * (1/b), not as a / b"),
+    "straight-line-stale-source": ("pspb_codegen/straight_line.py",
+                                   '"co_code", "co_consts", "co_names", "co_varnames")):',
+                                   ')):', ["tests/test_straight_line.py"],
+                                   "a closed form whose file changed after the import is "
+                                   "compiled from the new source"),
     "straight-line-power-bits": ("generated/pspb_656_1.py",
                                  "result = base if result is None else builder.fmul(result, base)",
                                  "result = base", ["tests/test_kernels.py"],

@@ -140,3 +140,19 @@ def test_every_module_holds_the_shared_block_verbatim(kernels, all_tables):
     for name in all_tables:
         source = Path(kernels[name].__file__).read_text(encoding="utf-8")
         assert block in source, name
+
+
+def test_a_file_rebuilt_after_the_import_is_refused(tmp_path, monkeypatch):
+    # The kernel reads the closed form's source from the file: if the file
+    # changed after the import, that source is not the function's.
+    module = tmp_path / "rebuilt_form.py"
+    module.write_text("def form(a):\n    x0 = a + 1\n    return (\n        x0,\n    )\n",
+                      encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from rebuilt_form import form
+
+    kernel = _straight_line(form)
+    module.write_text("def form(a):\n    x0 = a - 1\n    return (\n        x0,\n    )\n",
+                      encoding="utf-8")
+    with pytest.raises(Exception, match="its file changed after the module was imported"):
+        through(kernel, 1)(2.0)
