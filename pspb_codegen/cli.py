@@ -69,6 +69,12 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
+def command_parser(top: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of the subcommand ``name`` of :func:`parser`'s result."""
+    commands = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    return commands.choices[name]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status.
 
@@ -76,7 +82,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     path) is printed as one line with exit status 2; any other exception is a
     bug and keeps its traceback.
     """
-    args = parser().parse_args(argv)
+    top = parser()
+    args, unknown = top.parse_known_args(argv)
+    if unknown:
+        # Refused by the command's own parser, so that the usage shown is the
+        # command's options, not the list of commands.
+        command_parser(top, args.command).error(
+            "unrecognized arguments: " + " ".join(unknown))
     try:
         return args.handler(args)
     except UserError as exc:

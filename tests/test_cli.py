@@ -261,6 +261,15 @@ def test_no_help_shows_argparse_escapes():
         assert "%%" not in command.format_help(), name
 
 
+def test_an_unknown_option_shows_the_commands_usage():
+    result = run_cli("fit", "--table", "656-1", "--samples", "0")
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert lines[0].startswith("usage: python -m pspb_codegen fit ")
+    assert lines[-1] == ("python -m pspb_codegen fit: error: unrecognized arguments: "
+                         "--samples 0")
+
+
 def test_list_shows_every_preset_layout():
     result = run_cli("list", check=True)
     for name in ("434-1", "434-2", "545-1", "545-2", "656-1", "656-2"):
