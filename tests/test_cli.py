@@ -363,6 +363,10 @@ def test_non_editable_install_finds_templates_and_kernels(tmp_path):
         assert "def coefficients(" in files["pspb_434_2.py"]
         k = pspb_codegen.load("434-1")
         assert k.__file__.startswith(sys.argv[1]), k.__file__
+        # Compiled from site-packages: the closed forms' source is read there.
+        states = np.arange(21.0).reshape(7, 3)
+        coeffs = k.coefficients(np.linspace(0.0, 1.0, 7), states, np.zeros(0))
+        assert (coeffs[:, 0] == states[:-1, 0]).all() and np.isfinite(coeffs).all(), coeffs
         print(k.TABLE_NAME)
     """)
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
