@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: b1ccf9ef01931ee64abd08558c0a10d6d027caaf454bc9c377c8d5c8877bb124
+# content-sha256: d9923efc697d2c7a2fb75fe83f401e49d2488eedf9258bde7b33a228c6bbeb4a
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -198,8 +198,8 @@ def _straight_line(closed_form, alone=False):
     of every callee into each kernel that calls it (five for a parallel
     batch); for thousands of operations the machine code of each copy then
     takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
-    slower.  The source is read when a caller is
-    compiled, never on import or on a load from numba's cache.
+    slower.  The source is read when a caller is compiled, never on import
+    or on a load from numba's cache.
     """
     @intrinsic
     def kernel(typingctx, inputs):

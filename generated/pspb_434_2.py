@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 1ed1a2bfe9f12036050858d46dc61b1038771261ebe7f26dcb11f53ded7e20ed
+# content-sha256: 91e356c2b233b44e6af1e59a8de9f2da965c9a532d44170a7189aef66faf843d
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -198,8 +198,8 @@ def _straight_line(closed_form, alone=False):
     of every callee into each kernel that calls it (five for a parallel
     batch); for thousands of operations the machine code of each copy then
     takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
-    slower.  The source is read when a caller is
-    compiled, never on import or on a load from numba's cache.
+    slower.  The source is read when a caller is compiled, never on import
+    or on a load from numba's cache.
     """
     @intrinsic
     def kernel(typingctx, inputs):

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 7ae62b99afd7334391b44ea4bfe43b41b7f9c97eb53a930653276e1a33752ec6
+# content-sha256: 6efb148c38bbb03c3e4210cf506a078c5fff9db1d506a5bf498d03fb51834639
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -198,8 +198,8 @@ def _straight_line(closed_form, alone=False):
     of every callee into each kernel that calls it (five for a parallel
     batch); for thousands of operations the machine code of each copy then
     takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
-    slower.  The source is read when a caller is
-    compiled, never on import or on a load from numba's cache.
+    slower.  The source is read when a caller is compiled, never on import
+    or on a load from numba's cache.
     """
     @intrinsic
     def kernel(typingctx, inputs):

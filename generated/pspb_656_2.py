@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: a049e8d9eff9e1741208adc2a3a6261c0d27cb4f7dad1a5d3aa4bbd305c2af4a
+# content-sha256: 5bf0eb8781c9843e4374467f988171607fb039edbcc2a1b219a2f30f3d95657c
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -198,8 +198,8 @@ def _straight_line(closed_form, alone=False):
     of every callee into each kernel that calls it (five for a parallel
     batch); for thousands of operations the machine code of each copy then
     takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
-    slower.  The source is read when a caller is
-    compiled, never on import or on a load from numba's cache.
+    slower.  The source is read when a caller is compiled, never on import
+    or on a load from numba's cache.
     """
     @intrinsic
     def kernel(typingctx, inputs):

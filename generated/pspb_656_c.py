@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: f459cdf31e43ed50a7bfb751e1bf487a76a2288ad60728aefb5dae343298c4ef
+# content-sha256: 637475a899e6ca77f1dcf4729d587ede653b7adb8f381e864b0bdb6c0041ecbb
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -200,8 +200,8 @@ def _straight_line(closed_form, alone=False):
     of every callee into each kernel that calls it (five for a parallel
     batch); for thousands of operations the machine code of each copy then
     takes about 0.2 s to generate instead of 0.5 s, and runs about 5 %
-    slower.  The source is read when a caller is
-    compiled, never on import or on a load from numba's cache.
+    slower.  The source is read when a caller is compiled, never on import
+    or on a load from numba's cache.
     """
     @intrinsic
     def kernel(typingctx, inputs):

@@ -69,10 +69,10 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
-def command_parser(top: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
-    """The parser of the subcommand ``name`` of :func:`parser`'s result."""
+def command_parsers(top: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The parser of each subcommand of :func:`parser`'s result, by name."""
     commands = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
-    return commands.choices[name]
+    return dict(commands.choices)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -87,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         # Refused by the command's own parser, so that the usage shown is the
         # command's options, not the list of commands.
-        command_parser(top, args.command).error(
+        command_parsers(top)[args.command].error(
             "unrecognized arguments: " + " ".join(unknown))
     try:
         return args.handler(args)

@@ -251,13 +251,10 @@ def test_help_teaches_each_command():
 def test_no_help_shows_argparse_escapes():
     # argparse %-formats option help but prints descriptions as written, so
     # a "%%" meant for one shows up doubled in the other.
-    import argparse
-
-    from pspb_codegen.cli import parser
+    from pspb_codegen.cli import command_parsers, parser
 
     top = parser()
-    commands = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
-    for name, command in [("", top), *commands.choices.items()]:
+    for name, command in [("", top), *command_parsers(top).items()]:
         assert "%%" not in command.format_help(), name
 
 
