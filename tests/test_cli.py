@@ -258,6 +258,28 @@ def test_no_help_shows_argparse_escapes():
         assert "%%" not in command.format_help(), name
 
 
+def test_the_readme_commands_table_matches_the_parsers():
+    # One row per command, and every option a row names is one its parser
+    # takes: the table is what a newcomer reads before any --help.
+    import re
+
+    from pspb_codegen.cli import command_parsers, parser
+
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Commands", 1)[1].split("\n## ", 1)[0]
+    rows = re.findall(r"^\| `python -m pspb_codegen (\w+)([^`]*)` \|", section, re.MULTILINE)
+    parsers = command_parsers(parser())
+    named = [command for command, _ in rows]
+    # build has a row per target and for --check; every other command one row.
+    assert sorted(set(named)) == sorted(parsers), named
+    assert [c for c in named if c != "build"] == sorted(set(named) - {"build"},
+                                                        key=named.index), named
+    for command, usage in rows:
+        known = {o for a in parsers[command]._actions for o in a.option_strings}
+        for option in re.findall(r"--[a-z][a-z-]*", usage):
+            assert option in known, (command, option)
+
+
 def test_an_unknown_option_shows_the_commands_usage():
     result = run_cli("fit", "--table", "656-1", "--samples", "0")
     assert result.returncode == 2

@@ -1,0 +1,110 @@
+"""Where a first call's compile time goes: numba's compile events and LLVM's share.
+
+Run: ``python benchmarks/compile_breakdown.py [TABLE] [ENTRY]`` (default 656-1
+trajectory; ENTRY one of those of ``first_use.py``).  A new process with
+``NUMBA_CACHE_DIR`` pointed at an empty folder loads the table's module and
+makes that entry point's first call, as ``first_use.py`` does, and reports:
+
+- numba's target set-up (``target_context.refresh()``, which a load from the
+  cache pays as well), timed apart before the call;
+- each compiled function's self time: its ``numba:compile`` event minus the
+  compiles of the callees it triggered (each is compiled once, into its own
+  library, and linked into its callers' libraries);
+- LLVM: the optimisation and machine code of every library
+  (``CPUCodeLibrary.finalize``), included in the self times above.
+
+Wall seconds.  A script, not a pytest benchmark: it needs a fresh process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+
+from first_use import ENTRIES
+
+CHILD = r"""
+import sys, time
+import numpy as np, numba, pspb_codegen
+from numba.core import codegen, event
+from numba.core.registry import cpu_target
+
+start = time.perf_counter()
+k = pspb_codegen.load(sys.argv[1])
+loaded = time.perf_counter()
+cpu_target.target_context.refresh()
+ready = time.perf_counter()
+knots = np.linspace(0.0, 1.0, 2 * k.N_SEGMENTS + 1)
+states = np.ones((len(knots), k.STATE_COLUMNS))
+interior = np.zeros(2 * k.N_INTERIOR)
+t = np.linspace(0.0, 1.0, 101)
+coeffs = np.zeros((len(knots) - 1, k.MAX_DEGREE + 1))
+calls = {
+    "trajectory": lambda: k.trajectory(knots, states, interior, t),
+    "coefficients": lambda: k.coefficients(knots, states, interior),
+    "evaluate": lambda: k.evaluate(coeffs, knots, t),
+    "peaks": lambda: k.peaks(coeffs, knots),
+    "evaluate_batch": lambda: k.evaluate_batch(knots[None], states[None], interior[None], t),
+}
+
+
+class SelfTimes(event.Listener):
+    def __init__(self):
+        self.open = []  # [name, start, seconds in nested compiles]
+        self.rows = []
+
+    def on_start(self, ev):
+        self.open.append([ev.data["dispatcher"].py_func.__qualname__, time.perf_counter(), 0.0])
+
+    def on_end(self, ev):
+        name, began, nested = self.open.pop()
+        seconds = time.perf_counter() - began
+        self.rows.append((seconds - nested, name))
+        if self.open:
+            self.open[-1][2] += seconds
+
+
+llvm = [0.0, 0]
+finalize = codegen.CPUCodeLibrary.finalize
+
+
+def timed_finalize(library):
+    began = time.perf_counter()
+    try:
+        return finalize(library)
+    finally:
+        llvm[0] += time.perf_counter() - began
+        llvm[1] += 1
+
+
+codegen.CPUCodeLibrary.finalize = timed_finalize
+listener = SelfTimes()
+with event.install_listener("numba:compile", listener):
+    began = time.perf_counter()
+    calls[sys.argv[2]]()
+    done = time.perf_counter()
+print(f"load {loaded - start:.2f} s, numba's target set-up {ready - loaded:.2f} s, "
+      f"first call {done - began:.2f} s")
+print(f"LLVM (optimisation and machine code of {llvm[1]} libraries): {llvm[0]:.2f} s")
+print("compile self time of each function:")
+for seconds, name in sorted(listener.rows, reverse=True):
+    print(f"  {seconds:6.3f} s  {name}")
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("table", nargs="?", default="656-1")
+    parser.add_argument("entry", nargs="?", default="trajectory", choices=ENTRIES)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        subprocess.run([sys.executable, "-c", CHILD, args.table, args.entry], env=env,
+                       check=True)
+
+
+if __name__ == "__main__":
+    main()
