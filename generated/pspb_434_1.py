@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: d9923efc697d2c7a2fb75fe83f401e49d2488eedf9258bde7b33a228c6bbeb4a
+# content-sha256: 578e704594c61317c2c6ebab409a2b9515bf67c6e11328d05b773063f358e10d
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -477,6 +477,40 @@ def _jit_coefficients_into(knots, states, interior, out):
     _solve(knots, states, interior, n_phases, out)
 
 
+# Screened kernels (_screened_NAME_into): what the Python entry NAME calls
+# first.  Each runs the checks of _jit_NAME_into as arithmetic, with no
+# raise site: it returns 0.0 when every check passes (out then holds the
+# result), else 1.0 with out untouched, and only then does the entry run the
+# checked kernel, which names the culprit.  So a first call compiles no
+# message code, about 0.4 s less (docs/performance.md, "Screened kernels");
+# "reassoc" lets LLVM vectorise the sums.
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_coefficients_into(knots, states, interior, out):
+    n_knots = knots.shape[0]
+    n_phases = (n_knots - 1) // N_SEGMENTS
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or states.shape[0] < n_knots or states.shape[1] < STATE_COLUMNS
+            or interior.shape[0] != n_phases * N_INTERIOR
+            or out.shape[0] != n_knots - 1 or out.shape[1] != MAX_DEGREE + 1):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(knots.shape[0]):
+        for r in range(STATE_COLUMNS):
+            dirt += states[i, r] - states[i, r]
+    for i in range(interior.shape[0]):
+        dirt += interior[i] - interior[i]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    _solve(knots, states, interior, n_phases, out)
+    return 0.0
+
+
 @njit(**_KERNEL)
 def _jit_coefficients(knots, states, interior):
     """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
@@ -607,6 +641,29 @@ def _jit_evaluate_into(coeffs, knots, t, out):
     _evaluate(coeffs, knots, t, out)
 
 
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_evaluate_into(coeffs, knots, t, out):
+    # _jit_evaluate_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != t.shape[0] or out.shape[1] != 4):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for j in range(t.shape[0]):
+        dirt += t[j] - t[j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    _evaluate(coeffs, knots, t, out)
+    return 0.0
+
+
 @njit(**_KERNEL)
 def _jit_evaluate(coeffs, knots, t):
     """P, V, A, J (columns) at each time of ``t`` (rows)."""
@@ -625,6 +682,37 @@ def _jit_trajectory_into(knots, states, interior, t, out):
     _check_samples_out(out, t)
     coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
     _evaluate(coeffs, knots, t, out)
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_trajectory_into(knots, states, interior, t, out):
+    # _jit_trajectory_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    n_phases = (n_knots - 1) // N_SEGMENTS
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or states.shape[0] < n_knots or states.shape[1] < STATE_COLUMNS
+            or interior.shape[0] != n_phases * N_INTERIOR
+            or out.shape[0] != t.shape[0] or out.shape[1] != 4):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(knots.shape[0]):
+        for r in range(STATE_COLUMNS):
+            dirt += states[i, r] - states[i, r]
+    for i in range(interior.shape[0]):
+        dirt += interior[i] - interior[i]
+    for j in range(t.shape[0]):
+        dirt += t[j] - t[j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
+    _evaluate(coeffs, knots, t, out)
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1038,8 +1126,36 @@ def _jit_segment_peaks_into(coeffs, knots, out):
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     counts = np.empty(_PEAK_ROWS, np.int64)
-    for i in range(n):
+    for i in range(knots.shape[0] - 1):
         _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_segment_peaks_into(coeffs, knots, out):
+    # _jit_segment_peaks_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != n_knots - 1 or out.shape[1] != 4 or out.shape[2] != 2):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(coeffs.shape[0]):
+        for j in range(coeffs.shape[1]):
+            dirt += coeffs[i, j] - coeffs[i, j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    for i in range(knots.shape[0] - 1):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1075,6 +1191,40 @@ def _jit_peaks_into(coeffs, knots, out):
                 out[r, 0] = one[r, 0]
             if i == 0 or one[r, 1] > out[r, 1]:
                 out[r, 1] = one[r, 1]
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_peaks_into(coeffs, knots, out):
+    # _jit_peaks_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != 4 or out.shape[1] != 2):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(coeffs.shape[0]):
+        for j in range(coeffs.shape[1]):
+            dirt += coeffs[i, j] - coeffs[i, j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    one = np.empty((4, 2))
+    for i in range(knots.shape[0] - 1):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, one)
+        for r in range(4):
+            if i == 0 or one[r, 0] < out[r, 0]:
+                out[r, 0] = one[r, 0]
+            if i == 0 or one[r, 1] > out[r, 1]:
+                out[r, 1] = one[r, 1]
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1423,16 +1573,21 @@ def fit_batch_error_parallel(knots_b, states_b, interior_b, free_states, free_in
     return error
 
 
-# Python entry points (docs/kernels.md, "From Python").  Each calls its njit
-# *_into kernel, compiled for C-contiguous float64 arrays only: numba refuses
-# any other argument (a list, an int or float32 array, Fortran order, another
-# number of dimensions) with a TypeError instead of compiling for it, and only
-# then is each argument converted to such an array or refused in one line
-# that names it.  Outputs are allocated here, by NumPy (which gets huge pages
+# Python entry points (docs/kernels.md, "From Python").  Each calls a njit
+# kernel compiled for C-contiguous float64 arrays only: numba refuses any
+# other argument (a list, an int or float32 array, Fortran order, another
+# number of dimensions) instead of compiling for it, and only then is each
+# argument converted to such an array or refused in one line that names it.
+# The kernel is the screened one (_screened_NAME_into, no raise sites: less
+# to compile on first use); the checked _jit_NAME_into runs only for inputs
+# it refuses, to name the culprit.  Outputs are allocated here, by NumPy (which gets huge pages
 # for large arrays, where an allocation inside numba faults every 4 KiB page).
 
 # Exceptions of computing an output's shape from what may not be an array.
 _NOT_AN_ARRAY = (AttributeError, IndexError, TypeError, ValueError)
+# How numba refuses arguments it was not compiled for: TypeError, or
+# ValueError for a value it cannot type at all (an empty list).
+_REFUSED = (TypeError, ValueError)
 
 
 def _not_compiled(*args):
@@ -1478,10 +1633,12 @@ class _Entry:
         return self.call
 
     def run(self, *values):
-        """``call``; on its TypeError (first use, or arguments it does not take) ``convert_and_call``."""
+        """``call``; if it refuses the arguments (or on first use) ``convert_and_call``."""
         try:
             return self.call(*values)
-        except TypeError:
+        except KernelArgumentError:
+            raise
+        except _REFUSED:
             return self.convert_and_call(*values)
 
 
@@ -1547,13 +1704,15 @@ _coefficients_entry = _Entry(_jit_coefficients_into, (
     ('interior', 1, '(n_phases * 0,)'),
     ('out', 2, '(n_knots - 1, 5)'),
 ), (float64[::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+_coefficients_screened = _Entry(
+    _screened_coefficients_into, _coefficients_entry.arguments, _coefficients_entry.signature)
 
 
 def coefficients(knots, states, interior):
     """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
 
-    Allocates the output (n_knots - 1, 5) with NumPy and calls
-    ``njit_kernels.coefficients_into``.  Lists, tuples and integer or
+    Allocates the output (n_knots - 1, 5) with NumPy and computes it as
+    ``njit_kernels.coefficients_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1563,9 +1722,11 @@ def coefficients(knots, states, interior):
         knots, states, interior = _coefficients_entry.inputs(knots, states, interior)
         out = _empty((knots.shape[0] - 1, MAX_DEGREE + 1))
     try:
-        _coefficients_entry.call(knots, states, interior, out)
-    except TypeError:
-        _coefficients_entry.convert_and_call(knots, states, interior, out)
+        refused = _coefficients_screened.call(knots, states, interior, out)
+    except _REFUSED:
+        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if refused:
+        _coefficients_entry.run(knots, states, interior, out)
     return out
 
 
@@ -1575,9 +1736,11 @@ def coefficients_into(knots, states, interior, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _coefficients_entry.call(knots, states, interior, out)
-    except TypeError:
-        _coefficients_entry.convert_and_call(knots, states, interior, out)
+        refused = _coefficients_screened.call(knots, states, interior, out)
+    except _REFUSED:
+        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if refused:
+        _coefficients_entry.run(knots, states, interior, out)
     return out
 
 
@@ -1587,13 +1750,15 @@ _evaluate_entry = _Entry(_jit_evaluate_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_t, 4)'),
 ), (float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+_evaluate_screened = _Entry(
+    _screened_evaluate_into, _evaluate_entry.arguments, _evaluate_entry.signature)
 
 
 def evaluate(coeffs, knots, t):
     """P, V, A, J (columns) at each time of ``t`` (rows): (n_t, 4).
 
-    Allocates the output (n_t, 4) with NumPy and calls
-    ``njit_kernels.evaluate_into``.  Lists, tuples and integer or
+    Allocates the output (n_t, 4) with NumPy and computes it as
+    ``njit_kernels.evaluate_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1603,9 +1768,11 @@ def evaluate(coeffs, knots, t):
         coeffs, knots, t = _evaluate_entry.inputs(coeffs, knots, t)
         out = _empty((t.shape[0], 4))
     try:
-        _evaluate_entry.call(coeffs, knots, t, out)
-    except TypeError:
-        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+        refused = _evaluate_screened.call(coeffs, knots, t, out)
+    except _REFUSED:
+        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if refused:
+        _evaluate_entry.run(coeffs, knots, t, out)
     return out
 
 
@@ -1615,9 +1782,11 @@ def evaluate_into(coeffs, knots, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _evaluate_entry.call(coeffs, knots, t, out)
-    except TypeError:
-        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+        refused = _evaluate_screened.call(coeffs, knots, t, out)
+    except _REFUSED:
+        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if refused:
+        _evaluate_entry.run(coeffs, knots, t, out)
     return out
 
 
@@ -1628,13 +1797,15 @@ _trajectory_entry = _Entry(_jit_trajectory_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_t, 4)'),
 ), (float64[::1], float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+_trajectory_screened = _Entry(
+    _screened_trajectory_into, _trajectory_entry.arguments, _trajectory_entry.signature)
 
 
 def trajectory(knots, states, interior, t):
     """``evaluate(coefficients(knots, states, interior), knots, t)`` in one call.
 
-    Allocates the output (n_t, 4) with NumPy and calls
-    ``njit_kernels.trajectory_into``.  Lists, tuples and integer or
+    Allocates the output (n_t, 4) with NumPy and computes it as
+    ``njit_kernels.trajectory_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1644,9 +1815,11 @@ def trajectory(knots, states, interior, t):
         knots, states, interior, t = _trajectory_entry.inputs(knots, states, interior, t)
         out = _empty((t.shape[0], 4))
     try:
-        _trajectory_entry.call(knots, states, interior, t, out)
-    except TypeError:
-        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+        refused = _trajectory_screened.call(knots, states, interior, t, out)
+    except _REFUSED:
+        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if refused:
+        _trajectory_entry.run(knots, states, interior, t, out)
     return out
 
 
@@ -1656,9 +1829,11 @@ def trajectory_into(knots, states, interior, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _trajectory_entry.call(knots, states, interior, t, out)
-    except TypeError:
-        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+        refused = _trajectory_screened.call(knots, states, interior, t, out)
+    except _REFUSED:
+        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if refused:
+        _trajectory_entry.run(knots, states, interior, t, out)
     return out
 
 
@@ -1743,13 +1918,15 @@ _peaks_entry = _Entry(_jit_peaks_into, (
     ('knots', 1, '(n_knots,)'),
     ('out', 2, '(4, 2)'),
 ), (float64[:, ::1], float64[::1], float64[:, ::1]))
+_peaks_screened = _Entry(
+    _screened_peaks_into, _peaks_entry.arguments, _peaks_entry.signature)
 
 
 def peaks(coeffs, knots):
     """Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2).
 
-    Allocates the output (4, 2) with NumPy and calls
-    ``njit_kernels.peaks_into``.  Lists, tuples and integer or
+    Allocates the output (4, 2) with NumPy and computes it as
+    ``njit_kernels.peaks_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1759,9 +1936,11 @@ def peaks(coeffs, knots):
         coeffs, knots = _peaks_entry.inputs(coeffs, knots)
         out = _empty((4, 2))
     try:
-        _peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -1771,9 +1950,11 @@ def peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -1782,13 +1963,15 @@ _segment_peaks_entry = _Entry(_jit_segment_peaks_into, (
     ('knots', 1, '(n_knots,)'),
     ('out', 3, '(n_knots - 1, 4, 2)'),
 ), (float64[:, ::1], float64[::1], float64[:, :, ::1]))
+_segment_peaks_screened = _Entry(
+    _screened_segment_peaks_into, _segment_peaks_entry.arguments, _segment_peaks_entry.signature)
 
 
 def segment_peaks(coeffs, knots):
     """Exact (min, max) of P, V, A, J on each segment: (n_segments, 4, 2).
 
-    Allocates the output (n_knots - 1, 4, 2) with NumPy and calls
-    ``njit_kernels.segment_peaks_into``.  Lists, tuples and integer or
+    Allocates the output (n_knots - 1, 4, 2) with NumPy and computes it as
+    ``njit_kernels.segment_peaks_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1798,9 +1981,11 @@ def segment_peaks(coeffs, knots):
         coeffs, knots = _segment_peaks_entry.inputs(coeffs, knots)
         out = _empty((knots.shape[0] - 1, 4, 2))
     try:
-        _segment_peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _segment_peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _segment_peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -1810,9 +1995,11 @@ def segment_peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _segment_peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _segment_peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _segment_peaks_entry.run(coeffs, knots, out)
     return out
 
 

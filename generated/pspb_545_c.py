@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 6c7cabc384f18c22a5bacca10685666fb3796ab052873e30b2e11b76a5756f3d
+# content-sha256: 176c4b09fe3c25b190e1c07b92c0c1995a85e746471d4a47e8df5d2e764bd546
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -680,6 +680,40 @@ def _jit_coefficients_into(knots, states, interior, out):
     _solve(knots, states, interior, n_phases, out)
 
 
+# Screened kernels (_screened_NAME_into): what the Python entry NAME calls
+# first.  Each runs the checks of _jit_NAME_into as arithmetic, with no
+# raise site: it returns 0.0 when every check passes (out then holds the
+# result), else 1.0 with out untouched, and only then does the entry run the
+# checked kernel, which names the culprit.  So a first call compiles no
+# message code, about 0.4 s less (docs/performance.md, "Screened kernels");
+# "reassoc" lets LLVM vectorise the sums.
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_coefficients_into(knots, states, interior, out):
+    n_knots = knots.shape[0]
+    n_phases = (n_knots - 1) // N_SEGMENTS
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or states.shape[0] < n_knots or states.shape[1] < STATE_COLUMNS
+            or interior.shape[0] != n_phases * N_INTERIOR
+            or out.shape[0] != n_knots - 1 or out.shape[1] != MAX_DEGREE + 1):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(knots.shape[0]):
+        for r in range(STATE_COLUMNS):
+            dirt += states[i, r] - states[i, r]
+    for i in range(interior.shape[0]):
+        dirt += interior[i] - interior[i]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    _solve(knots, states, interior, n_phases, out)
+    return 0.0
+
+
 @njit(**_KERNEL)
 def _jit_coefficients(knots, states, interior):
     """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
@@ -812,6 +846,29 @@ def _jit_evaluate_into(coeffs, knots, t, out):
     _evaluate(coeffs, knots, t, out)
 
 
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_evaluate_into(coeffs, knots, t, out):
+    # _jit_evaluate_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != t.shape[0] or out.shape[1] != 4):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for j in range(t.shape[0]):
+        dirt += t[j] - t[j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    _evaluate(coeffs, knots, t, out)
+    return 0.0
+
+
 @njit(**_KERNEL)
 def _jit_evaluate(coeffs, knots, t):
     """P, V, A, J (columns) at each time of ``t`` (rows)."""
@@ -830,6 +887,37 @@ def _jit_trajectory_into(knots, states, interior, t, out):
     _check_samples_out(out, t)
     coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
     _evaluate(coeffs, knots, t, out)
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_trajectory_into(knots, states, interior, t, out):
+    # _jit_trajectory_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    n_phases = (n_knots - 1) // N_SEGMENTS
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or states.shape[0] < n_knots or states.shape[1] < STATE_COLUMNS
+            or interior.shape[0] != n_phases * N_INTERIOR
+            or out.shape[0] != t.shape[0] or out.shape[1] != 4):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(knots.shape[0]):
+        for r in range(STATE_COLUMNS):
+            dirt += states[i, r] - states[i, r]
+    for i in range(interior.shape[0]):
+        dirt += interior[i] - interior[i]
+    for j in range(t.shape[0]):
+        dirt += t[j] - t[j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
+    _evaluate(coeffs, knots, t, out)
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1243,8 +1331,36 @@ def _jit_segment_peaks_into(coeffs, knots, out):
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
     counts = np.empty(_PEAK_ROWS, np.int64)
-    for i in range(n):
+    for i in range(knots.shape[0] - 1):
         _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_segment_peaks_into(coeffs, knots, out):
+    # _jit_segment_peaks_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != n_knots - 1 or out.shape[1] != 4 or out.shape[2] != 2):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(coeffs.shape[0]):
+        for j in range(coeffs.shape[1]):
+            dirt += coeffs[i, j] - coeffs[i, j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    for i in range(knots.shape[0] - 1):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1280,6 +1396,40 @@ def _jit_peaks_into(coeffs, knots, out):
                 out[r, 0] = one[r, 0]
             if i == 0 or one[r, 1] > out[r, 1]:
                 out[r, 1] = one[r, 1]
+
+
+@njit(**_UNCHECKED, fastmath={"reassoc"})
+def _screened_peaks_into(coeffs, knots, out):
+    # _jit_peaks_into screened (see _screened_coefficients_into).
+    n_knots = knots.shape[0]
+    if (n_knots < N_SEGMENTS + 1 or (n_knots - 1) % N_SEGMENTS != 0
+            or coeffs.shape[0] != n_knots - 1 or coeffs.shape[1] != MAX_DEGREE + 1
+            or out.shape[0] != 4 or out.shape[1] != 2):
+        return 1.0
+    # x - x is 0 for finite x and NaN otherwise; a knot not above the one
+    # before adds 1.  So dirt stays 0 exactly when every value passes.
+    dirt = 0.0
+    for i in range(knots.shape[0]):
+        dirt += knots[i] - knots[i]
+    for i in range(1, knots.shape[0]):
+        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
+    for i in range(coeffs.shape[0]):
+        for j in range(coeffs.shape[1]):
+            dirt += coeffs[i, j] - coeffs[i, j]
+    if dirt != 0.0:  # NaN too
+        return 1.0
+    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))
+    counts = np.empty(_PEAK_ROWS, np.int64)
+    one = np.empty((4, 2))
+    for i in range(knots.shape[0] - 1):
+        _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, one)
+        for r in range(4):
+            if i == 0 or one[r, 0] < out[r, 0]:
+                out[r, 0] = one[r, 0]
+            if i == 0 or one[r, 1] > out[r, 1]:
+                out[r, 1] = one[r, 1]
+    return 0.0
 
 
 @njit(**_KERNEL)
@@ -1629,16 +1779,21 @@ def fit_batch_error_parallel(knots_b, states_b, interior_b, free_states, free_in
     return error
 
 
-# Python entry points (docs/kernels.md, "From Python").  Each calls its njit
-# *_into kernel, compiled for C-contiguous float64 arrays only: numba refuses
-# any other argument (a list, an int or float32 array, Fortran order, another
-# number of dimensions) with a TypeError instead of compiling for it, and only
-# then is each argument converted to such an array or refused in one line
-# that names it.  Outputs are allocated here, by NumPy (which gets huge pages
+# Python entry points (docs/kernels.md, "From Python").  Each calls a njit
+# kernel compiled for C-contiguous float64 arrays only: numba refuses any
+# other argument (a list, an int or float32 array, Fortran order, another
+# number of dimensions) instead of compiling for it, and only then is each
+# argument converted to such an array or refused in one line that names it.
+# The kernel is the screened one (_screened_NAME_into, no raise sites: less
+# to compile on first use); the checked _jit_NAME_into runs only for inputs
+# it refuses, to name the culprit.  Outputs are allocated here, by NumPy (which gets huge pages
 # for large arrays, where an allocation inside numba faults every 4 KiB page).
 
 # Exceptions of computing an output's shape from what may not be an array.
 _NOT_AN_ARRAY = (AttributeError, IndexError, TypeError, ValueError)
+# How numba refuses arguments it was not compiled for: TypeError, or
+# ValueError for a value it cannot type at all (an empty list).
+_REFUSED = (TypeError, ValueError)
 
 
 def _not_compiled(*args):
@@ -1684,10 +1839,12 @@ class _Entry:
         return self.call
 
     def run(self, *values):
-        """``call``; on its TypeError (first use, or arguments it does not take) ``convert_and_call``."""
+        """``call``; if it refuses the arguments (or on first use) ``convert_and_call``."""
         try:
             return self.call(*values)
-        except TypeError:
+        except KernelArgumentError:
+            raise
+        except _REFUSED:
             return self.convert_and_call(*values)
 
 
@@ -1753,13 +1910,15 @@ _coefficients_entry = _Entry(_jit_coefficients_into, (
     ('interior', 1, '(n_phases * 1,)'),
     ('out', 2, '(n_knots - 1, 6)'),
 ), (float64[::1], float64[:, ::1], float64[::1], float64[:, ::1]))
+_coefficients_screened = _Entry(
+    _screened_coefficients_into, _coefficients_entry.arguments, _coefficients_entry.signature)
 
 
 def coefficients(knots, states, interior):
     """Coefficients (n_segments, MAX_DEGREE + 1) of the trajectory.
 
-    Allocates the output (n_knots - 1, 6) with NumPy and calls
-    ``njit_kernels.coefficients_into``.  Lists, tuples and integer or
+    Allocates the output (n_knots - 1, 6) with NumPy and computes it as
+    ``njit_kernels.coefficients_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1769,9 +1928,11 @@ def coefficients(knots, states, interior):
         knots, states, interior = _coefficients_entry.inputs(knots, states, interior)
         out = _empty((knots.shape[0] - 1, MAX_DEGREE + 1))
     try:
-        _coefficients_entry.call(knots, states, interior, out)
-    except TypeError:
-        _coefficients_entry.convert_and_call(knots, states, interior, out)
+        refused = _coefficients_screened.call(knots, states, interior, out)
+    except _REFUSED:
+        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if refused:
+        _coefficients_entry.run(knots, states, interior, out)
     return out
 
 
@@ -1781,9 +1942,11 @@ def coefficients_into(knots, states, interior, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _coefficients_entry.call(knots, states, interior, out)
-    except TypeError:
-        _coefficients_entry.convert_and_call(knots, states, interior, out)
+        refused = _coefficients_screened.call(knots, states, interior, out)
+    except _REFUSED:
+        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if refused:
+        _coefficients_entry.run(knots, states, interior, out)
     return out
 
 
@@ -1793,13 +1956,15 @@ _evaluate_entry = _Entry(_jit_evaluate_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_t, 4)'),
 ), (float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+_evaluate_screened = _Entry(
+    _screened_evaluate_into, _evaluate_entry.arguments, _evaluate_entry.signature)
 
 
 def evaluate(coeffs, knots, t):
     """P, V, A, J (columns) at each time of ``t`` (rows): (n_t, 4).
 
-    Allocates the output (n_t, 4) with NumPy and calls
-    ``njit_kernels.evaluate_into``.  Lists, tuples and integer or
+    Allocates the output (n_t, 4) with NumPy and computes it as
+    ``njit_kernels.evaluate_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1809,9 +1974,11 @@ def evaluate(coeffs, knots, t):
         coeffs, knots, t = _evaluate_entry.inputs(coeffs, knots, t)
         out = _empty((t.shape[0], 4))
     try:
-        _evaluate_entry.call(coeffs, knots, t, out)
-    except TypeError:
-        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+        refused = _evaluate_screened.call(coeffs, knots, t, out)
+    except _REFUSED:
+        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if refused:
+        _evaluate_entry.run(coeffs, knots, t, out)
     return out
 
 
@@ -1821,9 +1988,11 @@ def evaluate_into(coeffs, knots, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _evaluate_entry.call(coeffs, knots, t, out)
-    except TypeError:
-        _evaluate_entry.convert_and_call(coeffs, knots, t, out)
+        refused = _evaluate_screened.call(coeffs, knots, t, out)
+    except _REFUSED:
+        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if refused:
+        _evaluate_entry.run(coeffs, knots, t, out)
     return out
 
 
@@ -1834,13 +2003,15 @@ _trajectory_entry = _Entry(_jit_trajectory_into, (
     ('t', 1, '(n_t,)'),
     ('out', 2, '(n_t, 4)'),
 ), (float64[::1], float64[:, ::1], float64[::1], float64[::1], float64[:, ::1]))
+_trajectory_screened = _Entry(
+    _screened_trajectory_into, _trajectory_entry.arguments, _trajectory_entry.signature)
 
 
 def trajectory(knots, states, interior, t):
     """``evaluate(coefficients(knots, states, interior), knots, t)`` in one call.
 
-    Allocates the output (n_t, 4) with NumPy and calls
-    ``njit_kernels.trajectory_into``.  Lists, tuples and integer or
+    Allocates the output (n_t, 4) with NumPy and computes it as
+    ``njit_kernels.trajectory_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1850,9 +2021,11 @@ def trajectory(knots, states, interior, t):
         knots, states, interior, t = _trajectory_entry.inputs(knots, states, interior, t)
         out = _empty((t.shape[0], 4))
     try:
-        _trajectory_entry.call(knots, states, interior, t, out)
-    except TypeError:
-        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+        refused = _trajectory_screened.call(knots, states, interior, t, out)
+    except _REFUSED:
+        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if refused:
+        _trajectory_entry.run(knots, states, interior, t, out)
     return out
 
 
@@ -1862,9 +2035,11 @@ def trajectory_into(knots, states, interior, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _trajectory_entry.call(knots, states, interior, t, out)
-    except TypeError:
-        _trajectory_entry.convert_and_call(knots, states, interior, t, out)
+        refused = _trajectory_screened.call(knots, states, interior, t, out)
+    except _REFUSED:
+        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if refused:
+        _trajectory_entry.run(knots, states, interior, t, out)
     return out
 
 
@@ -1949,13 +2124,15 @@ _peaks_entry = _Entry(_jit_peaks_into, (
     ('knots', 1, '(n_knots,)'),
     ('out', 2, '(4, 2)'),
 ), (float64[:, ::1], float64[::1], float64[:, ::1]))
+_peaks_screened = _Entry(
+    _screened_peaks_into, _peaks_entry.arguments, _peaks_entry.signature)
 
 
 def peaks(coeffs, knots):
     """Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2).
 
-    Allocates the output (4, 2) with NumPy and calls
-    ``njit_kernels.peaks_into``.  Lists, tuples and integer or
+    Allocates the output (4, 2) with NumPy and computes it as
+    ``njit_kernels.peaks_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -1965,9 +2142,11 @@ def peaks(coeffs, knots):
         coeffs, knots = _peaks_entry.inputs(coeffs, knots)
         out = _empty((4, 2))
     try:
-        _peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -1977,9 +2156,11 @@ def peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -1988,13 +2169,15 @@ _segment_peaks_entry = _Entry(_jit_segment_peaks_into, (
     ('knots', 1, '(n_knots,)'),
     ('out', 3, '(n_knots - 1, 4, 2)'),
 ), (float64[:, ::1], float64[::1], float64[:, :, ::1]))
+_segment_peaks_screened = _Entry(
+    _screened_segment_peaks_into, _segment_peaks_entry.arguments, _segment_peaks_entry.signature)
 
 
 def segment_peaks(coeffs, knots):
     """Exact (min, max) of P, V, A, J on each segment: (n_segments, 4, 2).
 
-    Allocates the output (n_knots - 1, 4, 2) with NumPy and calls
-    ``njit_kernels.segment_peaks_into``.  Lists, tuples and integer or
+    Allocates the output (n_knots - 1, 4, 2) with NumPy and computes it as
+    ``njit_kernels.segment_peaks_into`` does.  Lists, tuples and integer or
     float32 arrays are converted to C-contiguous float64 arrays; anything
     else raises KernelArgumentError naming the argument.
     """
@@ -2004,9 +2187,11 @@ def segment_peaks(coeffs, knots):
         coeffs, knots = _segment_peaks_entry.inputs(coeffs, knots)
         out = _empty((knots.shape[0] - 1, 4, 2))
     try:
-        _segment_peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _segment_peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _segment_peaks_entry.run(coeffs, knots, out)
     return out
 
 
@@ -2016,9 +2201,11 @@ def segment_peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        _segment_peaks_entry.call(coeffs, knots, out)
-    except TypeError:
-        _segment_peaks_entry.convert_and_call(coeffs, knots, out)
+        refused = _segment_peaks_screened.call(coeffs, knots, out)
+    except _REFUSED:
+        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if refused:
+        _segment_peaks_entry.run(coeffs, knots, out)
     return out
 
 

@@ -248,6 +248,45 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "straight-line-alone-sub": ("generated/pspb_656_c.py", 'ast.Sub: "fsub"', 'ast.Sub: "fadd"',
                                 ["tests/test_coupled.py"],
                                 "differences emitted as sums in 656-c's unoptimised closed form"),
+    # ---- the screened kernels behind the Python entries ----
+    "screen-interior-unread": ("generated/pspb_545_2.py",
+                               "        dirt += interior[i] - interior[i]\n"
+                               "    for j in range(t.shape[0]):",
+                               "        dirt += 0.0\n    for j in range(t.shape[0]):",
+                               ["tests/test_screened_kernels.py", "tests/test_kernels.py"],
+                               "trajectory's screen passes interior values that are not finite"),
+    "screen-columns-strict": ("generated/pspb_545_2.py",
+                              "or states.shape[1] < STATE_COLUMNS\n"
+                              "            or interior.shape[0] != n_phases * N_INTERIOR\n"
+                              "            or out.shape[0] != n_knots - 1",
+                              "or states.shape[1] <= STATE_COLUMNS\n"
+                              "            or interior.shape[0] != n_phases * N_INTERIOR\n"
+                              "            or out.shape[0] != n_knots - 1",
+                              ["tests/test_screened_kernels.py"],
+                              "coefficients' screen refuses states with just the columns needed"),
+    "screen-peaks-order-unread": ("generated/pspb_656_c.py",
+                                  "        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0\n"
+                                  "    for i in range(coeffs.shape[0]):\n"
+                                  "        for j in range(coeffs.shape[1]):\n"
+                                  "            dirt += coeffs[i, j] - coeffs[i, j]\n"
+                                  "    if dirt != 0.0:  # NaN too\n"
+                                  "        return 1.0\n"
+                                  "    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
+                                  "    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
+                                  "    counts = np.empty(_PEAK_ROWS, np.int64)\n"
+                                  "    one = ",
+                                  "        dirt += 0.0\n"
+                                  "    for i in range(coeffs.shape[0]):\n"
+                                  "        for j in range(coeffs.shape[1]):\n"
+                                  "            dirt += coeffs[i, j] - coeffs[i, j]\n"
+                                  "    if dirt != 0.0:  # NaN too\n"
+                                  "        return 1.0\n"
+                                  "    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
+                                  "    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
+                                  "    counts = np.empty(_PEAK_ROWS, np.int64)\n"
+                                  "    one = ",
+                                  ["tests/test_screened_kernels.py", "tests/test_peaks.py"],
+                                  "peaks' screen takes any knots as increasing (656-c)"),
     # ---- work in forked processes ----
     "costliest-first-order": ("pspb_codegen/forking.py",
                               "        yield order[k], result, seconds",

@@ -107,7 +107,7 @@ EXACT_T = np.array([0.0, 0.5, 2.0, 3.0, 5.25, 8.0])
 def entry_signatures(kernel):
     """Compiled signatures of every Python entry's dispatcher (numba's own count)."""
     return {name: len(entry.call.signatures) for name, entry in vars(kernel).items()
-            if name.endswith("_entry") and hasattr(entry.call, "signatures")}
+            if name.endswith(("_entry", "_screened")) and hasattr(entry.call, "signatures")}
 
 
 @pytest.mark.parametrize("which", ["knots", "states", "interior", "t"])
@@ -118,7 +118,7 @@ def test_converted_inputs_give_the_same_numbers_and_no_new_compile(which, kernel
     coeffs = kernel.coefficients(EXACT_KNOTS, EXACT_STATES, EXACT_INTERIOR)
     peaks = kernel.peaks(coeffs, EXACT_KNOTS)
     before = entry_signatures(kernel)
-    assert before["_trajectory_entry"] == 1
+    assert before["_trajectory_screened"] == 1
     for form, value in variants(args[which]).items():
         changed = {**args, which: value}
         got = kernel.trajectory(*changed.values())
