@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: e208fa96cd5d56a74189bae3db2325740541e316692ffb9698b5346dfbaa0ad8
+# content-sha256: 376f458f096c574a1a8616eb93a1c9a0008512333109eaaffedfeb4e7aa3470a
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -554,15 +554,13 @@ def _jit_coefficients(knots, states, interior):
 
 
 @njit(**_HELPER, inline="always")
-def _find_segment(knots, x, guess):
+def _find_segment(knots, x):
     # Segment i holds knots[i] <= x < knots[i + 1]; the first and last
-    # segments also take the times before and after the knots.  Try the
-    # previous sample's segment first: samples usually come in order.
-    last = knots.shape[0] - 2
-    if (guess == 0 or knots[guess] <= x) and (guess == last or x < knots[guess + 1]):
-        return guess
+    # segments also take the times before and after the knots.  Called once
+    # per run of samples (_run_end), whose end is a sample outside the run's
+    # segment: a guess from the run before would always miss.
     lo = 0
-    hi = last
+    hi = knots.shape[0] - 2
     while lo < hi:
         mid = (lo + hi + 1) >> 1
         if knots[mid] <= x:
@@ -574,12 +572,13 @@ def _find_segment(knots, x, guess):
 
 @njit(**_HELPER, inline="always")
 def _run_end(knots, t, i, j):
-    # First index from j on whose time leaves segment i.
-    last = knots.shape[0] - 2
-    lo = knots[i]
-    hi = knots[i + 1]
+    # First index from j on whose time leaves segment i: [knots[i],
+    # knots[i + 1]), open-ended before the first knot and after the last.
+    # One comparison per bound, no branch on i: less for numba to compile.
+    low = knots[i] if i > 0 else -np.inf
+    high = knots[i + 1] if i < knots.shape[0] - 2 else np.inf
     n = t.shape[0]
-    while j < n and (i == 0 or t[j] >= lo) and (i == last or t[j] < hi):
+    while j < n and low <= t[j] and t[j] < high:
         j += 1
     return j
 
@@ -592,7 +591,7 @@ def _evaluate(coeffs, knots, t, out):
     i = 0
     j = 0
     while j < n:
-        i = _find_segment(knots, t[j], i)
+        i = _find_segment(knots, t[j])
         end = _run_end(knots, t, i, j + 1)
         start = knots[i]
         c0 = coeffs[i, 0]
@@ -627,7 +626,7 @@ def _evaluate_rows(coeffs, knots, t, out):
     row2 = out[2]
     row3 = out[3]
     while j < n:
-        i = _find_segment(knots, t[j], i)
+        i = _find_segment(knots, t[j])
         end = _run_end(knots, t, i, j + 1)
         start = knots[i]
         c0 = coeffs[i, 0]
