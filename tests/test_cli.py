@@ -437,14 +437,22 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
         b = (knots[None], states[None], interior[None, :0].reshape(1, 0), t)
         k.evaluate_batch_into(*b, k.evaluate_batch(*b))
         k.evaluate_batch_sum(*b)
+        k.peaks(c, knots)
+        k.segment_peaks_into(c, knots, k.segment_peaks(c, knots))
         k.njit_kernels.coefficients(knots, states, interior)  # an njit allocating kernel
         k.njit_kernels.evaluate_batch_into(*b, k.evaluate_batch(*b))  # checked, then parallel
+        try:  # a refused input: the checked kernel behind the Python entry
+            k.trajectory(knots[::-1].copy(), states, interior, t)
+        except ValueError:
+            pass
     """)
     subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
     cached = {p.name.split(".")[1].split("-")[0] for p in numba_index_files(out, "pspb_good")}
-    # The Python entry points run the njit kernels _jit_NAME_into (one signature each), the
-    # batch's the unchecked parallel loops.
-    for name in ("_jit_coefficients_into", "_jit_evaluate_into", "_jit_trajectory_into",
+    # The Python entry points run the screened kernels (one signature each), the checked
+    # _jit_NAME_into for a refused input; the batch's, the unchecked parallel loops.
+    for name in ("_screened_coefficients_into", "_screened_evaluate_into",
+                 "_screened_trajectory_into", "_screened_peaks_into",
+                 "_screened_segment_peaks_into", "_jit_trajectory_into",
                  "_unchecked_evaluate_batch_into", "_unchecked_evaluate_batch_sum_into",
-                 "_jit_coefficients", "_jit_evaluate_batch_into"):
+                 "_jit_coefficients", "_jit_coefficients_into", "_jit_evaluate_batch_into"):
         assert name in cached, (name, sorted(cached))
