@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: e2bbbf6336ddc9d66d8f32a6b544008150ced0eaa667d8e107ec9ac95e2ad284
+# content-sha256: 10aee565aac1750ef3bc5b723cf86783efac0a1291689b033abb6584f23edf81
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1144,9 +1144,9 @@ def _screened_segment_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
@@ -1207,9 +1207,9 @@ def _screened_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))

@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 37cb97f9d2f50a85377ee41a77d7f6edb4c864120a52e184929977013163ae52
+# content-sha256: 6f1ab54f3f5f154be11354808ca0e9fa2e95f994d368b28cb66a6d98524b861e
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1144,9 +1144,9 @@ def _screened_segment_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
@@ -1207,9 +1207,9 @@ def _screened_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))

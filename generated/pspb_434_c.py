@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 3e1c876df39fe7c066bfa66edc464f09a56a96a97fcb64a639aafc5ea0275ef0
+# content-sha256: 7bf962ab3b4f644d4ae1d3ee6ae1266c93b00dd5ce51eb4e599d7c82866679a6
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1208,9 +1208,9 @@ def _screened_segment_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
@@ -1271,9 +1271,9 @@ def _screened_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))

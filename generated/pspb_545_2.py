@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 9be5946d35e7af1b78d68a4afadf0f93f2c480183a110c00bc9f06a535ed06e3
+# content-sha256: 4d0d4a64b35c5ea2230c65198bbe4980d214f738ffd41b0f818f9be4567b2f76
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1163,9 +1163,9 @@ def _screened_segment_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
@@ -1226,9 +1226,9 @@ def _screened_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))

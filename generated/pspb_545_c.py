@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 323b4ca371753ed68b2d9eb26f56dcd28284e692ae52d9a0160a0acc783704c9
+# content-sha256: 7da47634f53af2f2a4b011b4f2d18d2c94a58ad6de8f000eae5b9c89344851e7
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1349,9 +1349,9 @@ def _screened_segment_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))
@@ -1412,9 +1412,9 @@ def _screened_peaks_into(coeffs, knots, out):
         dirt += knots[i] - knots[i]
     for i in range(1, knots.shape[0]):
         dirt += 0.0 if knots[i - 1] < knots[i] else 1.0
-    for i in range(coeffs.shape[0]):
-        for j in range(coeffs.shape[1]):
-            dirt += coeffs[i, j] - coeffs[i, j]
+    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM vectorises, not one per row
+    for i in range(flat.shape[0]):
+        dirt += flat[i] - flat[i]
     if dirt != 0.0:  # NaN too
         return 1.0
     q = np.empty((_PEAK_ROWS, _PEAK_ROWS))

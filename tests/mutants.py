@@ -266,9 +266,10 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                               "coefficients' screen refuses states with just the columns needed"),
     "screen-peaks-order-unread": ("generated/pspb_656_c.py",
                                   "        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0\n"
-                                  "    for i in range(coeffs.shape[0]):\n"
-                                  "        for j in range(coeffs.shape[1]):\n"
-                                  "            dirt += coeffs[i, j] - coeffs[i, j]\n"
+                                  "    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM"
+                                  " vectorises, not one per row\n"
+                                  "    for i in range(flat.shape[0]):\n"
+                                  "        dirt += flat[i] - flat[i]\n"
                                   "    if dirt != 0.0:  # NaN too\n"
                                   "        return 1.0\n"
                                   "    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
@@ -276,9 +277,10 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                   "    counts = np.empty(_PEAK_ROWS, np.int64)\n"
                                   "    one = ",
                                   "        dirt += 0.0\n"
-                                  "    for i in range(coeffs.shape[0]):\n"
-                                  "        for j in range(coeffs.shape[1]):\n"
-                                  "            dirt += coeffs[i, j] - coeffs[i, j]\n"
+                                  "    flat = coeffs.reshape(coeffs.size)  # one loop that LLVM"
+                                  " vectorises, not one per row\n"
+                                  "    for i in range(flat.shape[0]):\n"
+                                  "        dirt += flat[i] - flat[i]\n"
                                   "    if dirt != 0.0:  # NaN too\n"
                                   "        return 1.0\n"
                                   "    q = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
