@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 7da47634f53af2f2a4b011b4f2d18d2c94a58ad6de8f000eae5b9c89344851e7
+# content-sha256: 190b2764d22c562b5472c3fb3ef53f56bcadee81601cbc5301f1d815d0bbe178
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -619,7 +619,10 @@ _phase = _straight_line(_closed_form_phase, alone=True)
 
 
 
-@njit(**_HELPER)
+# Compiled into each caller (inline="always"): its closed form is a function
+# of its own anyway, and a library of _solve's own would be one more copy of
+# its machine code on first use (docs/performance.md, "Screened kernels").
+@njit(**_HELPER, inline="always")
 def _solve(knots, states, interior, n_phases, out):
     # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):

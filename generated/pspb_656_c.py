@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 7c4f2298bdb47a09bfd180d695f45ecc49476ff2484024de3c2305f6a93760ef
+# content-sha256: ac3ee1318c502641e0ea3dc3e46e10a6ddcbc509d703e54afacc0473272807b5
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1068,7 +1068,10 @@ _phase = _straight_line(_closed_form_phase, alone=True)
 
 
 
-@njit(**_HELPER)
+# Compiled into each caller (inline="always"): its closed form is a function
+# of its own anyway, and a library of _solve's own would be one more copy of
+# its machine code on first use (docs/performance.md, "Screened kernels").
+@njit(**_HELPER, inline="always")
 def _solve(knots, states, interior, n_phases, out):
     # tau = t - (segment start); each row a_0 .. a_MAX_DEGREE.
     for phase in range(n_phases):
