@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 190b2764d22c562b5472c3fb3ef53f56bcadee81601cbc5301f1d815d0bbe178
+# content-sha256: 9232a01af4ee80d172fa16345a47ec5587f5b514c91f5121f462a77dd31b024b
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -787,6 +787,40 @@ def _evaluate(coeffs, knots, t, out):
 
 
 @njit(**_HELPER, fastmath={"contract"})
+def _evaluate_flat(coeffs, knots, t, out):
+    # _evaluate for the batch's parallel loop: out (n_t, 4) through a flat
+    # view and an unsigned index, so that LLVM vectorises a run (interleaved
+    # stores of P, V, A, J).  Measured against the C reference, 100 000
+    # cycles on 2 threads: 1.013-1.031 times C against 1.061-1.082 for
+    # _evaluate; for one cycle from Python it is slower (runs of 6-36 samples
+    # are short).  Where LLVM contracts the Horner forms differently, values
+    # differ from _evaluate's in the last bits.
+    n = t.shape[0]
+    flat = out.reshape(out.size)
+    i = 0
+    j = 0
+    while j < n:
+        i = _find_segment(knots, t[j])
+        end = _run_end(knots, t, i, j + 1)
+        start = knots[i]
+        c0 = coeffs[i, 0]
+        c1 = coeffs[i, 1]
+        c2 = coeffs[i, 2]
+        c3 = coeffs[i, 3]
+        c4 = coeffs[i, 4]
+        c5 = coeffs[i, 5]
+        for s in range(np.uint64(j), np.uint64(end)):
+            tau = t[s] - start
+            s4 = np.uint64(4) * s
+            flat[s4 + np.uint64(0)] = c0 + tau*(c1 + tau*(c2 + tau*(c3 + tau*(c4 + c5*tau))))
+            flat[s4 + np.uint64(1)] = c1 + tau*(2*c2 + tau*(3*c3 + tau*(4*c4 + 5*c5*tau)))
+            flat[s4 + np.uint64(2)] = 2*c2 + tau*(6*c3 + tau*(12*c4 + 20*c5*tau))
+            flat[s4 + np.uint64(3)] = 6*c3 + tau*(24*c4 + 60*c5*tau)
+        j = end
+    return out
+
+
+@njit(**_HELPER, fastmath={"contract"})
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
@@ -1007,7 +1041,7 @@ def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, 
             for i in range(interior_b.shape[1]):
                 total += interior_b[b, i] - interior_b[b, i]
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
-            _evaluate(coeffs, knots_b[b], t, out[b])
+            _evaluate_flat(coeffs, knots_b[b], t, out[b])
         dirt[chunk] = total
 
 

@@ -31,7 +31,7 @@ FIT_LIMITS = ["tests/test_fit_limits.py"]
 
 # The end of the loop body of _unchecked_evaluate_batch_into (not of the sums' loop).
 BATCH_LOOP_END = ("            _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)\n"
-                  "            _evaluate(coeffs, knots_b[b], t, out[b])\n")
+                  "            _evaluate_flat(coeffs, knots_b[b], t, out[b])\n")
 BATCH_LOOP_REST = ("                for r in range(STATE_COLUMNS):\n"
                    "                    total += states_b[b, i, r] - states_b[b, i, r]\n"
                    "            for i in range(interior_b.shape[1]):\n"
