@@ -24,7 +24,7 @@ import subprocess
 import sys
 import tempfile
 
-from first_use import ENTRIES
+from first_use import ENTRIES, FIRST_CALLS
 
 CHILD = r"""
 import sys, time
@@ -37,19 +37,7 @@ k = pspb_codegen.load(sys.argv[1])
 loaded = time.perf_counter()
 cpu_target.target_context.refresh()
 ready = time.perf_counter()
-knots = np.linspace(0.0, 1.0, 2 * k.N_SEGMENTS + 1)
-states = np.ones((len(knots), k.STATE_COLUMNS))
-interior = np.zeros(2 * k.N_INTERIOR)
-t = np.linspace(0.0, 1.0, 101)
-coeffs = np.zeros((len(knots) - 1, k.MAX_DEGREE + 1))
-calls = {
-    "trajectory": lambda: k.trajectory(knots, states, interior, t),
-    "coefficients": lambda: k.coefficients(knots, states, interior),
-    "evaluate": lambda: k.evaluate(coeffs, knots, t),
-    "peaks": lambda: k.peaks(coeffs, knots),
-    "evaluate_batch": lambda: k.evaluate_batch(knots[None], states[None], interior[None], t),
-}
-
+""" + FIRST_CALLS + r"""
 
 class SelfTimes(event.Listener):
     def __init__(self):

@@ -18,14 +18,9 @@ import subprocess
 import sys
 import tempfile
 
-CHILD = r"""
-import json, sys, time
-wall, cpu = time.perf_counter(), time.process_time()
-import numpy as np, numba, pspb_codegen
-from pspb_codegen.gait import paper_knots
-imports = (time.perf_counter() - wall, time.process_time() - cpu)
-wall, cpu = time.perf_counter(), time.process_time()
-k = pspb_codegen.load(sys.argv[1])
+# The first call of each entry point, on a loaded module ``k`` (also used by
+# compile_breakdown.py): inputs, then ``calls[name]()``.
+FIRST_CALLS = r"""
 knots = np.linspace(0.0, 1.0, 2 * k.N_SEGMENTS + 1)
 states = np.ones((len(knots), k.STATE_COLUMNS))
 interior = np.zeros(2 * k.N_INTERIOR)
@@ -38,6 +33,16 @@ calls = {
     "peaks": lambda: k.peaks(coeffs, knots),
     "evaluate_batch": lambda: k.evaluate_batch(knots[None], states[None], interior[None], t),
 }
+"""
+
+CHILD = r"""
+import json, sys, time
+wall, cpu = time.perf_counter(), time.process_time()
+import numpy as np, numba, pspb_codegen
+imports = (time.perf_counter() - wall, time.process_time() - cpu)
+wall, cpu = time.perf_counter(), time.process_time()
+k = pspb_codegen.load(sys.argv[1])
+""" + FIRST_CALLS + r"""
 calls[sys.argv[2]]()
 first = (time.perf_counter() - wall, time.process_time() - cpu)
 print(json.dumps({"imports": imports, "first_call": first}))

@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/presets/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 9232a01af4ee80d172fa16345a47ec5587f5b514c91f5121f462a77dd31b024b
+# content-sha256: 87120d4ee4f2bd530fc5f3edc70b7f83b38dfc4de5ef426d39a9c4a3b234b1c2
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -790,11 +790,10 @@ def _evaluate(coeffs, knots, t, out):
 def _evaluate_flat(coeffs, knots, t, out):
     # _evaluate for the batch's parallel loop: out (n_t, 4) through a flat
     # view and an unsigned index, so that LLVM vectorises a run (interleaved
-    # stores of P, V, A, J).  Measured against the C reference, 100 000
-    # cycles on 2 threads: 1.013-1.031 times C against 1.061-1.082 for
-    # _evaluate; for one cycle from Python it is slower (runs of 6-36 samples
-    # are short).  Where LLVM contracts the Horner forms differently, values
-    # differ from _evaluate's in the last bits.
+    # stores of P, V, A, J): faster for large batches, slower for one cycle,
+    # whose runs are short (docs/performance.md, "The batch's evaluator").
+    # Where LLVM contracts the Horner forms differently, values differ from
+    # _evaluate's in the last bits.
     n = t.shape[0]
     flat = out.reshape(out.size)
     i = 0
@@ -1822,8 +1821,9 @@ def fit_batch_error_parallel(knots_b, states_b, interior_b, free_states, free_in
 # argument converted to such an array or refused in one line that names it.
 # The kernel is the screened one (_screened_NAME_into, no raise sites: less
 # to compile on first use); the checked _jit_NAME_into runs only for inputs
-# it refuses, to name the culprit.  Outputs are allocated here, by NumPy (which gets huge pages
-# for large arrays, where an allocation inside numba faults every 4 KiB page).
+# it refuses, to name the culprit.  Outputs are allocated here, by NumPy
+# (which gets huge pages for large arrays, where an allocation inside numba
+# faults every 4 KiB page).
 
 # Exceptions of computing an output's shape from what may not be an array.
 _NOT_AN_ARRAY = (AttributeError, IndexError, TypeError, ValueError)

@@ -272,8 +272,8 @@ def test_the_readme_commands_table_matches_the_parsers():
     named = [command for command, _ in rows]
     # build has a row per target and for --check; every other command one row.
     assert sorted(set(named)) == sorted(parsers), named
-    assert [c for c in named if c != "build"] == sorted(set(named) - {"build"},
-                                                        key=named.index), named
+    others = [c for c in named if c != "build"]
+    assert len(others) == len(set(others)), named
     for command, usage in rows:
         known = {o for a in parsers[command]._actions for o in a.option_strings}
         for option in re.findall(r"--[a-z][a-z-]*", usage):
