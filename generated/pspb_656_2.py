@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 75618d65ae799b99d283f6d913459d12fdb1a4ca3e29f948fe9f7bb3b6af9350
+# content-sha256: 077254807ce45bb9b38e37d2e3adc64a31b8c614f1065ace3142dec75ec7aaf4
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,10 +48,14 @@ argument.
 
 import ast
 import inspect
+import math
 import operator
+import sys
 import textwrap
+import threading
 from types import ModuleType
 
+import numba
 import numpy as np
 from llvmlite import ir
 from numba import float64, jit, njit, prange, types
@@ -77,15 +81,30 @@ COUPLINGS = ()
 # enough for load balance on many threads.  (numba.get_num_threads() would
 # make the batch kernels uncacheable: numba treats it as a dynamic global.)
 BATCH_CHUNKS = 256
+# A Python entry runs a batch on the calling thread alone unless its work,
+# counted in samples with each trajectory's coefficients and checks as
+# BATCH_TRAJECTORY_SAMPLES more, is at least BATCH_THREAD_WORK (about 1.5 ms
+# on one thread): starting and joining another thread costs 0.1-0.25 ms
+# (docs/performance.md, "The batch's threads").
+BATCH_TRAJECTORY_SAMPLES = 32
+BATCH_THREAD_WORK = 1 << 18
 # numba options.  NumPy's error model: no zero-division checks (the input
 # checks exclude every zero divisor), so less code to compile and nothing
 # in the way of vectorisation.  Helpers, which only compiled code calls, get
 # no CPython or C wrapper: less for LLVM to compile on first use.
-_KERNEL = {"cache": True, "error_model": "numpy"}
+_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": True}
 _HELPER = {**_KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 # The unchecked parallel loops are called from Python, so they keep the
 # CPython wrapper, but never as first-class functions: no C wrapper.
 _UNCHECKED = {**_KERNEL, "no_cfunc_wrapper": True}
+# The batch's loops over chunks run on several Python threads at once: no
+# GIL; and no NRT, since they allocate nothing and their callers hold every
+# array: the reference counts NRT keeps on each trajectory's views cost a
+# large batch 5-20 % (docs/performance.md, "The batch's threads").  Their
+# callees fill arrays and return nothing, so no reference changes hands;
+# every other function sets _nrt itself, since numba would otherwise compile
+# (and cache) a helper with the flags of whichever caller compiles it first.
+_CHUNKS = {**_UNCHECKED, "nogil": True, "_nrt": False}
 
 
 class KernelArgumentError(ValueError):
@@ -486,7 +505,7 @@ def _solve(knots, states, interior, n_phases, out):
         out[k + 2, 4] = c[4]
         out[k + 2, 5] = c[5]
         out[k + 2, 6] = c[6]
-    return out
+
 
 
 @njit(**_KERNEL)
@@ -607,7 +626,6 @@ def _evaluate(coeffs, knots, t, out):
             out[s, 2] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)))
             out[s, 3] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau))
         j = end
-    return out
 
 
 @njit(**_HELPER, fastmath={"contract"})
@@ -641,7 +659,6 @@ def _evaluate_flat(coeffs, knots, t, out):
             flat[s4 + np.uint64(2)] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)))
             flat[s4 + np.uint64(3)] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau))
         j = end
-    return out
 
 
 @njit(**_HELPER, fastmath={"contract"})
@@ -676,7 +693,6 @@ def _evaluate_rows(coeffs, knots, t, out):
             row2[s] = 2*c2 + tau*(6*c3 + tau*(12*c4 + tau*(20*c5 + 30*c6*tau)))
             row3[s] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau))
         j = end
-    return out
 
 
 @njit(**_HELPER, inline="always")
@@ -746,7 +762,8 @@ def _jit_trajectory_into(knots, states, interior, t, out):
     _check_states(states, n_knots, n_phases * N_INTERIOR, interior)
     _check_times(t)
     _check_samples_out(out, t)
-    coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
+    coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
+    _solve(knots, states, interior, n_phases, coeffs)
     _evaluate(coeffs, knots, t, out)
 
 
@@ -776,7 +793,8 @@ def _screened_trajectory_into(knots, states, interior, t, out):
         dirt += t[j] - t[j]
     if dirt != 0.0:  # NaN too
         return 1.0
-    coeffs = _solve(knots, states, interior, n_phases, np.empty((n_knots - 1, MAX_DEGREE + 1)))
+    coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
+    _solve(knots, states, interior, n_phases, coeffs)
     _evaluate(coeffs, knots, t, out)
     return 0.0
 
@@ -841,18 +859,20 @@ def _batch_buffers(knots_b):
     return np.empty(n_chunks), np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
 
 
-@njit(**_UNCHECKED, parallel=True)
-def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
-    # The parallel loop for inputs whose shapes and times are checked, by
-    # _jit_evaluate_batch_into or by the Python entry (_run_batch).  The
-    # values are checked as the loop reads them, as the C reference does:
-    # dirt[chunk] is 0 exactly when that chunk's are clean.  scratch holds
-    # each chunk's coefficients (n_chunks, n_knots - 1, MAX_DEGREE + 1).
+@njit(**_CHUNKS)
+def _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt, coeffs, first,
+                                     stop):
+    # The batch's loop over chunks first .. stop - 1 (of dirt.shape[0]), on
+    # the calling thread: the Python entries run it on several threads at
+    # once (_run_batch), the njit kernels' parallel loop chunk by chunk.
+    # Shapes and times are checked by the caller; the values are checked as
+    # the loop reads them, as the C reference does: dirt[chunk] is 0 exactly
+    # when that chunk's are clean.  coeffs (n_knots - 1, MAX_DEGREE + 1) is
+    # the caller's scratch.
     n_traj = knots_b.shape[0]
     n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
     n_chunks = dirt.shape[0]
-    for chunk in prange(n_chunks):
-        coeffs = scratch[chunk]
+    for chunk in range(first, stop):
         total = 0.0
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
@@ -868,6 +888,15 @@ def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, 
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate_flat(coeffs, knots_b[b], t, out[b])
         dirt[chunk] = total
+
+
+@njit(**_UNCHECKED, parallel=True)
+def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
+    # The njit kernels' parallel loop, one chunk at a time; scratch holds each
+    # chunk's coefficients (n_chunks, n_knots - 1, MAX_DEGREE + 1).
+    for chunk in prange(dirt.shape[0]):
+        _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt,
+                                         scratch[chunk], chunk, chunk + 1)
 
 
 @njit(**_KERNEL)
@@ -897,16 +926,16 @@ def _jit_evaluate_batch(knots_b, states_b, interior_b, t):
     return out
 
 
-@njit(**_UNCHECKED, parallel=True)
-def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
-    # The parallel loop, values checked as it goes (see _unchecked_evaluate_batch_into).
+@njit(**_CHUNKS)
+def _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, dirt, coeffs,
+                                         samples, first, stop):
+    # The sums' loop over chunks (see _unchecked_evaluate_batch_chunks);
+    # samples (4, n_t) is the caller's scratch too.
     n_traj = knots_b.shape[0]
     n_phases = (knots_b.shape[1] - 1) // N_SEGMENTS
     n_chunks = dirt.shape[0]
-    for chunk in prange(n_chunks):
-        coeffs = scratch[chunk]
+    for chunk in range(first, stop):
         total = 0.0
-        samples = np.empty((4, t.shape[0]))  # rows: the vectorised evaluator's layout
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
             # one before adds 1.  So total stays 0 exactly for a clean trajectory.
@@ -919,7 +948,7 @@ def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, di
             for i in range(interior_b.shape[1]):
                 total += interior_b[b, i] - interior_b[b, i]
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
-            _evaluate_rows(coeffs, knots_b[b], t, samples)
+            _evaluate_rows(coeffs, knots_b[b], t, samples)  # the vectorised evaluator's layout
             # Sums in registers, not through out: no store-load chain.
             p = 0.0
             v = 0.0
@@ -935,6 +964,15 @@ def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, di
             out[b, 2] = a
             out[b, 3] = jerk
         dirt[chunk] = total
+
+
+@njit(**_UNCHECKED, parallel=True)
+def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
+    # The njit kernels' parallel loop (see _unchecked_evaluate_batch_into).
+    for chunk in prange(dirt.shape[0]):
+        _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, dirt,
+                                             scratch[chunk], np.empty((4, t.shape[0])), chunk,
+                                             chunk + 1)
 
 
 @njit(**_KERNEL)
@@ -982,16 +1020,51 @@ def _batch_shapes_pass(knots_b, states_b, interior_b, t):
     )
 
 
-def _run_batch(unchecked, checked, inputs, out, out_shape):
+def _batch_threads(n_traj, n_t):
+    """How many threads run a batch of ``n_traj`` trajectories and ``n_t`` times.
+
+    numba's thread count (``numba.set_num_threads``, else NUMBA_NUM_THREADS),
+    read without starting numba's thread pool, which would keep the process
+    from forking safely; but one, the calling thread, for a batch too small
+    to repay starting another (docs/performance.md, "The batch's threads").
+    """
+    if n_traj * (n_t + BATCH_TRAJECTORY_SAMPLES) < BATCH_THREAD_WORK:
+        return 1
+    pool = sys.modules.get("numba.np.ufunc.parallel")
+    if pool is not None and getattr(pool, "_is_initialized", True):
+        threads = numba.get_num_threads()  # the pool runs: its thread-local setting
+    else:
+        threads = numba.config.NUMBA_NUM_THREADS
+    return max(1, min(threads, n_traj, BATCH_CHUNKS))
+
+
+def _thread_scratch(n_threads, shape):
+    """A scratch array of ``shape`` for each of ``n_threads`` threads.
+
+    Rows of one allocation, each a cache line (8 floats) longer than the
+    array: two threads writing next to each other would share a line and
+    stall each other (false sharing; measured: the compute-bound batch
+    15-20 % slower on two threads).
+    """
+    size = math.prod(shape)
+    return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
+
+
+def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     """Fill ``out`` from the batch ``inputs`` (converted arrays), or raise.
 
-    A batch whose shapes pass goes straight to the unchecked parallel loop,
-    which checks the values as it reads them: the first call compiles no
-    checks, and nothing reads the batch twice.  A batch that does not pass
-    goes to the checked njit kernel, which names the culprit; so does each
-    trajectory of the first chunk with a value that is not clean, one at a
-    time, and its message then names the trajectory too.  ``out`` may have
-    been written already.
+    A batch whose shapes pass goes straight to ``chunks``, the unchecked
+    loop over chunks, which checks the values as it reads them: the first
+    call compiles no checks, and nothing reads the batch twice.  It runs on
+    ``_batch_threads`` threads, each on a contiguous range of chunks with its
+    own scratch arrays (``scratch_shapes``), the calling thread one of them:
+    Python threads rather than numba's parallel loop, whose compilation
+    takes seconds (docs/performance.md, "The batch's threads"), and none
+    left running afterwards.  A batch that does not pass goes to the
+    checked njit kernel, which names the culprit; so does each trajectory of
+    the first chunk with a value that is not clean, one at a time, and its
+    message then names the trajectory too.  ``out`` may have been written
+    already.
     """
     if not (out.shape == out_shape and _batch_shapes_pass(*inputs)):
         checked.run(*inputs, out)
@@ -1000,8 +1073,22 @@ def _run_batch(unchecked, checked, inputs, out, out_shape):
     n_traj = knots_b.shape[0]
     n_chunks = min(n_traj, BATCH_CHUNKS)  # as in _batch_buffers
     dirt = np.empty(n_chunks)
-    scratch = np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
-    unchecked.compiled()(*inputs, out, dirt, scratch)
+    n_threads = _batch_threads(n_traj, t.shape[0])
+    scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
+    loop = chunks.compiled()
+
+    def run(thread):
+        loop(*inputs, out, dirt, *(s[thread] for s in scratch),
+             thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
+
+    others = [threading.Thread(target=run, args=(thread,)) for thread in range(1, n_threads)]
+    for other in others:
+        other.start()
+    try:
+        run(0)
+    finally:
+        for other in others:  # none writes into out after this returns or raises
+            other.join()
     if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
         return
     chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
@@ -1011,7 +1098,7 @@ def _run_batch(unchecked, checked, inputs, out, out_shape):
             checked.run(knots_b[one], states_b[one], interior_b[one], t, out[one])
         except KernelArgumentError as error:
             raise KernelArgumentError("trajectory ", b, ": ", *error.args) from None
-    raise AssertionError("the parallel loop found a value the checks pass")  # not reached
+    raise AssertionError("the batch's loop found a value the checks pass")  # not reached
 
 
 # Exact peaks (docs/kernels.md, "Peaks"):
@@ -1914,7 +2001,7 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 # Only its compiled() is used: the runner passes it converted arrays and buffers.
-_evaluate_batch_unchecked = _Entry(_unchecked_evaluate_batch_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, :, ::1]))
+_evaluate_batch_chunks = _Entry(_unchecked_evaluate_batch_chunks, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, ::1], types.intp, types.intp))
 
 
 def evaluate_batch(knots_b, states_b, interior_b, t):
@@ -1928,7 +2015,8 @@ def evaluate_batch(knots_b, states_b, interior_b, t):
     inputs = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
     knots_b, states_b, interior_b, t = inputs
     out = np.empty((knots_b.shape[0], t.shape[0], 4))
-    _run_batch(_evaluate_batch_unchecked, _evaluate_batch_entry, inputs, out, out.shape)
+    _run_batch(_evaluate_batch_chunks, _evaluate_batch_entry, inputs, out, out.shape,
+               ((knots_b.shape[1] - 1, MAX_DEGREE + 1),))
     return out
 
 
@@ -1940,7 +2028,8 @@ def evaluate_batch_into(knots_b, states_b, interior_b, t, out):
     inputs = _evaluate_batch_entry.inputs(knots_b, states_b, interior_b, t)
     knots_b, states_b, interior_b, t = inputs
     out = _as_output(out, _evaluate_batch_entry.arguments[-1])
-    _run_batch(_evaluate_batch_unchecked, _evaluate_batch_entry, inputs, out, (knots_b.shape[0], t.shape[0], 4))
+    _run_batch(_evaluate_batch_chunks, _evaluate_batch_entry, inputs, out, (knots_b.shape[0], t.shape[0], 4),
+               ((knots_b.shape[1] - 1, MAX_DEGREE + 1),))
     return out
 
 
@@ -1952,7 +2041,7 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
 # Only its compiled() is used: the runner passes it converted arrays and buffers.
-_evaluate_batch_sum_unchecked = _Entry(_unchecked_evaluate_batch_sum_into, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
+_evaluate_batch_sum_chunks = _Entry(_unchecked_evaluate_batch_sum_chunks, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[:, ::1], types.intp, types.intp))
 
 
 def evaluate_batch_sum(knots_b, states_b, interior_b, t):
@@ -1966,7 +2055,8 @@ def evaluate_batch_sum(knots_b, states_b, interior_b, t):
     inputs = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
     knots_b, states_b, interior_b, t = inputs
     out = np.empty((knots_b.shape[0], 4))
-    _run_batch(_evaluate_batch_sum_unchecked, _evaluate_batch_sum_entry, inputs, out, out.shape)
+    _run_batch(_evaluate_batch_sum_chunks, _evaluate_batch_sum_entry, inputs, out, out.shape,
+               ((knots_b.shape[1] - 1, MAX_DEGREE + 1), (4, t.shape[0])))
     return out
 
 
@@ -1978,7 +2068,8 @@ def evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out):
     inputs = _evaluate_batch_sum_entry.inputs(knots_b, states_b, interior_b, t)
     knots_b, states_b, interior_b, t = inputs
     out = _as_output(out, _evaluate_batch_sum_entry.arguments[-1])
-    _run_batch(_evaluate_batch_sum_unchecked, _evaluate_batch_sum_entry, inputs, out, (knots_b.shape[0], 4))
+    _run_batch(_evaluate_batch_sum_chunks, _evaluate_batch_sum_entry, inputs, out, (knots_b.shape[0], 4),
+               ((knots_b.shape[1] - 1, MAX_DEGREE + 1), (4, t.shape[0])))
     return out
 
 

@@ -64,14 +64,17 @@ class PublicKernel:
         First line of ``NAME``'s docstring.
     runner : str
         Empty, or the module's Python function through which ``NAME`` and
-        ``NAME_into`` run: ``runner(unchecked, checked, inputs, out,
-        out_shape)`` with the entries of the group's unchecked kernel
-        ``_unchecked_NAME_into`` and of the checked ``_jit_NAME_into`` (which
-        names the culprit).  For kernels whose checks cost more to compile
-        than the work (the batch).
+        ``NAME_into`` run: ``runner(chunks, checked, inputs, out, out_shape,
+        scratch_shapes)`` with the entries of the group's unchecked loop
+        over chunks ``_unchecked_NAME_chunks`` and of the checked
+        ``_jit_NAME_into`` (which names the culprit).  For kernels whose
+        checks cost more to compile than the work (the batch).
     runner_buffers : str
-        The numba types of the unchecked kernel's arguments after ``out``,
-        which the runner allocates.
+        The numba types of the unchecked loop's arguments after ``out``,
+        which the runner gives it.
+    scratch_shapes : str
+        Python expression of the shapes of the scratch arrays that the
+        runner gives each thread (a tuple of shapes, in terms of the inputs).
     """
 
     name: str
@@ -81,6 +84,7 @@ class PublicKernel:
     summary: str
     runner: str = ""
     runner_buffers: str = ""
+    scratch_shapes: str = ""
 
 
 KNOTS = KernelArgument("knots", 1, "(n_knots,)")
@@ -93,8 +97,11 @@ STATES_B = KernelArgument("states_b", 3, "(n_traj, n_knots, >= {state_columns})"
 INTERIOR_B = KernelArgument("interior_b", 2, "(n_traj, n_phases * {n_interior})")
 SAMPLES_OUT = KernelArgument("out", 2, "(n_t, 4)")
 BATCH = (KNOTS_B, STATES_B, INTERIOR_B, TIMES)
-#: The batch loops' dirt per chunk and coefficient scratch (numba_batch.py.j2).
-BATCH_BUFFERS = "float64[::1], float64[:, :, ::1]"
+#: The batch loops' dirt per chunk, scratch and range of chunks (numba_batch.py.j2).
+BATCH_BUFFERS = "float64[::1], float64[:, ::1], types.intp, types.intp"
+BATCH_SUM_BUFFERS = "float64[::1], float64[:, ::1], float64[:, ::1], types.intp, types.intp"
+#: Each thread's coefficients (n_knots - 1, MAX_DEGREE + 1), and the sums' samples (4, n_t).
+BATCH_COEFFS = "(knots_b.shape[1] - 1, MAX_DEGREE + 1)"
 
 PUBLIC_KERNELS = (
     PublicKernel("coefficients", (KNOTS, STATES, INTERIOR),
@@ -108,11 +115,13 @@ PUBLIC_KERNELS = (
     PublicKernel("evaluate_batch", BATCH, KernelArgument("out", 3, "(n_traj, n_t, 4)"),
                  "(knots_b.shape[0], t.shape[0], 4)",
                  "P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).",
-                 runner="_run_batch", runner_buffers=BATCH_BUFFERS),
+                 runner="_run_batch", runner_buffers=BATCH_BUFFERS,
+                 scratch_shapes=f"({BATCH_COEFFS},)"),
     PublicKernel("evaluate_batch_sum", BATCH, KernelArgument("out", 2, "(n_traj, 4)"),
                  "(knots_b.shape[0], 4)",
                  "P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).",
-                 runner="_run_batch", runner_buffers=BATCH_BUFFERS),
+                 runner="_run_batch", runner_buffers=BATCH_SUM_BUFFERS,
+                 scratch_shapes=f"({BATCH_COEFFS}, (4, t.shape[0]))"),
     PublicKernel("peaks", (COEFFS, KNOTS), KernelArgument("out", 2, "(4, 2)"), "(4, 2)",
                  "Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2)."),
     PublicKernel("segment_peaks", (COEFFS, KNOTS), KernelArgument("out", 3, "(n_knots - 1, 4, 2)"),

@@ -29,7 +29,7 @@ LIMITS = ["tests/test_limits.py"]
 FIT = ["tests/test_fit.py"]
 FIT_LIMITS = ["tests/test_fit_limits.py"]
 
-# The end of the loop body of _unchecked_evaluate_batch_into (not of the sums' loop).
+# The end of the loop body of _unchecked_evaluate_batch_chunks (not of the sums' loop).
 BATCH_LOOP_END = ("            _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)\n"
                   "            _evaluate_flat(coeffs, knots_b[b], t, out[b])\n")
 BATCH_LOOP_REST = ("                for r in range(STATE_COLUMNS):\n"
@@ -215,6 +215,22 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                 "                    total += 0.0\n" + BATCH_LOOP_REST,
                                 ["tests/test_batch_checks.py"],
                                 "evaluate_batch's loop takes any knots as increasing"),
+    "batch-thread-ranges": ("generated/pspb_545_2.py",
+                            "thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)",
+                            "thread * n_chunks // n_threads, thread * n_chunks // n_threads"
+                            " + n_chunks // n_threads)",
+                            ["tests/test_batch_threads.py"],
+                            "the batch's threads leave the chunks of the remainder undone"),
+    "batch-shared-scratch": ("generated/pspb_545_2.py",
+                             "loop(*inputs, out, dirt, *(s[thread] for s in scratch),",
+                             "loop(*inputs, out, dirt, *(s[0] for s in scratch),",
+                             ["tests/test_batch_threads.py"],
+                             "the batch's threads share one scratch array"),
+    "helpers-inherit-nrt": ("generated/pspb_656_1.py",
+                            '_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": True}',
+                            '_KERNEL = {"cache": True, "error_model": "numpy"}',
+                            ["tests/test_batch_threads.py"],
+                            "helpers take NRT from their first caller (the batch's loops have none)"),
     "batch-culprit-off-by-one": ("generated/pspb_656_1.py",
                                  'raise KernelArgumentError("trajectory ", b, ": "',
                                  'raise KernelArgumentError("trajectory ", b + 1, ": "',

@@ -449,10 +449,11 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
     subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, cwd=tmp_path)
     cached = {p.name.split(".")[1].split("-")[0] for p in numba_index_files(out, "pspb_good")}
     # The Python entry points run the screened kernels (one signature each), the checked
-    # _jit_NAME_into for a refused input; the batch's, the unchecked parallel loops.
+    # _jit_NAME_into for a refused input; the batch's, the unchecked loops over chunks.
     for name in ("_screened_coefficients_into", "_screened_evaluate_into",
                  "_screened_trajectory_into", "_screened_peaks_into",
                  "_screened_segment_peaks_into", "_jit_trajectory_into",
-                 "_unchecked_evaluate_batch_into", "_unchecked_evaluate_batch_sum_into",
+                 "_unchecked_evaluate_batch_chunks", "_unchecked_evaluate_batch_sum_chunks",
+                 "_unchecked_evaluate_batch_into",
                  "_jit_coefficients", "_jit_coefficients_into", "_jit_evaluate_batch_into"):
         assert name in cached, (name, sorted(cached))

@@ -1,0 +1,123 @@
+"""The batch's Python entries on several threads give what one thread gives.
+
+``evaluate_batch`` and ``evaluate_batch_sum`` split a large batch's chunks
+between Python threads (``_run_batch``).  Each thread must cover its own
+contiguous range of chunks with its own scratch, whatever the number of
+threads: checked here against the njit kernels (numba's parallel loop, a
+route that shares no thread code with the entries), bit for bit, for thread
+counts forced above the machine's.  A process that ran a threaded batch keeps
+no thread and has not started numba's thread pool, so it may still fork.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+PROPERTY = settings(max_examples=10, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def random_batch(kernel, n_traj, n_t, seed):
+    rng = np.random.default_rng(seed)
+    knots_b = np.cumsum(rng.uniform(0.1, 0.3, (n_traj, 2 * kernel.N_SEGMENTS + 1)), axis=1)
+    states_b = rng.normal(size=(n_traj, knots_b.shape[1], kernel.STATE_COLUMNS))
+    interior_b = rng.normal(size=(n_traj, 2 * kernel.N_INTERIOR))
+    t = np.linspace(knots_b.min(), knots_b.max(), n_t)
+    return knots_b, states_b, interior_b, t
+
+
+@pytest.mark.parametrize("table", ["545-2", "656-c"])
+@PROPERTY
+@given(n_traj=st.integers(1, 300), n_t=st.integers(1, 9), threads=st.integers(2, 7),
+       culprit=st.one_of(st.none(), st.floats(0, 0.999)))
+def test_threads_give_the_njit_kernels_results(kernels, monkeypatch, table, n_traj, n_t,
+                                               threads, culprit):
+    kernel = kernels[table]
+    knots_b, states_b, interior_b, t = random_batch(kernel, n_traj, n_t, n_traj)
+    if culprit is not None:  # a NaN that a thread other than the first may read
+        states_b[int(culprit * n_traj), 1, 0] = np.nan
+    monkeypatch.setattr(kernel, "_batch_threads", lambda n, _: min(threads, n))
+    for entry in ("evaluate_batch", "evaluate_batch_sum"):
+        try:
+            expected = getattr(kernel.njit_kernels, entry)(knots_b, states_b, interior_b, t)
+        except ValueError as error:
+            with pytest.raises(ValueError) as refused:
+                getattr(kernel, entry)(knots_b, states_b, interior_b, t)
+            assert str(refused.value) == f"trajectory {int(culprit * n_traj)}: {error}"
+            continue
+        got = getattr(kernel, entry)(knots_b, states_b, interior_b, t)
+        np.testing.assert_array_equal(got, expected)
+        into = np.full_like(expected, np.nan)
+        getattr(kernel, entry + "_into")(knots_b, states_b, interior_b, t, into)
+        np.testing.assert_array_equal(into, expected)
+
+
+def test_the_thread_count_follows_the_work_and_numba(kernels):
+    kernel = kernels["656-1"]
+    import numba
+
+    # Work counted as samples plus 32 per trajectory, against 2 ** 18.
+    assert kernel._batch_threads(1000, 100) == 1  # 132 000
+    assert kernel._batch_threads(8191, 0) == 1  # 262 112
+    many = min(numba.get_num_threads(), 8192)
+    assert kernel._batch_threads(8192, 0) == many  # 262 144
+    assert kernel._batch_threads(2, 1 << 18) == min(many, 2)  # one thread per trajectory at most
+    numba.set_num_threads(1)
+    try:
+        assert kernel._batch_threads(100_000, 101) == 1
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+PROBE = """
+import threading, numpy as np, pspb_codegen
+from pspb_codegen.forking import fork_is_safe
+k = pspb_codegen.load("656-1")
+n = 4000
+knots_b = np.cumsum(np.full((n, 7), 0.2), axis=1)
+states_b = np.random.default_rng(1).normal(size=(n, 7, 4))
+t = np.linspace(0.2, 1.4, 101)
+threads = k._batch_threads(n, len(t))
+out = k.evaluate_batch(knots_b, states_b, np.zeros((n, 0)), t)
+sums = k.evaluate_batch_sum(knots_b, states_b, np.zeros((n, 0)), t)
+np.testing.assert_allclose(sums, out.sum(axis=1), rtol=1e-12, atol=1e-9)
+print(threads, threading.active_count(), fork_is_safe())
+"""
+
+
+def test_a_threaded_batch_leaves_no_thread_and_lets_the_process_fork():
+    probe = subprocess.run([sys.executable, "-c", textwrap.dedent(PROBE)], check=True,
+                           capture_output=True, text=True)
+    threads, alive, forkable = probe.stdout.split()
+    import numba
+
+    assert int(threads) == numba.config.NUMBA_NUM_THREADS
+    assert (alive, forkable) == ("1", "True")
+
+
+FIRST_CALLER = """
+import numpy as np, pspb_codegen
+k = pspb_codegen.load("656-1")
+knots, states, t = np.linspace(0.0, 1.0, 7), np.ones((7, 4)), np.linspace(0.0, 1.0, 5)
+k.evaluate_batch(knots[None], states[None], np.zeros((1, 0)), t)
+(compiled,) = k._evaluate_flat.overloads.values()  # it takes a view: NRT counts it
+print("NRT_decref" in compiled.library.get_llvm_str())
+"""
+
+
+def test_a_helper_first_compiled_by_the_batch_keeps_reference_counting(tmp_path):
+    # numba compiles a callee with its first caller's flags unless it sets them itself;
+    # the batch's loops run without NRT, and a helper compiled (and cached) without it
+    # frees arrays early in every later caller that has it.
+    probe = subprocess.run([sys.executable, "-c", textwrap.dedent(FIRST_CALLER)], check=True,
+                           capture_output=True, text=True,
+                           env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
+    assert probe.stdout.split() == ["True"]
