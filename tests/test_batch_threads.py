@@ -60,6 +60,42 @@ def test_threads_give_the_njit_kernels_results(kernels, monkeypatch, table, n_tr
         np.testing.assert_array_equal(into, expected)
 
 
+@pytest.mark.parametrize("entry", ["evaluate_batch", "evaluate_batch_sum"])
+@pytest.mark.parametrize("n_traj, threads", [(1000, 2), (300, 7), (5, 3)])
+def test_each_thread_gets_its_chunks_and_scratch_of_its_own(kernels, monkeypatch, entry, n_traj,
+                                                            threads):
+    # What a race would only sometimes show: the threads' ranges of chunks tile them all, and
+    # no two threads' scratch arrays share memory or even a 64-byte cache line.
+    kernel = kernels["545-2"]
+    chunks = getattr(kernel, f"_{entry}_chunks")
+    real = chunks.compiled()
+    calls = []
+
+    def recorder(*arguments):
+        # (knots_b, states_b, interior_b, t, out, dirt, *scratch, first, stop)
+        dirt, scratch, first, stop = arguments[5], arguments[6:-2], arguments[-2], arguments[-1]
+        calls.append((first, stop, dirt.shape[0], [(a.ctypes.data, a.nbytes) for a in scratch]))
+        real(*arguments)
+
+    compiled = type(chunks).compiled
+    monkeypatch.setattr(type(chunks), "compiled",
+                        lambda self: recorder if self is chunks else compiled(self))
+    monkeypatch.setattr(kernel, "_batch_threads", lambda n, _: min(threads, n))
+    batch = random_batch(kernel, n_traj, 5, 3)
+    np.testing.assert_array_equal(getattr(kernel, entry)(*batch),
+                                  getattr(kernel.njit_kernels, entry)(*batch))
+    assert len(calls) == min(threads, n_traj)
+    n_chunks = calls[0][2]
+    assert n_chunks == min(n_traj, kernel.BATCH_CHUNKS)
+    ranges = sorted((first, stop) for first, stop, _, _ in calls)
+    assert [first for first, _ in ranges] == [0, *(stop for _, stop in ranges[:-1])]
+    assert ranges[-1][1] == n_chunks and all(first < stop for first, stop in ranges)
+    for kind in range(len(calls[0][3])):
+        spans = sorted(call[3][kind] for call in calls)
+        for (start, size), (next_start, _) in zip(spans, spans[1:]):
+            assert next_start - (start + size) >= 64, (kind, spans)
+
+
 def test_the_thread_count_follows_the_work_and_numba(kernels):
     kernel = kernels["656-1"]
     import numba
