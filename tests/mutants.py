@@ -234,7 +234,7 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                             '_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": True}',
                             '_KERNEL = {"cache": True, "error_model": "numpy"}',
                             ["tests/test_batch_threads.py"],
-                            "helpers take NRT from their first caller (the batch's loops have none)"),
+                            "helpers take NRT from their first caller (the batch's loops: none)"),
     "batch-culprit-off-by-one": ("generated/pspb_656_1.py",
                                  'raise KernelArgumentError("trajectory ", b, ": "',
                                  'raise KernelArgumentError("trajectory ", b + 1, ": "',

@@ -11,6 +11,7 @@ no thread and has not started numba's thread pool, so it may still fork.
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
@@ -92,7 +93,7 @@ def test_each_thread_gets_its_chunks_and_scratch_of_its_own(kernels, monkeypatch
     assert ranges[-1][1] == n_chunks and all(first < stop for first, stop in ranges)
     for kind in range(len(calls[0][3])):
         spans = sorted(call[3][kind] for call in calls)
-        for (start, size), (next_start, _) in zip(spans, spans[1:]):
+        for (start, size), (next_start, _) in itertools.pairwise(spans):
             assert next_start - (start + size) >= 64, (kind, spans)
 
 
