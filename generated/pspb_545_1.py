@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 3520551272fd57fed8d981b637ed5c69726e58020b6f02a9fd75bc528a63bcf8
+# content-sha256: e5eb8097edc424c8bca82a0cea71706b588b528b508f9bac59a1f7fef78d0e0b
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -77,33 +77,43 @@ CONSTRAINTS = (
     ('start P', 'start V', 'start A', 'end P', 'end V', 'end A'),
 )
 COUPLINGS = ()
-# Batches are split into this many chunks, each with its own scratch buffers;
-# enough for load balance on many threads.  (numba.get_num_threads() would
-# make the batch kernels uncacheable: numba treats it as a dynamic global.)
+# Batches are split into this many chunks (each the njit kernels' parallel
+# loop's unit of work, with its own scratch); enough for load balance on many
+# threads.  (numba.get_num_threads() would make the batch kernels
+# uncacheable: numba treats it as a dynamic global.)
 BATCH_CHUNKS = 256
 # A Python entry runs a batch on the calling thread alone unless its work,
 # counted in samples with each trajectory's coefficients and checks as
-# BATCH_TRAJECTORY_SAMPLES more, is at least BATCH_THREAD_WORK (about 1.5 ms
-# on one thread): starting and joining another thread costs 0.1-0.25 ms
+# BATCH_TRAJECTORY_SAMPLES more, is at least BATCH_THREAD_WORK (about 1 ms on
+# one thread): starting and joining another thread costs 0.13-0.25 ms
 # (docs/performance.md, "The batch's threads").
 BATCH_TRAJECTORY_SAMPLES = 32
 BATCH_THREAD_WORK = 1 << 18
-# numba options.  NumPy's error model: no zero-division checks (the input
-# checks exclude every zero divisor), so less code to compile and nothing
-# in the way of vectorisation.  Helpers, which only compiled code calls, get
-# no CPython or C wrapper: less for LLVM to compile on first use.
-_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": True}
+# numba options.  Each sets error_model, fastmath and _nrt itself: numba
+# compiles (and caches, keyed by the signature alone) a function that leaves
+# one unset with the setting of whichever caller compiles it first, so a
+# caller's fastmath=True would drop the finiteness checks (it assumes no NaN)
+# and the batch's loops would drop reference counting for their callees.
+# NumPy's error model: no zero-division checks (the input checks exclude
+# every zero divisor), so less code to compile and nothing in the way of
+# vectorisation.  Helpers, which only compiled code calls, get no CPython or
+# C wrapper: less for LLVM to compile on first use.
+_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False, "_nrt": True}
 _HELPER = {**_KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-# The unchecked parallel loops are called from Python, so they keep the
+# The screens and the batch's loops are called from Python, so they keep the
 # CPython wrapper, but never as first-class functions: no C wrapper.
 _UNCHECKED = {**_KERNEL, "no_cfunc_wrapper": True}
+# Fast math where it is meant: FMA contraction in the Horner forms of the
+# evaluators and the peaks; reassociation in the checks' sums of differences,
+# which only ask whether the sum is 0.
+_CONTRACT = {**_HELPER, "fastmath": {"contract"}}
+_REASSOC = {**_HELPER, "fastmath": {"reassoc"}}
+_SCREEN = {**_UNCHECKED, "fastmath": {"reassoc"}}
 # The batch's loops over chunks run on several Python threads at once: no
 # GIL; and no NRT, since they allocate nothing and their callers hold every
 # array: the reference counts NRT keeps on each trajectory's views cost a
-# large batch 5-20 % (docs/performance.md, "The batch's threads").  Their
-# callees fill arrays and return nothing, so no reference changes hands;
-# every other function sets _nrt itself, since numba would otherwise compile
-# (and cache) a helper with the flags of whichever caller compiles it first.
+# large batch 10-20 % (docs/performance.md, "The batch's threads").  Their
+# callees fill arrays and return nothing, so no reference changes hands.
 _CHUNKS = {**_UNCHECKED, "nogil": True, "_nrt": False}
 
 
@@ -119,7 +129,7 @@ class KernelArgumentError(ValueError):
         return "".join(str(part) for part in self.args)
 
 
-@njit(**_HELPER, fastmath={"reassoc"})
+@njit(**_REASSOC)
 def _sum_of_differences(x, n_rows, n_cols):
     # x - x is 0 for finite x and NaN otherwise, so the sum is 0 exactly when
     # all entries are finite; "reassoc" lets numba vectorise the sum.
@@ -130,7 +140,7 @@ def _sum_of_differences(x, n_rows, n_cols):
     return total
 
 
-@njit(**_HELPER, fastmath={"reassoc"})
+@njit(**_REASSOC)
 def _all_finite(x):
     total = 0.0
     for i in range(x.shape[0]):
@@ -517,7 +527,7 @@ def _jit_coefficients_into(knots, states, interior, out):
 # checked kernel, which names the culprit.  So a first call compiles no
 # message code, about 0.4 s less (docs/performance.md, "Screened kernels");
 # "reassoc" lets LLVM vectorise the sums.
-@njit(**_UNCHECKED, fastmath={"reassoc"})
+@njit(**_SCREEN)
 def _screened_coefficients_into(knots, states, interior, out):
     n_knots = knots.shape[0]
     n_phases = (n_knots - 1) // N_SEGMENTS
@@ -586,7 +596,7 @@ def _run_end(knots, t, i, j):
     return j
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _evaluate(coeffs, knots, t, out):
     # Runs of consecutive samples in one segment share coefficients held in
     # registers; FMA contraction shortens the Horner chains.
@@ -612,7 +622,7 @@ def _evaluate(coeffs, knots, t, out):
         j = end
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _evaluate_flat(coeffs, knots, t, out):
     # _evaluate for the batch's parallel loop: out (n_t, 4) through a flat
     # view and an unsigned index, so that LLVM vectorises a run (interleaved
@@ -644,7 +654,7 @@ def _evaluate_flat(coeffs, knots, t, out):
         j = end
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _evaluate_rows(coeffs, knots, t, out):
     # _evaluate into out[r, s]: each derivative's samples contiguous, so that
     # LLVM vectorises a run's loop (four samples per FMA); the unsigned index
@@ -705,7 +715,7 @@ def _jit_evaluate_into(coeffs, knots, t, out):
     _evaluate(coeffs, knots, t, out)
 
 
-@njit(**_UNCHECKED, fastmath={"reassoc"})
+@njit(**_SCREEN)
 def _screened_evaluate_into(coeffs, knots, t, out):
     # _jit_evaluate_into screened (see _screened_coefficients_into).
     n_knots = knots.shape[0]
@@ -749,7 +759,7 @@ def _jit_trajectory_into(knots, states, interior, t, out):
     _evaluate(coeffs, knots, t, out)
 
 
-@njit(**_UNCHECKED, fastmath={"reassoc"})
+@njit(**_SCREEN)
 def _screened_trajectory_into(knots, states, interior, t, out):
     # _jit_trajectory_into screened (see _screened_coefficients_into).
     n_knots = knots.shape[0]
@@ -789,9 +799,9 @@ def _jit_trajectory(knots, states, interior, t):
     return out
 
 
-@njit(**_HELPER, fastmath={"reassoc"})
+@njit(**_REASSOC)
 def _batch_is_clean(knots_b, states_b, interior_b):
-    # One pass over the whole batch, the parallel loops' check.
+    # One pass over the whole batch, the checked kernels' test of its values.
     total = 0.0
     for b in range(knots_b.shape[0]):
         # x - x is 0 for finite x, NaN otherwise; each knot not above the
@@ -835,8 +845,8 @@ def _check_batch(knots_b, states_b, interior_b, t):
 
 @njit(**_HELPER, inline="always")
 def _batch_buffers(knots_b):
-    # The parallel loops' dirt (one entry per chunk) and coefficient scratch;
-    # _run_batch allocates the same from Python.
+    # The njit kernels' parallel loops' dirt (one entry per chunk) and
+    # coefficient scratch (one per chunk; _run_batch's is one per thread).
     n_chunks = min(knots_b.shape[0], BATCH_CHUNKS)
     return np.empty(n_chunks), np.empty((n_chunks, knots_b.shape[1] - 1, MAX_DEGREE + 1))
 
@@ -872,7 +882,7 @@ def _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt
         dirt[chunk] = total
 
 
-@njit(**_UNCHECKED, parallel=True)
+@njit(**_HELPER, parallel=True)
 def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
     # The njit kernels' parallel loop, one chunk at a time; scratch holds each
     # chunk's coefficients (n_chunks, n_knots - 1, MAX_DEGREE + 1).
@@ -948,7 +958,7 @@ def _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, 
         dirt[chunk] = total
 
 
-@njit(**_UNCHECKED, parallel=True)
+@njit(**_HELPER, parallel=True)
 def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
     # The njit kernels' parallel loop (see _unchecked_evaluate_batch_into).
     for chunk in prange(dirt.shape[0]):
@@ -1032,6 +1042,24 @@ def _thread_scratch(n_threads, shape):
     return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
 
 
+def _join_all(threads):
+    """Join every thread of ``threads`` that was started, even through Ctrl-C.
+
+    A KeyboardInterrupt while waiting is raised again once all have ended,
+    so that no thread goes on writing into an array the caller gets back.
+    """
+    interrupted = None
+    for thread in threads:
+        while thread.ident is not None:  # started
+            try:
+                thread.join()
+                break
+            except KeyboardInterrupt as error:
+                interrupted = error
+    if interrupted is not None:
+        raise interrupted
+
+
 def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     """Fill ``out`` from the batch ``inputs`` (converted arrays), or raise.
 
@@ -1054,7 +1082,7 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     knots_b, states_b, interior_b, t = inputs
     n_traj = knots_b.shape[0]
     n_chunks = min(n_traj, BATCH_CHUNKS)  # as in _batch_buffers
-    dirt = np.empty(n_chunks)
+    dirt = np.full(n_chunks, np.nan)  # a chunk that no thread ran is not clean
     n_threads = _batch_threads(n_traj, t.shape[0])
     scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
     loop = chunks.compiled()
@@ -1063,14 +1091,14 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
         loop(*inputs, out, dirt, *(s[thread] for s in scratch),
              thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
 
-    others = [threading.Thread(target=run, args=(thread,)) for thread in range(1, n_threads)]
-    for other in others:
-        other.start()
+    others = []
     try:
+        for thread in range(1, n_threads):
+            others.append(threading.Thread(target=run, args=(thread,)))
+            others[-1].start()
         run(0)
     finally:
-        for other in others:  # none writes into out after this returns or raises
-            other.join()
+        _join_all(others)  # none writes into out after this returns or raises
     if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
         return
     chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
@@ -1123,7 +1151,7 @@ _MAX_ROOT_STEPS = 200
 _RESOLUTION = 8.881784197001252e-16  # 4 * 2.0 ** -52
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _horner(a, m, x):
     # Value of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -1132,7 +1160,7 @@ def _horner(a, m, x):
     return value
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _horner_slope(a, m, x):
     # Value and slope of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -1184,7 +1212,7 @@ def _refine_root(a, m, lo, hi, f_lo, f_hi):
     return x
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _one_segment_peaks(c, duration, q, roots, counts, out):
     # Normalised derivatives q[k, :] (coefficients of s**i in d^k/ds^k),
     # up to the segment's effective degree d.
@@ -1265,7 +1293,7 @@ def _jit_segment_peaks_into(coeffs, knots, out):
         _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
 
 
-@njit(**_UNCHECKED, fastmath={"reassoc"})
+@njit(**_SCREEN)
 def _screened_segment_peaks_into(coeffs, knots, out):
     # _jit_segment_peaks_into screened (see _screened_coefficients_into).
     n_knots = knots.shape[0]
@@ -1328,7 +1356,7 @@ def _jit_peaks_into(coeffs, knots, out):
                 out[r, 1] = one[r, 1]
 
 
-@njit(**_UNCHECKED, fastmath={"reassoc"})
+@njit(**_SCREEN)
 def _screened_peaks_into(coeffs, knots, out):
     # _jit_peaks_into screened (see _screened_coefficients_into).
     n_knots = knots.shape[0]
@@ -1381,9 +1409,14 @@ FIT_CHUNKS = 16
 # Ridge added to the equilibrated normal equations (unit diagonal): keeps a free input that
 # the samples barely see from running away, and is far below anything the samples determine.
 FIT_RIDGE = 1e-10
+# The fit kernels' numba options, every flag set (see _KERNEL): Python's error model, so a
+# division by zero that the checks missed raises instead of spreading.
+_FIT = {"cache": True, "error_model": "python", "fastmath": False, "_nrt": True}
+_FIT_CONTRACT = {**_FIT, "fastmath": {"contract"}}
+_FIT_FAST = {**_FIT, "fastmath": {"contract", "reassoc"}}
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weights):
     # The free inputs must name entries the kernels read; t sorted; target and weights sane.
     if free_states.shape[1] != 2:
@@ -1412,7 +1445,7 @@ def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weigh
             raise KernelArgumentError("weights: entry ", r, " is negative or not finite")
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _sample_ranges(knots, t, first, last):
     # first[i], last[i]: the samples of segment i are t[first[i]:last[i]] (t sorted; the end
     # segments also take the times outside the knots, as the evaluator does).
@@ -1428,7 +1461,7 @@ def _sample_ranges(knots, t, first, last):
         last[i] = s
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _unit_input(states, interior, free_states, free_interior, j, value):
     # Set free input j (states entries first, then interior ones) to value.
     n_fs = free_states.shape[0]
@@ -1438,7 +1471,7 @@ def _unit_input(states, interior, free_states, free_interior, j, value):
         interior[free_interior[j - n_fs]] = value
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_FIT_CONTRACT)
 def _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, out):
     # The leading `orders` of P, V, A, J at the samples of segments a..b into out[r, s]
     # (samples contiguous per order, the fit's layout); the Horner forms of _evaluate.
@@ -1461,7 +1494,7 @@ def _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, out):
                 out[3, s] = 6*c3 + tau*(24*c4 + 60*c5*tau)
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _responses(knots, states, interior, free_states, free_interior, n_phases, t, first, last,
                orders, coeffs, base, response, lo, hi):
     # base[r]: the samples with every free input zero.  response[j, r]: the samples of free
@@ -1495,7 +1528,7 @@ def _responses(knots, states, interior, free_states, free_interior, n_phases, t,
             _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, response[j])
 
 
-@njit(cache=True, fastmath={"contract", "reassoc"})
+@njit(**_FIT_FAST)
 def _normal_equations(base, response, lo, hi, target, weights, orders, gram, rhs):
     # gram = R^T W R and rhs = R^T W (target - base) over the weighted orders; response
     # columns are zero outside [lo, hi), so only their overlaps are summed.
@@ -1518,7 +1551,7 @@ def _normal_equations(base, response, lo, hi, target, weights, orders, gram, rhs
             gram[j, k] = acc
 
 
-@njit(cache=True, fastmath={"contract"})
+@njit(**_FIT_CONTRACT)
 def _project(base, response, lo, hi, target, weights, orders, gram, rhs, scale, u, residual):
     # Minimise sum_r weights[r] sum_s (base + sum_j u_j response[j] - target)[r, s]^2 over u:
     # the normal equations, equilibrated to a unit diagonal plus FIT_RIDGE, by Cholesky.
@@ -1570,7 +1603,7 @@ def _project(base, response, lo, hi, target, weights, orders, gram, rhs, scale, 
     return total
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _weighted_orders(weights):
     # 1 + the highest order with a non-zero weight (P only: 1).
     orders = 1
@@ -1580,7 +1613,7 @@ def _weighted_orders(weights):
     return orders
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def fit_response(knots, states, interior, free_states, free_interior, t):
     """Samples of the trajectory as an affine map of its free inputs, for fixed knots.
 
@@ -1616,7 +1649,7 @@ def fit_response(knots, states, interior, free_states, free_interior, t):
     return base_out, response_out
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, n_phases, t,
                      target_rs, weights, orders, solution_b, error, begin, end):
     # Trajectories begin..end - 1 of a checked batch, with their own scratch buffers.
@@ -1646,7 +1679,7 @@ def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, 
                             scale, solution_b[b], residual)
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def _fit_batch_setup(knots_b, states_b, interior_b, free_states, free_interior, t, target,
                      weights, solution_b):
     # Check everything before any work; the target in the fit's layout (samples contiguous
@@ -1668,7 +1701,7 @@ def _fit_batch_setup(knots_b, states_b, interior_b, free_states, free_interior, 
     return n_phases, _weighted_orders(weights), target_rs, np.empty(n_traj)
 
 
-@njit(cache=True)
+@njit(**_FIT)
 def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t, target,
                     weights, solution_b):
     """Score many candidate knot sets, the free inputs solved by least squares for each.
@@ -1688,7 +1721,7 @@ def fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t
     return error
 
 
-@njit(cache=True, parallel=True)
+@njit(**_FIT, parallel=True)
 def fit_batch_error_parallel(knots_b, states_b, interior_b, free_states, free_interior, t,
                              target, weights, solution_b):
     """``fit_batch_error`` in parallel over trajectories (numba prange), for large batches.
@@ -1982,7 +2015,9 @@ _evaluate_batch_entry = _Entry(_jit_evaluate_batch_into, (
     ('out', 3, '(n_traj, n_t, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]))
 # Only its compiled() is used: the runner passes it converted arrays and buffers.
-_evaluate_batch_chunks = _Entry(_unchecked_evaluate_batch_chunks, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1], float64[:, ::1], types.intp, types.intp))
+_evaluate_batch_chunks = _Entry(_unchecked_evaluate_batch_chunks, (), (
+    float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1],
+    float64[::1], float64[:, ::1], types.intp, types.intp))
 
 
 def evaluate_batch(knots_b, states_b, interior_b, t):
@@ -2022,7 +2057,9 @@ _evaluate_batch_sum_entry = _Entry(_jit_evaluate_batch_sum_into, (
     ('out', 2, '(n_traj, 4)'),
 ), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1]))
 # Only its compiled() is used: the runner passes it converted arrays and buffers.
-_evaluate_batch_sum_chunks = _Entry(_unchecked_evaluate_batch_sum_chunks, (), (float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[:, ::1], types.intp, types.intp))
+_evaluate_batch_sum_chunks = _Entry(_unchecked_evaluate_batch_sum_chunks, (), (
+    float64[:, ::1], float64[:, :, ::1], float64[:, ::1], float64[::1], float64[:, ::1],
+    float64[::1], float64[:, ::1], float64[:, ::1], types.intp, types.intp))
 
 
 def evaluate_batch_sum(knots_b, states_b, interior_b, t):

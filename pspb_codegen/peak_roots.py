@@ -27,9 +27,10 @@ import numpy as np
 from numba import njit
 
 # The generated modules' options for compiled-only helpers (their preamble
-# defines the same dict under the same name).
-_HELPER = {"cache": True, "error_model": "numpy", "no_cpython_wrapper": True,
-           "no_cfunc_wrapper": True}
+# defines the same dicts under the same names, and says why every flag is set).
+_HELPER = {"cache": True, "error_model": "numpy", "fastmath": False, "_nrt": True,
+           "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+_CONTRACT = {**_HELPER, "fastmath": {"contract"}}
 
 # Rows of the scratch tables at least: the extrema of J need the roots of q_4.
 MIN_ROWS = 5
@@ -42,7 +43,7 @@ _MAX_ROOT_STEPS = 200
 _RESOLUTION = 8.881784197001252e-16  # 4 * 2.0 ** -52
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _horner(a, m, x):
     # Value of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -51,7 +52,7 @@ def _horner(a, m, x):
     return value
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _horner_slope(a, m, x):
     # Value and slope of sum_{i <= m} a[i] x**i.
     value = a[m]
@@ -103,7 +104,7 @@ def _refine_root(a, m, lo, hi, f_lo, f_hi):
     return x
 
 
-@njit(**_HELPER, fastmath={"contract"})
+@njit(**_CONTRACT)
 def _one_segment_peaks(c, duration, q, roots, counts, out):
     # Normalised derivatives q[k, :] (coefficients of s**i in d^k/ds^k),
     # up to the segment's effective degree d.
@@ -161,7 +162,7 @@ def _one_segment_peaks(c, duration, q, roots, counts, out):
 # ---- shared with the generated numba modules: end ----
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=True)
 def _peaks_of_each(coeffs_b, knots_b, out_b):
     # out_b[s]: the (4, 2) peaks of trajectory s; scratch shared by all.
     rows = max(coeffs_b.shape[2], MIN_ROWS)

@@ -231,10 +231,18 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                 ["tests/test_batch_threads.py"],
                                 "the threads' scratch rows share a cache line at their ends"),
     "helpers-inherit-nrt": ("generated/pspb_656_1.py",
-                            '_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": True}',
-                            '_KERNEL = {"cache": True, "error_model": "numpy"}',
+                            '_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False,'
+                            ' "_nrt": True}',
+                            '_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False}',
                             ["tests/test_batch_threads.py"],
                             "helpers take NRT from their first caller (the batch's loops: none)"),
+    "kernels-inherit-fastmath": ("generated/pspb_656_1.py",
+                                 '_KERNEL = {"cache": True, "error_model": "numpy",'
+                                 ' "fastmath": False, "_nrt": True}',
+                                 '_KERNEL = {"cache": True, "error_model": "numpy",'
+                                 ' "_nrt": True}',
+                                 ["tests/test_batch_threads.py"],
+                                 "kernels take fastmath (no NaN) from a user's fastmath caller"),
     "batch-culprit-off-by-one": ("generated/pspb_656_1.py",
                                  'raise KernelArgumentError("trajectory ", b, ": "',
                                  'raise KernelArgumentError("trajectory ", b + 1, ": "',

@@ -122,7 +122,8 @@ n = 4000
 knots_b = np.cumsum(np.full((n, 7), 0.2), axis=1)
 states_b = np.random.default_rng(1).normal(size=(n, 7, 4))
 t = np.linspace(0.2, 1.4, 101)
-threads = k._batch_threads(n, len(t))
+threads = k._batch_threads(n, len(t))  # the rule itself must not start numba's pool
+k._batch_threads = lambda n_traj, n_t: 2  # two threads even on a machine of one CPU
 out = k.evaluate_batch(knots_b, states_b, np.zeros((n, 0)), t)
 sums = k.evaluate_batch_sum(knots_b, states_b, np.zeros((n, 0)), t)
 np.testing.assert_allclose(sums, out.sum(axis=1), rtol=1e-12, atol=1e-9)
@@ -158,3 +159,55 @@ def test_a_helper_first_compiled_by_the_batch_keeps_reference_counting(tmp_path)
                            capture_output=True, text=True,
                            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
     assert probe.stdout.split() == ["True"]
+
+
+FAST_CALLER = """
+import numpy as np, numba, pspb_codegen
+k = pspb_codegen.load("656-1")
+nk = k.njit_kernels
+
+@numba.njit(fastmath=True)
+def users_kernel(knots, states, interior, t, knots_b, states_b, interior_b):
+    return (nk.coefficients(knots, states, interior).sum()
+            + nk.evaluate_batch(knots_b, states_b, interior_b, t).sum())
+
+knots, t = np.linspace(0.0, 1.0, 7), np.linspace(0.0, 1.0, 5)
+states = np.ones((7, 4))
+users_kernel(knots, states, np.empty(0), t, knots[None], states[None], np.zeros((1, 0)))
+states[2, 1] = np.nan
+for name, call in (("coefficients", lambda: k.coefficients(knots, states, np.empty(0))),
+                   ("evaluate_batch", lambda: k.evaluate_batch(knots[None], states[None],
+                                                               np.zeros((1, 0)), t))):
+    try:
+        call()
+        print(name, "accepted")
+    except ValueError as error:
+        print(name, "refused:", error)
+"""
+
+
+def test_a_fast_math_caller_does_not_switch_the_checks_off(tmp_path):
+    # The same inheritance for fastmath: compiled first under a user's fastmath=True (which
+    # assumes no NaN), a kernel would lose its finiteness checks, here and in every later
+    # process that loads it from numba's cache.
+    probe = subprocess.run([sys.executable, "-c", textwrap.dedent(FAST_CALLER)], check=True,
+                           capture_output=True, text=True,
+                           env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
+    assert probe.stdout.splitlines() == [
+        "coefficients refused: states: entry [2, 1] is not finite",
+        "evaluate_batch refused: trajectory 0: states: entry [2, 1] is not finite"]
+
+
+def test_every_compiled_function_sets_the_flags_numba_would_inherit(kernels):
+    from numba.core.registry import CPUDispatcher
+
+    from pspb_codegen import peak_roots
+
+    modules = [kernels[name] for name in ("434-1", "545-c", "656-1", "656-c")] + [peak_roots]
+    for module in modules:
+        dispatchers = {name: value for name, value in vars(module).items()
+                       if isinstance(value, CPUDispatcher)}
+        assert len(dispatchers) >= 5, module.__name__  # peak_roots has 5, a table 50 or more
+        for name, dispatcher in dispatchers.items():
+            unset = {"error_model", "fastmath", "_nrt"} - set(dispatcher.targetoptions)
+            assert not unset, (module.__name__, name, unset)
