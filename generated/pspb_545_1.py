@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/presets/paper.toml'
 # sympy: 1.14.0
-# content-sha256: e5eb8097edc424c8bca82a0cea71706b588b528b508f9bac59a1f7fef78d0e0b
+# content-sha256: 82a107eea738b8e0da79195daac23e303322aa92cc6bb7182f54a3ecdd873834
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1042,17 +1042,19 @@ def _thread_scratch(n_threads, shape):
     return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
 
 
-def _join_all(threads):
-    """Join every thread of ``threads`` that was started, even through Ctrl-C.
+def _wait_for_all(finished):
+    """Wait until every event of ``finished`` is set, even through Ctrl-C.
 
-    A KeyboardInterrupt while waiting is raised again once all have ended,
-    so that no thread goes on writing into an array the caller gets back.
+    A KeyboardInterrupt while waiting is raised again once all are set, so
+    that no thread goes on writing into an array the caller gets back.  On
+    events, not ``Thread.join``: in Python 3.11 a join interrupted by Ctrl-C
+    marks the thread as ended while it still runs.
     """
     interrupted = None
-    for thread in threads:
-        while thread.ident is not None:  # started
+    for event in finished:
+        while True:
             try:
-                thread.join()
+                event.wait()
                 break
             except KeyboardInterrupt as error:
                 interrupted = error
@@ -1087,18 +1089,26 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
     loop = chunks.compiled()
 
-    def run(thread):
-        loop(*inputs, out, dirt, *(s[thread] for s in scratch),
-             thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
+    def run(thread, finished=None):
+        try:
+            loop(*inputs, out, dirt, *(s[thread] for s in scratch),
+                 thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
+        finally:
+            if finished is not None:
+                finished.set()
 
-    others = []
+    workers = []
     try:
         for thread in range(1, n_threads):
-            others.append(threading.Thread(target=run, args=(thread,)))
-            others[-1].start()
+            finished = threading.Event()
+            worker = threading.Thread(target=run, args=(thread, finished))
+            worker.start()
+            workers.append((worker, finished))
         run(0)
     finally:
-        _join_all(others)  # none writes into out after this returns or raises
+        _wait_for_all([finished for _, finished in workers])  # none writes into out after
+    for worker, _ in workers:
+        worker.join()  # done with out already: only lets the thread end
     if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
         return
     chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too

@@ -243,6 +243,13 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                  ' "_nrt": True}',
                                  ["tests/test_batch_threads.py"],
                                  "kernels take fastmath (no NaN) from a user's fastmath caller"),
+    "batch-ctrl-c-early": ("generated/pspb_656_1.py",
+                           "            except KeyboardInterrupt as error:\n"
+                           "                interrupted = error\n",
+                           "            except KeyboardInterrupt as error:\n"
+                           "                raise error\n",
+                           ["tests/test_batch_threads.py"],
+                           "Ctrl-C returns while the batch's threads still write"),
     "batch-culprit-off-by-one": ("generated/pspb_656_1.py",
                                  'raise KernelArgumentError("trajectory ", b, ": "',
                                  'raise KernelArgumentError("trajectory ", b + 1, ": "',

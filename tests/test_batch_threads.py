@@ -211,3 +211,20 @@ def test_every_compiled_function_sets_the_flags_numba_would_inherit(kernels):
         for name, dispatcher in dispatchers.items():
             unset = {"error_model", "fastmath", "_nrt"} - set(dispatcher.targetoptions)
             assert not unset, (module.__name__, name, unset)
+
+
+def test_ctrl_c_while_waiting_still_waits_for_every_thread(kernels):
+    import signal
+    import threading
+    import time
+
+    kernel = kernels["656-1"]
+    finished, already = threading.Event(), threading.Event()
+    already.set()
+    threading.Timer(0.4, finished.set).start()  # a thread that ends 0.4 s from now
+    # A real SIGINT, as a user's Ctrl-C: it interrupts the wait.
+    threading.Timer(0.05, os.kill, args=(os.getpid(), signal.SIGINT)).start()
+    began = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        kernel._wait_for_all([already, finished])
+    assert finished.is_set(), time.perf_counter() - began  # waited, then raised
