@@ -221,10 +221,14 @@ def test_ctrl_c_while_waiting_still_waits_for_every_thread(kernels):
     kernel = kernels["656-1"]
     finished, already = threading.Event(), threading.Event()
     already.set()
-    threading.Timer(0.4, finished.set).start()  # a thread that ends 0.4 s from now
-    # A real SIGINT, as a user's Ctrl-C: it interrupts the wait.
-    threading.Timer(0.05, os.kill, args=(os.getpid(), signal.SIGINT)).start()
-    began = time.perf_counter()
+
+    def ctrl_c_then_finish():  # in this order, however loaded the machine
+        time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)  # a real SIGINT: it interrupts the wait
+        time.sleep(0.3)
+        finished.set()
+
     with pytest.raises(KeyboardInterrupt):
+        threading.Thread(target=ctrl_c_then_finish).start()
         kernel._wait_for_all([already, finished])
-    assert finished.is_set(), time.perf_counter() - began  # waited, then raised
+    assert finished.is_set()  # it waited for the thread, then raised
