@@ -69,12 +69,10 @@ class PublicKernel:
         over chunks ``_unchecked_NAME_chunks`` and of the checked
         ``_jit_NAME_into`` (which names the culprit).  For kernels whose
         checks cost more to compile than the work (the batch).
-    runner_buffers : str
-        The numba types of the unchecked loop's arguments after ``out``,
-        which the runner gives it.
-    scratch_shapes : str
-        Python expression of the shapes of the scratch arrays that the
-        runner gives each thread (a tuple of shapes, in terms of the inputs).
+    scratch_shapes : tuple of str
+        Python expressions (in terms of the inputs) of the shapes of the 2-D
+        scratch arrays that the runner gives each thread; the loop takes
+        them after ``out`` and the dirt per chunk, then its range of chunks.
     """
 
     name: str
@@ -83,8 +81,7 @@ class PublicKernel:
     out_shape: str
     summary: str
     runner: str = ""
-    runner_buffers: str = ""
-    scratch_shapes: str = ""
+    scratch_shapes: tuple[str, ...] = ()
 
 
 KNOTS = KernelArgument("knots", 1, "(n_knots,)")
@@ -97,10 +94,7 @@ STATES_B = KernelArgument("states_b", 3, "(n_traj, n_knots, >= {state_columns})"
 INTERIOR_B = KernelArgument("interior_b", 2, "(n_traj, n_phases * {n_interior})")
 SAMPLES_OUT = KernelArgument("out", 2, "(n_t, 4)")
 BATCH = (KNOTS_B, STATES_B, INTERIOR_B, TIMES)
-#: The batch loops' dirt per chunk, scratch and range of chunks (numba_batch.py.j2).
-BATCH_BUFFERS = "float64[::1], float64[:, ::1], types.intp, types.intp"
-BATCH_SUM_BUFFERS = "float64[::1], float64[:, ::1], float64[:, ::1], types.intp, types.intp"
-#: Each thread's coefficients (n_knots - 1, MAX_DEGREE + 1), and the sums' samples (4, n_t).
+#: Each batch thread's coefficients (n_knots - 1, MAX_DEGREE + 1) (numba_batch.py.j2).
 BATCH_COEFFS = "(knots_b.shape[1] - 1, MAX_DEGREE + 1)"
 
 PUBLIC_KERNELS = (
@@ -115,13 +109,11 @@ PUBLIC_KERNELS = (
     PublicKernel("evaluate_batch", BATCH, KernelArgument("out", 3, "(n_traj, n_t, 4)"),
                  "(knots_b.shape[0], t.shape[0], 4)",
                  "P, V, A, J of many trajectories, in parallel: (n_traj, n_t, 4).",
-                 runner="_run_batch", runner_buffers=BATCH_BUFFERS,
-                 scratch_shapes=f"({BATCH_COEFFS},)"),
+                 runner="_run_batch", scratch_shapes=(BATCH_COEFFS,)),
     PublicKernel("evaluate_batch_sum", BATCH, KernelArgument("out", 2, "(n_traj, 4)"),
                  "(knots_b.shape[0], 4)",
                  "P, V, A, J of many trajectories summed over ``t``, in parallel: (n_traj, 4).",
-                 runner="_run_batch", runner_buffers=BATCH_SUM_BUFFERS,
-                 scratch_shapes=f"({BATCH_COEFFS}, (4, t.shape[0]))"),
+                 runner="_run_batch", scratch_shapes=(BATCH_COEFFS, "(4, t.shape[0])")),
     PublicKernel("peaks", (COEFFS, KNOTS), KernelArgument("out", 2, "(4, 2)"), "(4, 2)",
                  "Exact (min, max) of P, V, A, J over [knots[0], knots[-1]]: (4, 2)."),
     PublicKernel("segment_peaks", (COEFFS, KNOTS), KernelArgument("out", 3, "(n_knots - 1, 4, 2)"),
