@@ -1,31 +1,30 @@
 """pspb_codegen: a symbolic-codegen compiler for PSPB trajectories.
 
-Pipeline, one module per stage, data flowing one way:
+The folders are the architecture (docs/architecture.md); data flows one way,
+from the bottom of this list to its top, and ``lint-imports`` holds every
+import to it (the contracts in ``pyproject.toml``):
 
-1. :mod:`pspb_codegen.spec` / :mod:`pspb_codegen.toml_tables` -- constraint tables
-   (frozen, validated; presets and TOML);
-2. :mod:`pspb_codegen.derive` -- SymPy derives each segment's closed form (IR);
-3. :mod:`pspb_codegen.cse` -- common subexpressions, once per table;
-4. :mod:`pspb_codegen.render` -- a target object (numba, C99) prints them and
-   Jinja2 templates lay out its files; :mod:`pspb_codegen.compiler` drives
-   stages 2-4 and writes the files;
-5. :mod:`pspb_codegen.runtime` -- :func:`load` imports a generated module.
+=================  ==================================================================
+``commands/``      the command line, one module per subcommand (:mod:`.cli` parses)
+``report/``        typed results -> report.md, JSON records, PNG figures
+``bench/``         the kernels timed against the routes users would otherwise take
+``design/``        a table planned on a stride, fitted to it, within actuator limits
+``dynamics/``      the hip model (Table VII), its inverse dynamics, RK4 simulation
+``gait/``          strides, their reference model, metrics, the paper's numbers
+``compiler/``      stages 2-5: derivation (SymPy), CSE, rendering per target, writing
+``kernels/``       the runtime: :func:`load` a generated module; NumPy evaluation,
+                   exact peaks, SciPy ``PPoly``
+``spec/``          stage 1: constraint tables (TOML, presets), validated exactly
+``common/``        user errors, atomic files, forked work, the version
+=================  ==================================================================
 
-Consumers plan a table on a hip stride (:mod:`pspb_codegen.planning`), score it
-(``report``), simulate it, or fit its via points and derivatives to the stride
-(:func:`fit`, :mod:`pspb_codegen.fitting`).
-
-Importing this package is cheap: SymPy and numba are imported only by the
-stages that need them.
+This module only re-exports the public API.  Importing it is cheap: SymPy,
+NumPy and numba are imported by the stages that need them, on first use.
 """
 
-__version__ = "0.1.0"
-
-from .errors import PathError, SettingError, UserError
-from .interop import to_ppoly
-from .runtime import KernelNotBuiltError, load
-from .spec import Constraint, ConstraintTable, Segment, TableError
-from .toml_tables import parse_tables, read_table_file, table, tables
+from .common import PathError, SettingError, TableError, UserError, __version__
+from .kernels import KernelNotBuiltError, load, to_ppoly
+from .spec import Constraint, ConstraintTable, Segment, parse_tables, read_table_file, table, tables
 
 __all__ = [
     "Constraint",
@@ -51,7 +50,7 @@ def __getattr__(name: str):
     # ``fit`` needs NumPy, SciPy and the planning stack: import it on first use
     # so that ``import pspb_codegen`` (and a cached ``build --check``) stays cheap.
     if name == "fit":
-        from .fitting import fit
+        from .design import fit
 
         return fit
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,9 +16,8 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import __version__
 from .commands import COMMANDS
-from .errors import EXIT_USAGE, UserError
+from .common import EXIT_USAGE, UserError, __version__
 
 _DESCRIPTION = """\
 Compile PSPB constraint tables (polynomial segments with polynomial blends)
@@ -78,7 +77,7 @@ def command_parsers(top: argparse.ArgumentParser) -> dict[str, argparse.Argument
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status.
 
-    A :class:`~pspb_codegen.errors.UserError` (bad table, stride, setting or
+    A :class:`~pspb_codegen.common.errors.UserError` (bad table, stride, setting or
     path) is printed as one line with exit status 2; any other exception is a
     bug and keeps its traceback.
     """

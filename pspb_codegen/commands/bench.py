@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK
+from ..common import EXIT_OK
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     """Time the six presets and print the table (and write --json)."""
     from ..bench import format_table
     from ..bench import run as time_presets
-    from ..files import check_output_file, ensure_dir, write_json
+    from ..common import check_output_file, ensure_dir, write_json
 
     if args.json:
         check_output_file(args.json)

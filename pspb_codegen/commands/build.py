@@ -6,11 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK, EXIT_STALE, PathError, SettingError, TableError
-from ..forking import usable_cpus
-from ..listing import tables_from
-from ..spec import ConstraintTable
-from ..toml_tables import presets
+from ..common import EXIT_OK, EXIT_STALE, PathError, SettingError, TableError, usable_cpus
+from ..spec import ConstraintTable, presets, tables_from
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -52,9 +49,8 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build (or, with --check, compare) every table; return the exit status."""
-    from ..build_cache import BuildCache
-    from ..build_files import stale_files, write_files
-    from ..runtime import default_directory, installed_directory
+    from ..compiler import BuildCache, stale_files, write_files
+    from ..kernels import default_directory, installed_directory
 
     jobs = args.jobs if args.jobs is not None else usable_cpus()
     if jobs < 1:

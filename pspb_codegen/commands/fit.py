@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK
+from ..common import EXIT_OK
 from .options import (
     STRIDE_HELP,
     add_limit_options,
@@ -89,15 +89,14 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, fit, write fit.json/.png/.md; return the exit status."""
-    from ..files import check_output_dir
-    from ..fit_output import write_fit
-    from ..fitting import FitSettings, fit_plan, prepare
-    from ..records import plan_errors
+    from ..common import check_output_dir
+    from ..design import FitSettings, fit_plan, prepare
+    from ..report import plan_errors, write_fit
 
     given = {q: v for q, v in limit_values(args).items() if v is not None}
     limits = None
     if given:
-        from ..limits import Limits
+        from ..design import Limits
 
         limits = Limits(**given)
     settings = FitSettings(table=args.table, file=args.file, kernels=args.kernels,
@@ -119,10 +118,10 @@ def run(args: argparse.Namespace) -> int:
           f"(knots {', '.join(f'{k:.4f}' for k in result.fitted.knots)} s); "
           f"{result.evaluations} candidates in {result.seconds:.2f} s")
     if result.limit_check is not None:
-        from ..limits import UNITS, option
+        from ..design import LIMIT_UNITS, limit_option
 
         peaks = result.limit_check.peaks
         print("limits met on the planned cycle: " + "; ".join(
-            f"{option(q)} {value:g}: peak {peaks.of(q):.6g} {UNITS[q]}"
+            f"{limit_option(q)} {value:g}: peak {peaks.of(q):.6g} {LIMIT_UNITS[q]}"
             for q, value in result.limits.given().items()))
     return EXIT_OK

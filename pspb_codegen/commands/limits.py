@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK
+from ..common import EXIT_OK
 from .options import (
     STRIDE_HELP,
     add_limit_options,
@@ -58,25 +58,23 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, plan, solve, print (and write the JSON); return the exit status."""
+    from ..common import check_output_file, ensure_dir, write_json
+    from ..design import Limits, PlanSettings, load_reference, make_plan, shortest_cycle
     from ..dynamics import HipModel
-    from ..files import check_output_file, ensure_dir, write_json
-    from ..limits import Limits, shortest_cycle
-    from ..limits_text import render
-    from ..planning import PlanSettings, load_reference, make_plan
-    from ..records import limits_record
+    from ..report import limits_record, render_limits
 
     limits = Limits(**limit_values(args))
     settings = PlanSettings(**stride_settings(args))
     if args.json is not None:
         check_output_file(args.json)
-    from ..planning import resolve_tables
+    from ..design import resolve_tables
 
     (choice,) = resolve_tables([args.table], [args.file] if args.file else (), args.kernels)
     table, kernel = choice.table, choice.kernel
     plan = make_plan(load_reference(settings), table, kernel)
     model = HipModel()
     result = shortest_cycle(plan, limits, model)
-    sys.stdout.write(render(result))
+    sys.stdout.write(render_limits(result))
     if args.json is not None:
         ensure_dir(args.json.parent)
         write_json(args.json, limits_record(result))

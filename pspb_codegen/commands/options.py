@@ -36,7 +36,7 @@ def add_stride_options(parser: argparse.ArgumentParser) -> None:
 
 
 def stride_settings(args: argparse.Namespace) -> dict:
-    """The keyword arguments of :class:`~pspb_codegen.planning.PlanSettings` from ``args``."""
+    """The keyword arguments of :class:`~pspb_codegen.design.PlanSettings` from ``args``."""
     return {"reference": args.reference, "timing": args.timing, "toe_off": args.toe_off,
             "harmonics": args.harmonics, "column": args.column,
             "cycle_duration": args.cycle_duration, "units": args.units}
@@ -66,8 +66,8 @@ def add_table_options(parser: argparse.ArgumentParser) -> None:
 
 
 def table_choices(args: argparse.Namespace, names) -> tuple:
-    """:func:`~pspb_codegen.planning.resolve_tables` of ``names`` and the table options."""
-    from ..planning import resolve_tables
+    """:func:`~pspb_codegen.design.planning.resolve_tables` of ``names`` and the table options."""
+    from ..design import resolve_tables
 
     return resolve_tables(names, args.file, args.kernels)
 
@@ -92,6 +92,6 @@ def add_limit_options(parser: argparse.ArgumentParser, title: str) -> None:
 
 
 def limit_values(args: argparse.Namespace) -> dict:
-    """The keyword arguments of :class:`~pspb_codegen.limits.Limits` the options give
+    """The keyword arguments of :class:`~pspb_codegen.design.limits.Limits` the options give
     (``None`` where not given)."""
     return {quantity: getattr(args, dest) for dest, quantity, _, _ in LIMIT_OPTIONS}

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK
+from ..common import EXIT_OK
 from .options import (
     STRIDE_HELP,
     TABLES_HELP,
@@ -60,11 +60,9 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, score and write the report; return the exit status."""
-    from ..files import check_output_dir
-    from ..forking import usable_cpus
-    from ..planning import load_reference
-    from ..report import write_report
-    from ..report_analysis import ReportSettings, analyse
+    from ..common import check_output_dir, usable_cpus
+    from ..design import load_reference
+    from ..report import ReportSettings, analyse, write_report
 
     settings = ReportSettings(tables=tuple(args.tables or ()), fit=args.fit,
                               files=tuple(str(f) for f in args.file),

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..errors import EXIT_OK, SettingError
+from ..common import EXIT_OK, SettingError
 from .options import (
     STRIDE_HELP,
     TABLES_HELP,
@@ -76,13 +76,11 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan the table, simulate, write simulation.json/.png; return the exit status."""
-    from .. import evaluation
-    from ..dynamics import Controller, HipModel, simulate
-    from ..figures import draw_simulation
-    from ..files import check_output_dir, ensure_dir, write_json
-    from ..planning import PlanSettings, load_reference
-    from ..records import simulation_record
-    from ..stability import check_run
+    from ..common import check_output_dir, ensure_dir, write_json
+    from ..design import PlanSettings, load_reference
+    from ..dynamics import Controller, HipModel, check_run, simulate
+    from ..kernels import NUMPY_EVALUATOR
+    from ..report import draw_simulation, simulation_record
 
     # Everything is checked before any work: settings, paths, table and kernel, stride, step.
     unused, why = UNUSED[args.mode]
@@ -108,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     check_run(reference.knots, args.dt, args.mode, *controller.gains(model), model.vector(),
               (controller.believed or model).vector(), error)
     plan = choice.plan(reference)
-    sim = simulate(evaluation, plan.coefficients, plan.knots, model=model,
+    sim = simulate(NUMPY_EVALUATOR, plan.coefficients, plan.knots, model=model,
                    controller=controller, dt=args.dt, initial_error_deg=error)
     ensure_dir(args.out)
     write_json(args.out / "simulation.json", simulation_record(sim, plan))

@@ -1,0 +1,60 @@
+"""What every layer shares: user errors, output files, forked work, the version.
+
+Role
+    The bottom of the import graph: these modules import nothing of the
+    package, so any layer may use them.
+In
+    Messages, paths, bytes, callables.
+Out
+    :class:`UserError` and its kinds (one line, exit status 2 on the command
+    line), atomic writes into folders checked before any work, work run in
+    forked processes when that is safe.
+Where new things go
+    Only what at least two layers need and that knows nothing of tables,
+    kernels or gaits; anything with domain knowledge belongs to its layer.
+"""
+
+from .errors import (
+    EXIT_OK,
+    EXIT_STALE,
+    EXIT_USAGE,
+    PathError,
+    SettingError,
+    TableError,
+    UserError,
+)
+from .files import (
+    check_output_dir,
+    check_output_file,
+    ensure_dir,
+    figure_png,
+    json_text,
+    save_figure,
+    write_atomically,
+    write_json,
+)
+from .forking import fork_is_safe, run_costliest_first, run_forked, usable_cpus
+from .version import __version__
+
+__all__ = [
+    "EXIT_OK",
+    "EXIT_STALE",
+    "EXIT_USAGE",
+    "PathError",
+    "SettingError",
+    "TableError",
+    "UserError",
+    "__version__",
+    "check_output_dir",
+    "check_output_file",
+    "ensure_dir",
+    "figure_png",
+    "fork_is_safe",
+    "json_text",
+    "run_costliest_first",
+    "run_forked",
+    "save_figure",
+    "usable_cpus",
+    "write_atomically",
+    "write_json",
+]

@@ -1,0 +1,189 @@
+"""The build cache: a table's rendered files, reused while nothing they depend on changes.
+
+What is cached is the *rendered text* of one table for one target (and, as
+its own entry, a target's once-per-folder files).  That text is a pure
+function of
+
+- the table's canonical form: name, description and source (they are
+  printed in the generated header and docstring), segments with their exact
+  constraints, couplings;
+- the target (``python`` or ``c``);
+- the generator: its version, the SHA-256 of its modules and of every
+  template (a checkout edited without a version bump must not be served old
+  code);
+- the SymPy and Jinja2 versions and the Python implementation;
+
+and the key is the SHA-256 of all of them, so a hit needs neither SymPy nor
+Jinja2: a ``build --check`` with nothing changed never imports the compiler.
+Caching the IR instead (a pickled ``ReducedTable``) would still need SymPy's
+printers and the templates to render it, i.e. most of a cold build's import
+time, and unpickling trusts the file.
+
+An entry is a JSON file ``<key>.json`` holding the key again, the files and
+their SHA-256.  An entry that does not parse, holds another key or fails its
+checksum is ignored (a miss), and the fresh result overwrites it.  Entries
+are written atomically; a cache folder that cannot be written only costs the
+speed.  The folder is ``$XDG_CACHE_HOME/pspb_codegen`` (default
+``~/.cache/pspb_codegen``); ``PSPB_CODEGEN_CACHE=off`` (or ``build
+--no-cache``) turns the cache off.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import metadata, resources
+from pathlib import Path
+
+from ..common import SettingError, __version__, write_atomically
+from ..spec import ConstraintTable
+
+#: Environment variable that turns the cache off (``off``) or on (``on``, the default).
+CACHE_SETTING = "PSPB_CODEGEN_CACHE"
+_OFF = ("off", "0", "no", "false")
+_ON = ("", "on", "1", "yes", "true")
+#: Layout of an entry; part of every key.
+ENTRY_FORMAT = 1
+
+
+def cache_directory(environ: Mapping[str, str] = os.environ) -> Path | None:
+    """The cache folder the environment asks for, or ``None`` when the cache is off.
+
+    Raises
+    ------
+    SettingError
+        If ``PSPB_CODEGEN_CACHE`` is neither on nor off.
+    """
+    setting = environ.get(CACHE_SETTING, "").strip().lower()
+    if setting in _OFF:
+        return None
+    if setting not in _ON:
+        raise SettingError(f"{CACHE_SETTING}={environ[CACHE_SETTING]!r}: use 'off' to turn "
+                           "the build cache off, or 'on'")
+    base = environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # the XDG spec: a relative value is ignored
+        home = environ.get("HOME") or os.path.expanduser("~")
+        if not os.path.isabs(home):
+            return None  # no home to cache in: build without a cache
+        base = os.path.join(home, ".cache")
+    return Path(base) / "pspb_codegen"
+
+
+def generator_fingerprint() -> dict[str, str]:
+    """Everything of the generator its output depends on, besides the table and target."""
+    digest = hashlib.sha256()
+    # Every module of the package, in every subpackage, by its path in it (the
+    # same in a checkout and an install); not the generated kernels, which a
+    # wheel puts inside the package: they are the output, not the generator.
+    package = Path(__file__).resolve().parents[1]
+    templates = resources.files("pspb_codegen.templates")
+    sources = [(f"pspb_codegen/{p.relative_to(package).as_posix()}", p.read_bytes())
+               for p in package.rglob("*.py")
+               if p.relative_to(package).parts[0] not in ("generated", "templates")]
+    sources += [(f"templates/{t.name}", t.read_bytes()) for t in templates.iterdir()
+                if t.name.endswith(".j2")]
+    for name, data in sorted(sources):
+        digest.update(f"{name}\0{len(data)}\0".encode())
+        digest.update(data)
+    return {
+        "version": __version__,
+        "sources": digest.hexdigest(),
+        "sympy": metadata.version("sympy"),
+        "jinja2": metadata.version("jinja2"),
+        "python": sys.implementation.cache_tag or sys.version,
+    }
+
+
+def canonical_table(table: ConstraintTable) -> dict:
+    """The table as plain data: everything its rendered files depend on, exactly."""
+    return {
+        "name": table.name,
+        "description": table.description,
+        "source": table.source,
+        "segments": [{"degree": s.degree,
+                      "constraints": [[str(c.at), c.order] for c in s.constraints]}
+                     for s in table.segments],
+        "couplings": [[c.knot, list(c.orders)] for c in table.couplings],
+    }
+
+
+def _digest(value: object) -> str:
+    text = json.dumps(value, sort_keys=True, ensure_ascii=False, separators=(",", ":"),
+                      allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+@dataclass(frozen=True)
+class BuildCache:
+    """Rendered files by key, in one folder.
+
+    Attributes
+    ----------
+    directory : Path
+        Where the entries live (created on the first write).
+    generator : dict
+        :func:`generator_fingerprint`, computed once per build.
+    """
+
+    directory: Path
+    generator: Mapping[str, str]
+
+    @classmethod
+    def from_environment(cls, environ: Mapping[str, str] = os.environ) -> BuildCache | None:
+        """The user's cache (:func:`cache_directory`), or ``None`` when it is off."""
+        directory = cache_directory(environ)
+        return None if directory is None else cls(directory, generator_fingerprint())
+
+    def key(self, target: str, table: ConstraintTable | None = None) -> str:
+        """The key of a table's files for a target (``table=None``: the folder's files)."""
+        return _digest({"format": ENTRY_FORMAT, "target": target, "generator": self.generator,
+                        "table": None if table is None else canonical_table(table)})
+
+    def path(self, key: str) -> Path:
+        """The entry file of a key."""
+        return self.directory / f"{key}.json"
+
+    def load(self, key: str) -> dict[str, str] | None:
+        """The files stored under ``key``, or ``None`` (missing, unreadable, corrupt, foreign)."""
+        try:
+            entry = json.loads(self.path(key).read_bytes().decode("utf-8"))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(entry, dict) or entry.get("key") != key:
+            return None
+        files = entry.get("files")
+        if not isinstance(files, dict) or not all(
+                isinstance(k, str) and isinstance(v, str) for k, v in files.items()):
+            return None
+        if entry.get("sha256") != _digest(files):
+            return None
+        return files
+
+    def store(self, key: str, files: Mapping[str, str]) -> bool:
+        """Store ``files`` under ``key``, atomically; ``False`` if the folder cannot be written."""
+        entry = {"format": ENTRY_FORMAT, "key": key, "sha256": _digest(dict(files)),
+                 "files": dict(files)}
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            write_atomically(self.path(key),
+                             json.dumps(entry, sort_keys=True, allow_nan=False).encode("utf-8"))
+        except OSError:
+            return False
+        return True
+
+    def build(self, tables: Iterable[ConstraintTable], target: str) -> dict[str, str] | None:
+        """Every file of a build from the cache, or ``None`` unless every entry is there."""
+        files = self.load(self.key(target))
+        if files is None:
+            return None
+        files = dict(files)
+        for table in tables:
+            cached = self.load(self.key(target, table))
+            if cached is None:
+                return None
+            files.update(cached)
+        return files

@@ -1,0 +1,81 @@
+"""Design: a table laid on a gait as a plan, fitted to it, held within actuator limits.
+
+Role
+    :func:`make_plan` puts a table on a stride's reference
+    (:class:`PlanSettings` -> :class:`Reference` -> :class:`Plan`: knots,
+    states, interior values, coefficients); :func:`fit` chooses the via-point
+    times and free derivatives that follow the stride best (a global search
+    through the generated batch fit kernels), optionally within
+    :class:`Limits`; :func:`shortest_cycle` finds the fastest uniformly
+    time-scaled cycle that respects them, from the exact peaks (velocity,
+    acceleration, jerk) or the hip model's inverse dynamics (torque, torque
+    rate, power).
+In
+    Settings (a table, a stride, a timing), loaded kernels
+    (:mod:`pspb_codegen.kernels`), the hip model (:mod:`pspb_codegen.dynamics`).
+Out
+    Typed results: :class:`Plan`, :class:`FitResult`, :class:`LimitsResult`.
+    Nothing here writes a file or formats text (that is :mod:`pspb_codegen.report`).
+Where new things go
+    New ways to choose a trajectory's free parameters and new constraints on
+    them (docs/fitting.md, docs/limits.md).
+"""
+
+from .fitting import FitResult, FitSettings, fit, fit_plan, fit_problem, prepare
+from .limits import (
+    KINEMATIC,
+    LIMIT_UNITS,
+    LIMITED,
+    CyclePeaks,
+    LimitCheck,
+    Limits,
+    LimitsResult,
+    check_limits,
+    cycle_peaks,
+    limit_option,
+    shortest_cycle,
+)
+from .planning import (
+    GRID_SAMPLES,
+    TIMINGS,
+    Plan,
+    PlanSettings,
+    Reference,
+    TableChoice,
+    load_reference,
+    load_stride,
+    make_plan,
+    plan_builtin,
+    resolve_tables,
+)
+
+__all__ = [
+    "GRID_SAMPLES",
+    "KINEMATIC",
+    "LIMITED",
+    "LIMIT_UNITS",
+    "TIMINGS",
+    "CyclePeaks",
+    "FitResult",
+    "FitSettings",
+    "LimitCheck",
+    "Limits",
+    "LimitsResult",
+    "Plan",
+    "PlanSettings",
+    "Reference",
+    "TableChoice",
+    "check_limits",
+    "cycle_peaks",
+    "fit",
+    "fit_plan",
+    "fit_problem",
+    "limit_option",
+    "load_reference",
+    "load_stride",
+    "make_plan",
+    "plan_builtin",
+    "prepare",
+    "resolve_tables",
+    "shortest_cycle",
+]

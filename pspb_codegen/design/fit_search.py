@@ -1,0 +1,319 @@
+"""The search behind ``fit``: knot times found globally, free inputs by least squares.
+
+For fixed knots the samples of a trajectory are an affine function of its
+inputs (the closed forms are linear in them), so the free derivative states
+are a linear least-squares problem (variable projection): only the knot
+times are searched.  A :class:`FitProblem` holds everything one candidate
+needs; its :meth:`~FitProblem.score` sends a whole population of knot sets to
+the generated batch kernel ``fit_batch_error`` (``templates/numba_fit.py.j2``),
+which solves the inner least squares of every candidate and returns its
+error.  :func:`search` runs SciPy's ``differential_evolution`` (vectorized,
+seeded) over the knots, then polishes the best with Nelder–Mead.
+
+Knots are searched in a unit box: the moving knots between two fixed ones
+(cycle start, toe-off, end) are ``start + m·j + slack·u_(j)``, with ``u`` the
+sorted box coordinates of that stretch, ``m`` the shortest allowed segment and
+``slack`` what is left of the stretch.  Every point of the box is therefore a
+valid knot set, in order and with every segment at least ``m`` long.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gait import FourierReference
+from .planning import Plan
+
+#: Differential evolution: strategy, population per dimension, generations, relative
+#: tolerance.  ``rand1bin`` explores more than SciPy's default ``best1bin``, which on these
+#: objectives (flat valleys with a kink wherever a knot crosses a sample) converged into the
+#: wrong one of two nearly equal minima in 5 of 36 fits (six tables × two strides × three
+#: seeds), once 3 % above the best; ``rand1bin`` found the best in all 36 (to 2e-12) for about
+#: 2.3 times the candidates.
+STRATEGY = "rand1bin"
+POPSIZE = 10
+MAX_GENERATIONS = 300
+TOLERANCE = 1e-6
+#: Nelder–Mead polish: tolerances on the box coordinates and on the objective.
+POLISH_XATOL = 1e-9
+POLISH_FATOL = 1e-16
+POLISH_MAXFEV = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class FitProblem:
+    """One table on one reference: what is free, what is fixed, what is minimised.
+
+    Attributes
+    ----------
+    plan : Plan
+        The starting plan (the timing's knots, every input read off the
+        reference); its table, kernel and reference are the fit's.
+    moving : tuple of int
+        Indices of the knots that move (all but cycle start, toe-off, end);
+        empty when only the derivatives are free.
+    stretches : tuple of (int, int, tuple of int)
+        ``(first fixed knot, next fixed knot, moving knots between them)``.
+    min_segment : float
+        Shortest allowed segment, s.
+    free_states : ndarray
+        ``(n, 2)`` int64 ``(knot, order)`` of the free derivative states.
+    free_interior : ndarray
+        ``(n,)`` int64 indices of the free interior values.
+    grid, target : ndarray
+        The report's sample times and the reference's P, V, A, J there.
+    weights : ndarray
+        ``(4,)``: the objective is ``Σ_r weights[r] Σ_s (x − target)[s, r]²``.
+    interior_spec : tuple of (int, float, int)
+        Per interior value: its segment, its place in it (0..1), its order.
+    """
+
+    plan: Plan
+    moving: tuple[int, ...]
+    stretches: tuple[tuple[int, int, tuple[int, ...]], ...]
+    min_segment: float
+    free_states: np.ndarray
+    free_interior: np.ndarray
+    grid: np.ndarray
+    target: np.ndarray
+    weights: np.ndarray
+    interior_spec: tuple[tuple[int, float, int], ...]
+
+    @property
+    def n_free(self) -> int:
+        """Number of free inputs solved by least squares."""
+        return len(self.free_states) + len(self.free_interior)
+
+    def knots(self, box: np.ndarray) -> np.ndarray:
+        """``(S, n_knots)`` knot sets of ``(S, len(moving))`` box coordinates."""
+        box = np.atleast_2d(box)
+        out = np.repeat(self.plan.knots[None, :], len(box), axis=0)
+        column = 0
+        for a, b, inner in self.stretches:
+            q = len(inner)
+            if not q:
+                continue
+            start, stop = self.plan.knots[a], self.plan.knots[b]
+            slack = (stop - start) - (q + 1) * self.min_segment
+            u = np.sort(np.clip(box[:, column:column + q], 0.0, 1.0), axis=1)
+            out[:, list(inner)] = start + self.min_segment * np.arange(1, q + 1) + slack * u
+            column += q
+        return out
+
+    def inputs(self, knots_b: np.ndarray,
+               scoring: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """States ``(S, n_knots, columns)`` and interior values ``(S, n)`` off the reference.
+
+        Derivative ``r`` at every knot, and every interior constraint at its
+        (moved) time, as :func:`~pspb_codegen.gait.strides.plan_inputs` reads them;
+        the kernel replaces the free entries by their least-squares solution.
+        ``scoring``: when the derivatives are free, only P is read (the
+        kernel reads no other column), the rest left zero.
+        """
+        columns = self.plan.states.shape[1]
+        read = 1 if scoring and len(self.free_states) else columns
+        states = np.zeros((*knots_b.shape, columns))
+        states[..., :read] = reference_derivatives(self.plan.reference.model, knots_b,
+                                                   range(read))
+        interior = np.empty((len(knots_b), len(self.interior_spec)))
+        for e, (i, at, order) in enumerate(self.interior_spec):
+            t = knots_b[:, i] + at * (knots_b[:, i + 1] - knots_b[:, i])
+            interior[:, e] = reference_derivatives(self.plan.reference.model, t, (order,))[..., 0]
+        return states, interior
+
+    def score(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
+        knots_b = np.ascontiguousarray(knots_b, dtype=float)
+        states, interior = self.inputs(knots_b, scoring=True)
+        solution = np.empty((len(knots_b), self.n_free))
+        error = self.plan.kernel.fit_batch_error(
+            knots_b, states, interior, self.free_states, self.free_interior, self.grid,
+            self.target, self.weights, solution)
+        return error, solution
+
+    def completed_inputs(self, knots_b: np.ndarray,
+                         solution: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States and interior values of each knot set (as :meth:`inputs`) with the free
+        entries set to their least-squares ``solution`` (``(S, n_free)``, from :meth:`score`)."""
+        states, interior = self.inputs(knots_b)
+        n_states = len(self.free_states)
+        if n_states:
+            states[:, self.free_states[:, 0], self.free_states[:, 1]] = solution[:, :n_states]
+        if len(self.free_interior):
+            interior[:, self.free_interior] = solution[:, n_states:]
+        return states, interior
+
+    def plan_at(self, knots: np.ndarray) -> Plan:
+        """The plan of one knot set, its free inputs solved."""
+        knots_b = np.ascontiguousarray(knots, dtype=float)[None, :]
+        states, interior = self.completed_inputs(knots_b, self.score(knots_b)[1])
+        return self.plan.with_inputs(knots=knots_b[0], states=states[0], interior=interior[0])
+
+
+def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.ndarray:
+    """``(*t.shape, len(orders))``: derivatives of the reference model at ``t``.
+
+    :meth:`~pspb_codegen.gait.strides.FourierReference.derivative` for several orders
+    at once, the cosines and sines computed once: the derivative of order
+    ``r`` turns each harmonic by ``r·π/2``.
+    """
+    t = np.asarray(t, dtype=float)
+    h = np.arange(1, model.harmonics + 1)
+    w = 2 * np.pi * h / model.duration
+    phase = np.multiply.outer(t, w)
+    cos, sin = np.cos(phase), np.sin(phase)
+    out = np.empty((*t.shape, len(orders)))
+    for k, r in enumerate(orders):
+        scale = w**r
+        c, s = model.cosines * scale, model.sines * scale
+        # cos(θ + rπ/2), sin(θ + rπ/2) for r mod 4 = 0, 1, 2, 3
+        turned = ((cos, sin), (-sin, cos), (-cos, -sin), (sin, -cos))[r % 4]
+        out[..., k] = turned[0] @ c + turned[1] @ s
+        if r == 0:
+            out[..., k] += model.mean + model.drift * (t / model.duration - 0.5)
+        elif r == 1:
+            out[..., k] += model.drift / model.duration
+    return out
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """What :func:`search` found.
+
+    Attributes
+    ----------
+    knots : ndarray
+        The best knot set (with limits: the best one they accepted; if none,
+        the one that came closest).
+    objective : float
+        Its objective.
+    evaluations : int
+        Candidate knot sets scored.
+    seconds : float
+        The search's time.
+    feasible : bool
+        Whether the limits accepted ``knots`` (always, without limits).
+    """
+
+    knots: np.ndarray
+    objective: float
+    evaluations: int
+    seconds: float
+    feasible: bool = True
+
+
+class Scores:
+    """Objective and limit violations of box points, each point scored once.
+
+    Differential evolution asks for a population's constraint violations,
+    then for the objective of its feasible members: both come from one call
+    of the batch kernel per new point (kept for the last :data:`MEMORY` points).
+    """
+
+    MEMORY = 4096
+
+    def __init__(self, problem: FitProblem, screen=None) -> None:
+        self.problem, self.screen = problem, screen
+        self.evaluations = 0
+        self._seen: dict[bytes, tuple[float, np.ndarray]] = {}
+
+    def __call__(self, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(S,)`` objective and ``(n_limits, S)`` violations (≤ 0: accepted) of ``(S, N)``."""
+        box = np.ascontiguousarray(np.atleast_2d(box), dtype=float)
+        keys = [row.tobytes() for row in box]
+        new = [i for i, key in enumerate(keys) if key not in self._seen]
+        if new:
+            if len(self._seen) > self.MEMORY:
+                self._seen.clear()
+            knots_b = self.problem.knots(box[new]) if box.shape[1] else np.repeat(
+                self.problem.plan.knots[None, :], len(new), axis=0)
+            error, solution = self.problem.score(knots_b)
+            violation = (self.screen.violations(knots_b, solution) if self.screen is not None
+                         else np.zeros((0, len(new))))
+            self.evaluations += len(new)
+            for j, i in enumerate(new):
+                self._seen[keys[i]] = (float(error[j]), violation[:, j])
+        found = [self._seen[key] for key in keys]
+        # Shaped from the limits, not stacked: SciPy may ask for an empty population.
+        n_limits = 0 if self.screen is None else len(self.screen.limits.given())
+        violation = np.empty((n_limits, len(found)))
+        for j, (_, column) in enumerate(found):
+            violation[:, j] = column
+        return np.array([f[0] for f in found]), violation
+
+    def penalised(self, z: np.ndarray) -> float:
+        """The objective of one point, ``inf`` where a limit rejects it (for the polish)."""
+        error, violation = self(z[None, :])
+        return float(error[0]) if (violation <= 0).all() else np.inf
+
+
+def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
+    """Minimise the objective over the moving knots; the free inputs solved inside.
+
+    Differential evolution over the unit box (``vectorized=True``: each call
+    scores a whole population in one kernel call), seeded, then a
+    Nelder–Mead polish of its best point.  Without moving knots, one
+    evaluation at the plan's knots.
+
+    ``screen`` (a :class:`~.fit_limits.LimitScreen`, optional) constrains the
+    search: a first differential evolution looks for the feasible region alone
+    (the summed relative excess of the limits), the constrained one starts from
+    its population, and the polish rejects infeasible points.  The answer is
+    the best point the screen's exact check accepts, tried in order of
+    objective: the polished point, then the final population.  If the screen
+    accepts no candidate, the result is the closest one, ``feasible=False``.
+    """
+    from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
+
+    problem.score(problem.plan.knots[None, :])  # load the compiled kernel before the clock
+    scores = Scores(problem, screen)
+    start = time.perf_counter()
+    if not problem.moving:
+        objective, _ = scores(np.zeros((1, 0)))
+        feasible = screen is None or screen.accepts(problem.plan_at(problem.plan.knots))
+        return SearchResult(problem.plan.knots, float(objective[0]), scores.evaluations,
+                            time.perf_counter() - start, feasible)
+    def answer(point: np.ndarray, feasible: bool) -> SearchResult:
+        return SearchResult(problem.knots(point[None, :])[0],
+                            float(scores(point[None, :])[0][0]), scores.evaluations,
+                            time.perf_counter() - start, feasible)
+
+    dimension = len(problem.moving)
+    bounds = [(0.0, 1.0)] * dimension
+    options = {"rng": seed, "strategy": STRATEGY, "popsize": POPSIZE, "polish": False,
+               "maxiter": MAX_GENERATIONS, "vectorized": True, "updating": "deferred"}
+    init, constraints = "latinhypercube", ()
+    if screen is not None:
+        # First find the limits' feasible region (SciPy's rule alone, which ranks infeasible
+        # points by their violation only among themselves, stalled there on 656-1 with two
+        # limits), then start the constrained search from that population.
+        found = differential_evolution(
+            lambda x: np.clip(scores(np.atleast_2d(x.T))[1], 0.0, None).sum(axis=0), bounds,
+            tol=0.0, callback=lambda intermediate_result: intermediate_result.fun <= 0,
+            **options)
+        if found.fun > 0:  # the limits rejected every candidate: return the closest
+            return answer(found.x, False)
+        init = found.population
+        constraints = NonlinearConstraint(lambda x: scores(np.atleast_2d(x.T))[1], -np.inf, 0.0)
+    result = differential_evolution(lambda x: scores(np.atleast_2d(x.T))[0], bounds,
+                                    tol=TOLERANCE, init=init, constraints=constraints,
+                                    **options)
+    error, violation = scores(result.population)
+    accepted = np.flatnonzero((violation <= 0).all(axis=0))
+    if not accepted.size:  # cannot happen (a feasible member is never replaced): be safe
+        return answer(result.population[int(np.argmin(violation.max(axis=0)))], False)
+    ranked = list(result.population[accepted[np.argsort(error[accepted], kind="stable")]])
+    polished = minimize(scores.penalised, ranked[0], method="Nelder-Mead", bounds=bounds,
+                        options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
+                                 "maxfev": POLISH_MAXFEV})
+    if polished.fun <= scores(ranked[0][None, :])[0][0]:
+        ranked.insert(0, polished.x)
+    # The screen under-reads dynamic peaks by a hair: the first candidate the exact check
+    # accepts is the answer (almost always the first one).
+    for point in ranked if screen is not None else ranked[:1]:
+        if screen is None or screen.accepts(problem.plan_at(problem.knots(point[None, :])[0])):
+            return answer(point, True)
+    return answer(ranked[0], False)

@@ -1,0 +1,371 @@
+"""Actuator limits: the shortest cycle a hip actuator can follow (the paper's §3.4).
+
+A plan time-scaled by ``s`` (:meth:`~.planning.Plan.time_scaled`: knots × s,
+derivative ``r`` ÷ sʳ) is the same motion, faster (``s < 1``) or slower.
+:func:`shortest_cycle` finds the smallest ``s`` at which every given limit
+holds, for that cycle and for every slower one:
+
+- velocity, acceleration, jerk: the exact peaks of the kernel's ``peaks``
+  scale as 1/s, 1/s², 1/s³, so ``s = (peak / limit)^(1/r)`` in closed form;
+- torque, torque rate, power (the hip model's inverse dynamics, motion mode):
+  not polynomials and not powers of ``s`` (gravity does not scale), so a
+  1-D search on ``s``: an upper end proven from the exact kinematic peaks
+  (above it the limit holds at every slower cycle), a downward scan in
+  steps of :data:`SCAN_RATIO` to the first violation, then Brent's method to
+  :data:`RELATIVE_TOLERANCE`.
+
+:func:`check_limits` answers "does this plan respect these limits at its
+planned cycle" in one call (what a fit needs).  Typed results only; the
+command prints them (:mod:`pspb_codegen.commands.limits`) and
+:func:`pspb_codegen.report.records.limits_record` makes their JSON.  Degrees,
+seconds, N·m, W.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..common import SettingError
+from ..dynamics import HipModel
+from ..gait import knot_jumps
+from ..kernels import piecewise_peaks
+from .motion_peaks import DYNAMIC, MotionPeaks
+from .planning import Plan
+
+#: Derivative order of each kinematic quantity: its peak scales as 1/s**order.
+KINEMATIC = {"velocity": 1, "acceleration": 2, "jerk": 3}
+LIMITED = (*KINEMATIC, *DYNAMIC)
+LIMIT_UNITS = {"velocity": "deg/s", "acceleration": "deg/s²", "jerk": "deg/s³", "torque": "N·m",
+         "torque_rate": "N·m/s", "power": "W"}
+#: The search for a dynamic limit steps down from its proven upper end by this
+#: factor until the limit is violated (2**(1/16) ≈ 4.4 % of the cycle per step).
+SCAN_RATIO = 2.0 ** (1.0 / 16.0)
+#: Relative tolerance of the cycle found by the search (Brent's method).
+RELATIVE_TOLERANCE = 1e-10
+#: A scan that finds no violation this far below its upper end stops: the
+#: limit does not bound the cycle.
+SCAN_FLOOR = 1e-9
+_RAD = math.pi / 180.0
+
+
+def limit_option(quantity: str) -> str:
+    """The command-line option of a limit: ``torque_rate`` -> ``--max-torque-rate``."""
+    return "--max-" + quantity.replace("_", "-")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Actuator limits on the magnitude of each quantity; ``None`` = not limited.
+
+    Raises
+    ------
+    SettingError
+        On construction: no limit given, or one that is not a positive finite
+        number (the message names the option).
+    """
+
+    velocity: float | None = None  # deg/s
+    acceleration: float | None = None  # deg/s²
+    jerk: float | None = None  # deg/s³
+    torque: float | None = None  # N·m
+    torque_rate: float | None = None  # N·m/s
+    power: float | None = None  # W
+
+    def __post_init__(self) -> None:
+        if not self.given():
+            raise SettingError("no limit given: pass at least one of "
+                               + ", ".join(limit_option(q) for q in LIMITED))
+        for name, value in self.given().items():
+            if not (math.isfinite(value) and value > 0):
+                raise SettingError(f"{limit_option(name)} must be a positive finite number "
+                                   f"({LIMIT_UNITS[name]}), got {value}")
+
+    def given(self) -> dict[str, float]:
+        """The limits that are set, in :data:`LIMITED` order."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)
+                if getattr(self, f.name) is not None}
+
+
+@dataclass(frozen=True)
+class CyclePeaks:
+    """Peak magnitudes over one cycle: kinematic ones exact, dynamic ones to ~1e-11.
+
+    ``cycle`` in s; then deg/s, deg/s², deg/s³, N·m, N·m/s, W.
+    """
+
+    cycle: float
+    velocity: float
+    acceleration: float
+    jerk: float
+    torque: float
+    torque_rate: float
+    power: float
+
+    def of(self, quantity: str) -> float:
+        return float(getattr(self, quantity))
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """The peaks of one cycle against the limits."""
+
+    peaks: CyclePeaks
+    limits: Limits
+
+    @property
+    def margins(self) -> dict[str, float]:
+        """Limit minus peak of every given limit (negative: violated)."""
+        return {q: value - self.peaks.of(q) for q, value in self.limits.given().items()}
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every given limit holds on this cycle."""
+        return all(m >= 0 for m in self.margins.values())
+
+
+@dataclass(frozen=True)
+class LimitSolution:
+    """The shortest cycle one limit allows.
+
+    Attributes
+    ----------
+    quantity : str
+    limit : float
+    factor : float
+        Its time-scaling factor ``s`` (shortest cycle / planned cycle).
+    method : str
+        ``"closed form"`` or ``"search"``.
+    bracket : tuple of float
+        For a search, the scale factors ``(a, b)`` the root was solved in
+        (violated at ``a``, met at ``b``); for a closed form, ``(s, s)``.
+    upper : float
+        For a search, the proven upper end: the limit holds for every
+        ``s ≥ upper`` (from the exact kinematic peaks); closed form: ``s``.
+    evaluations : int
+        Peak evaluations the search made (0 for a closed form).
+    """
+
+    quantity: str
+    limit: float
+    factor: float
+    method: str
+    bracket: tuple[float, float]
+    upper: float
+    evaluations: int
+
+
+@dataclass(frozen=True, eq=False)
+class LimitsResult:
+    """The shortest cycle of a plan under its limits, and the peaks on either side.
+
+    Attributes
+    ----------
+    plan : Plan
+        The planned (unscaled) plan.
+    limits : Limits
+    model : HipModel
+    solutions : mapping
+        One :class:`LimitSolution` per given limit.
+    binding : str
+        The quantity whose limit sets the shortest cycle.
+    factor : float
+        Shortest cycle / planned cycle.
+    at_shortest, at_planned : LimitCheck
+        The plan time-scaled to the shortest cycle (re-planned through the
+        kernel), and as planned.
+    largest_acceleration_jump : float
+        Largest jump of the planned acceleration at a knot, deg/s²: the torque
+        jumps by ``I`` times it (÷ s²), and the torque rate is taken between
+        the jumps.
+    """
+
+    plan: Plan
+    limits: Limits
+    model: HipModel
+    solutions: Mapping[str, LimitSolution]
+    binding: str
+    factor: float
+    at_shortest: LimitCheck
+    at_planned: LimitCheck
+    largest_acceleration_jump: float
+
+    @property
+    def shortest_cycle(self) -> float:
+        """The shortest cycle duration, s."""
+        return self.factor * self.plan.cycle_duration
+
+
+def kinematic_peaks(plan: Plan) -> np.ndarray:
+    """``(4, 2)`` exact min/max of P, V, A, J of a plan (the kernel's ``peaks``, bit for bit)."""
+    return piecewise_peaks(plan.coefficients, plan.knots)
+
+
+def cycle_peaks(plan: Plan, model: HipModel | None = None) -> CyclePeaks:
+    """Every peak magnitude of one planned cycle."""
+    exact = np.abs(kinematic_peaks(plan)).max(axis=1)
+    torque, rate, power = MotionPeaks.of(plan, model or HipModel()).peaks()
+    return CyclePeaks(plan.cycle_duration, *map(float, exact[1:]), torque, rate, power)
+
+
+def check_limits(plan: Plan, limits: Limits, model: HipModel | None = None) -> LimitCheck:
+    """Whether ``plan`` respects ``limits`` at its planned cycle (``.feasible``), with peaks."""
+    return LimitCheck(cycle_peaks(plan, model), limits)
+
+
+def gravity_torque_range(plan: Plan, model: HipModel) -> tuple[float, float, float]:
+    """``(G, angle, C)``: the largest static gravity torque ``m g c |sin(θ + φ)|`` over the
+    angles the plan passes through (N·m), the angle where it is reached (deg), and the
+    largest ``m g c |cos(θ + φ)|`` (N·m).
+
+    Exact: the angle is continuous, so it sweeps the whole interval between
+    its exact extremes.
+    """
+    low, high = kinematic_peaks(plan)[0] * _RAD
+    phi = math.radians(model.trunk_pitch_deg)
+    quarter = math.pi / 2
+    # The interval's ends and every multiple of 90° inside it (shifted by the pitch).
+    inside = range(math.ceil((low + phi) / quarter), math.floor((high + phi) / quarter) + 1)
+    angles = np.array([low + phi, high + phi, *(k * quarter for k in inside)])
+    sines, cosines = np.abs(np.sin(angles)), np.abs(np.cos(angles))
+    where = int(np.argmax(sines))
+    return (model.gravity_moment * float(sines[where]), math.degrees(angles[where] - phi),
+            model.gravity_moment * float(cosines.max()))
+
+
+def check_achievable(plan: Plan, limits: Limits, model: HipModel) -> None:
+    """Refuse a limit no cycle can meet (with every slower one), before any search.
+
+    Only torque can be out of reach: as the cycle slows, the torque tends to
+    the static gravity torque along the stride, which no duration removes.
+    (Torque rate, power and the kinematic peaks tend to zero.)
+
+    Raises
+    ------
+    SettingError
+        Naming the option, the minimum achievable and why.
+    """
+    if limits.torque is None:
+        return
+    gravity, angle, _ = gravity_torque_range(plan, model)
+    if limits.torque <= gravity:
+        raise SettingError(
+            f"--max-torque {limits.torque:g} N·m cannot be met by any cycle duration (and "
+            f"every slower one): holding the thigh at {angle:.2f}° against gravity alone "
+            f"takes m g c |sin θ| = {gravity:.4f} N·m, which the peak torque of table "
+            f"{plan.name} approaches as the cycle slows; the limit must exceed {gravity:.4f} N·m")
+
+
+def _upper_end(bound: list[float], limit: float) -> float:
+    """The ``s`` where ``Σ bound[k] / s^k`` (non-negative coefficients, ``bound[0] < limit``)
+    falls to ``limit``; 0 if the bound does not depend on ``s``."""
+    if not any(bound[1:]):
+        return 0.0
+
+    def excess(x: float) -> float:
+        return float(np.polynomial.polynomial.polyval(x, bound)) - limit
+
+    from scipy.optimize import brentq  # not at import: records imports this module
+
+    x = 1.0
+    while excess(x) < 0:  # increasing in x = 1/s: double until past the limit
+        x *= 2.0
+    return 1.0 / brentq(excess, 0.0, x, xtol=1e-15 * x, rtol=1e-15)
+
+
+def _dynamic_bounds(plan: Plan, model: HipModel, quantity: str) -> list[float]:
+    """Coefficients of a polynomial in ``x = 1/s`` bounding |quantity| at every ``s``,
+    from the exact kinematic peaks (rad) and the gravity range."""
+    velocity, acceleration, jerk = np.abs(kinematic_peaks(plan)[1:]).max(axis=1) * _RAD
+    gravity, _, cosine = gravity_torque_range(plan, model)
+    inertia, damping = model.inertia, model.damping
+    torque = [gravity, damping * velocity, inertia * acceleration]
+    if quantity == "torque":
+        return torque
+    if quantity == "torque_rate":
+        return [0.0, cosine * velocity, damping * acceleration, inertia * jerk]
+    return [0.0, *(c * velocity for c in torque)]  # power: |τ| |V|/s
+
+
+def search(peak: Callable[[float], float], limit: float, upper: float,
+           quantity: str = "") -> LimitSolution:
+    """The smallest ``s`` with ``peak(s') ≤ limit`` for every ``s' ≥ s`` (as far as a scan
+    in steps of :data:`SCAN_RATIO` below the proven ``upper`` end can tell).
+
+    ``peak(s) ≤ limit`` must hold for every ``s ≥ upper``.  Steps down from
+    ``upper`` to the first violation ``a``, then solves ``peak(s) = limit`` on
+    ``[a, a·SCAN_RATIO]`` by Brent's method.
+    """
+    count = 0
+
+    def excess(s: float) -> float:
+        nonlocal count
+        count += 1
+        return peak(s) - limit
+
+    from scipy.optimize import brentq
+
+    met = upper
+    while True:
+        below = met / SCAN_RATIO
+        if below < SCAN_FLOOR * upper:
+            return LimitSolution(quantity, limit, 0.0, "search", (0.0, met), upper, count)
+        if excess(below) > 0:
+            break
+        met = below
+    factor = brentq(excess, below, met, xtol=RELATIVE_TOLERANCE * below,
+                    rtol=RELATIVE_TOLERANCE)
+    return LimitSolution(quantity, limit, float(factor), "search", (below, met), upper, count)
+
+
+def solve_limit(plan: Plan, model: HipModel, quantity: str, limit: float,
+                motion: MotionPeaks | None = None) -> LimitSolution:
+    """The shortest time-scaling factor one limit allows."""
+    if quantity in KINEMATIC:
+        order = KINEMATIC[quantity]
+        peak = float(np.abs(kinematic_peaks(plan)[order]).max())
+        factor = (peak / limit) ** (1.0 / order)
+        return LimitSolution(quantity, limit, factor, "closed form", (factor, factor), factor, 0)
+    motion = motion or MotionPeaks.of(plan, model)
+    # A hair above the bound's crossing, so rounding cannot put the proven end
+    # on the wrong side.
+    upper = _upper_end(_dynamic_bounds(plan, model, quantity), limit) * (1 + 1e-9)
+    if upper == 0:
+        return LimitSolution(quantity, limit, 0.0, "search", (0.0, 0.0), 0.0, 0)
+    return search(lambda s: motion.peak(quantity, s), limit, upper, quantity)
+
+
+def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) -> LimitsResult:
+    """The shortest uniformly time-scaled cycle of ``plan`` that meets every limit.
+
+    Raises
+    ------
+    SettingError
+        If a limit cannot be met (:func:`check_achievable`), or if no limit
+        bounds the cycle (every limited quantity is zero: any duration does).
+    """
+    model = model or HipModel()
+    check_achievable(plan, limits, model)
+    motion = MotionPeaks.of(plan, model)
+    solutions = {q: solve_limit(plan, model, q, value, motion)
+                 for q, value in limits.given().items()}
+    binding = max(solutions, key=lambda q: solutions[q].factor)
+    factor = solutions[binding].factor
+    if not factor > 0:
+        raise SettingError(f"the limits do not bound the cycle of table {plan.name}: the "
+                           "limited quantities stay within them at every duration")
+    return LimitsResult(plan, limits, model, solutions, binding, factor,
+                        check_limits(plan.time_scaled(factor), limits, model),
+                        check_limits(plan, limits, model), acceleration_jump(plan))
+
+
+def acceleration_jump(plan: Plan) -> float:
+    """Largest jump of the acceleration at a knot, deg/s²; 0 when it is only rounding
+    (below 1e-9 of the peak acceleration)."""
+    jumps = np.abs(knot_jumps(plan.coefficients, plan.knots)[:, 2])
+    largest = float(jumps.max()) if jumps.size else 0.0
+    peak = float(np.abs(kinematic_peaks(plan)[2]).max())
+    return largest if largest > 1e-9 * peak else 0.0

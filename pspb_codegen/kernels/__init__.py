@@ -1,0 +1,46 @@
+"""The runtime: generated kernel modules loaded, and what the package evaluates beside them.
+
+Role
+    :func:`load` imports a table's generated module (numba's cache needs one
+    stable module name per file; a stale or foreign module is refused);
+    :func:`evaluate` samples P, V, A, J of a piecewise polynomial in NumPy, with
+    nothing to compile (the analyses use it); :func:`piecewise_peaks` finds the
+    exact peaks with the root finding every generated module copies;
+    :func:`to_ppoly` hands a trajectory to SciPy.
+In
+    A table (or its name) and a folder; ``coeffs``/``knots`` as the kernels
+    return them.
+Out
+    Kernel modules (their API: docs/kernels.md), samples, peaks, ``PPoly``.
+Where new things go
+    Anything that runs or reads generated kernels without planning a gait.
+    Nothing here imports the compiler: kernels are files, not objects handed over.
+
+Names are imported on first use: ``import pspb_codegen`` (``load``,
+``to_ppoly``) imports neither NumPy nor numba.
+"""
+
+from importlib import import_module
+
+#: Public name -> the module of this package that defines it.
+_DEFINED_IN = {
+    "KernelNotBuiltError": "loading",
+    "default_directory": "loading",
+    "installed_directory": "loading",
+    "load": "loading",
+    "load_table": "loading",
+    "module_name_for": "loading",
+    "NUMPY_EVALUATOR": "evaluation",
+    "evaluate": "evaluation",
+    "piecewise_peaks": "peak_roots",
+    "to_ppoly": "ppoly",
+}
+
+__all__ = sorted(_DEFINED_IN)
+
+
+def __getattr__(name: str):
+    # PEP 562: the defining module is imported when a name is first asked for.
+    if name not in _DEFINED_IN:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f"{__name__}.{_DEFINED_IN[name]}"), name)
