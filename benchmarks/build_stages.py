@@ -11,11 +11,11 @@ import time
 from itertools import pairwise
 
 started = time.process_time()
-from pspb_codegen.compiler import resolve_target  # noqa: E402
-from pspb_codegen.cse import reduce_table  # noqa: E402
-from pspb_codegen.derive import derive_coefficients  # noqa: E402
-from pspb_codegen.render import render_table  # noqa: E402
-from pspb_codegen.toml_tables import presets  # noqa: E402
+from pspb_codegen.compiler.cse import reduce_table  # noqa: E402
+from pspb_codegen.compiler.derive import derive_coefficients  # noqa: E402
+from pspb_codegen.compiler.driver import resolve_target  # noqa: E402
+from pspb_codegen.compiler.render import render_table  # noqa: E402
+from pspb_codegen.spec.toml_tables import presets  # noqa: E402
 
 
 def main(target_name: str) -> None:

@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from reference import segment_values, solve_coupled_dense
 
 import pspb_codegen
-from pspb_codegen.spec import coupled_matrix
+from pspb_codegen.spec.model import coupled_matrix
 
 
 def exact_normalised(table, knots, states, interior) -> np.ndarray:

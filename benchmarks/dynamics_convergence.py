@@ -16,8 +16,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from reference import reference_solution
 
-from pspb_codegen.dynamics import Controller, HipModel, simulate
-from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.dynamics.hip import Controller, HipModel, simulate
 
 
 def main() -> None:

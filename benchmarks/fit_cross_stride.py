@@ -20,10 +20,10 @@ import argparse
 
 import numpy as np
 
-from pspb_codegen.fitting import fit_plan, fit_problem
-from pspb_codegen.planning import Plan, PlanSettings, load_reference, make_plan, plan_builtin
-from pspb_codegen.records import plan_errors
-from pspb_codegen.toml_tables import tables
+from pspb_codegen.design.fitting import fit_plan, fit_problem
+from pspb_codegen.design.planning import Plan, PlanSettings, load_reference, make_plan, plan_builtin
+from pspb_codegen.report.records import plan_errors
+from pspb_codegen.spec.toml_tables import tables
 
 STRIDES = ("winter", "csu")
 

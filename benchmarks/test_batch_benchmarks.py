@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import pspb_codegen
-from pspb_codegen.gait import paper_knots
+from pspb_codegen.gait.strides import paper_knots
 
 HERE = Path(__file__).resolve().parent
 N_TRAJ = 100_000
@@ -65,7 +65,7 @@ def c_reference(tmp_path_factory):
 def build_c_reference(folder: Path) -> ctypes.CDLL:
     """The C reference library (generated 656-1 kernel + c_reference/batch.c), built in
     ``folder`` with gcc -O3 -march=native -fopenmp, its two entry points typed."""
-    generated = Path(pspb_codegen.runtime.default_directory()) / "c"
+    generated = Path(pspb_codegen.kernels.loading.default_directory()) / "c"
     library = folder / "libbatch.so"
     subprocess.run(["gcc", "-O3", "-march=native", "-fopenmp", "-shared", "-fPIC",
                     f"-I{generated}",

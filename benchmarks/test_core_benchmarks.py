@@ -12,9 +12,9 @@ import pytest
 from scipy.interpolate import BPoly
 
 import pspb_codegen
-from pspb_codegen.compiler import plan_build
-from pspb_codegen.gait import paper_knots
-from pspb_codegen.toml_tables import presets
+from pspb_codegen.compiler.driver import plan_build
+from pspb_codegen.gait.strides import paper_knots
+from pspb_codegen.spec.toml_tables import presets
 
 # The paper's gait cycle: stance 0-0.6 s, swing 0.6-1.0 s, via points at 20 %
 # and 80 % of each phase; 101 samples at 0.01 s.

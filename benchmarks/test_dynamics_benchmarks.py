@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pspb_codegen import dynamics
-from pspb_codegen.dynamics import Controller, HipModel, simulate
-from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.dynamics import hip as dynamics
+from pspb_codegen.dynamics.hip import Controller, HipModel, simulate
 
 # The slow SciPy reference is shared with the test suite.
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))

@@ -24,8 +24,8 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-from pspb_codegen.fitting import fit_plan, fit_problem
-from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.design.fitting import fit_plan, fit_problem
+from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
 
 NAME = "656-1"
 POPULATION = 40

@@ -1,7 +1,7 @@
 """One gait cycle of each of the paper's presets: the kernel against its peers.
 
 Run: ``python -m pytest benchmarks --benchmark-enable -k peers``.  The peers
-(``pspb_codegen.bench``) are the routes one would otherwise take; each is
+(``pspb_codegen.bench.peers``) are the routes one would otherwise take; each is
 checked against the kernel on the same inputs before it is timed.  Also the
 build of each table and a fresh process's start, cold (JIT) and warm (cache).
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 
 import pspb_codegen
-from pspb_codegen import bench
+from pspb_codegen.bench import peers as bench
 
 PAPER = [name for name in pspb_codegen.tables() if not pspb_codegen.table(name).coupled]
 PEERS = {
@@ -45,7 +45,7 @@ def test_peers_one_gait_cycle(benchmark, name, peer):
 @pytest.mark.benchmark(group="build of one table (SymPy + render, no JIT)")
 @pytest.mark.parametrize("name", pspb_codegen.tables())
 def test_peers_build_one_table(benchmark, name):
-    from pspb_codegen.compiler import compile_table
+    from pspb_codegen.compiler.driver import compile_table
 
     table = pspb_codegen.table(name)
     files = benchmark.pedantic(compile_table, args=(table,), rounds=3, iterations=1)

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import pspb_codegen
-from pspb_codegen.toml_tables import parse_tables
+from pspb_codegen.spec.toml_tables import parse_tables
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"

@@ -116,7 +116,7 @@ def test_the_thread_count_follows_the_work_and_numba(kernels):
 
 PROBE = """
 import threading, numpy as np, pspb_codegen
-from pspb_codegen.forking import fork_is_safe
+from pspb_codegen.common.forking import fork_is_safe
 k = pspb_codegen.load("656-1")
 n = 4000
 knots_b = np.cumsum(np.full((n, 7), 0.2), axis=1)
@@ -201,7 +201,7 @@ def test_a_fast_math_caller_does_not_switch_the_checks_off(tmp_path):
 def test_every_compiled_function_sets_the_flags_numba_would_inherit(kernels):
     from numba.core.registry import CPUDispatcher
 
-    from pspb_codegen import peak_roots
+    from pspb_codegen.kernels import peak_roots
 
     modules = [kernels[name] for name in ("434-1", "545-c", "656-1", "656-c")] + [peak_roots]
     for module in modules:

@@ -9,7 +9,7 @@ import pytest
 from conftest import run_cli
 
 import pspb_codegen
-from pspb_codegen import bench
+from pspb_codegen.bench import peers as bench
 
 PAPER = [n for n in pspb_codegen.tables() if not pspb_codegen.table(n).coupled]
 

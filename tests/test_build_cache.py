@@ -14,10 +14,11 @@ import pytest
 from conftest import REPO, run_cli
 
 import pspb_codegen
-from pspb_codegen import build_cache, compiler
-from pspb_codegen.build_cache import BuildCache, cache_directory, generator_fingerprint
-from pspb_codegen.errors import SettingError
-from pspb_codegen.toml_tables import parse_tables
+from pspb_codegen.common.errors import SettingError
+from pspb_codegen.compiler import build_cache
+from pspb_codegen.compiler import driver as compiler
+from pspb_codegen.compiler.build_cache import BuildCache, cache_directory, generator_fingerprint
+from pspb_codegen.spec.toml_tables import parse_tables
 
 TOML = """
 [[table]]
@@ -228,9 +229,10 @@ def test_forked_jobs_build_what_one_process_builds(tmp_path):
     probe = textwrap.dedent("""
         import json, sys
         from pathlib import Path
-        from pspb_codegen import compiler, forking
-        from pspb_codegen.build_cache import BuildCache, generator_fingerprint
-        from pspb_codegen.toml_tables import presets
+        from pspb_codegen.compiler import driver as compiler
+        from pspb_codegen.common import forking
+        from pspb_codegen.compiler.build_cache import BuildCache, generator_fingerprint
+        from pspb_codegen.spec.toml_tables import presets
         tables = list(presets())
         serial = compiler.plan_build(tables, jobs=1)
         cache = BuildCache(Path(sys.argv[1]), generator_fingerprint())

@@ -292,7 +292,7 @@ def test_an_unknown_option_shows_the_commands_usage():
 def test_list_shows_every_preset_layout():
     result = run_cli("list", check=True)
     for name in ("434-1", "434-2", "545-1", "545-2", "656-1", "656-2"):
-        assert f"{name}  (pspb_codegen/presets/paper.toml)" in result.stdout
+        assert f"{name}  (pspb_codegen/spec/preset_tables/paper.toml)" in result.stdout
     assert "segment 1: deg 6: start P,V,A,J | end P,V,A" in result.stdout
     assert "segment 1: deg 4: start P,V | end P,V | P@1/2" in result.stdout
 
@@ -376,7 +376,7 @@ def test_non_editable_install_finds_templates_and_kernels(tmp_path):
                     "-q", "--target", str(site), str(wheel)], check=True, capture_output=True)
     probe = textwrap.dedent("""
         import numpy as np, pspb_codegen, sys
-        from pspb_codegen.compiler import compile_table
+        from pspb_codegen.compiler.driver import compile_table
         assert pspb_codegen.__file__.startswith(sys.argv[1]), pspb_codegen.__file__
         files = compile_table(pspb_codegen.table("434-2"))["python"]
         assert "def coefficients(" in files["pspb_434_2.py"]

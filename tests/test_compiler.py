@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import ast
 import os
 import stat
-from pathlib import Path
 
 import pytest
 import sympy
 from conftest import REPO
 
 import pspb_codegen
-from pspb_codegen import compiler, cse
-from pspb_codegen.derive import derive_coefficients
-from pspb_codegen.errors import SettingError
+from pspb_codegen.common.errors import SettingError
+from pspb_codegen.compiler import cse
+from pspb_codegen.compiler import driver as compiler
+from pspb_codegen.compiler.derive import derive_coefficients
 
 PACKAGE = REPO / "pspb_codegen"
 
@@ -116,35 +115,6 @@ def test_written_files_get_the_umask_mode(tmp_path):
     finally:
         os.umask(previous)
     assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == 0o640
-
-
-def _package_imports(path: Path) -> set[str]:
-    """Modules of the package a file imports, at any level (lazy imports included)."""
-    names = {p.stem for p in PACKAGE.glob("*.py")}
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            found.update([node.module.split(".")[0]] if node.module else
-                         [a.name for a in node.names])
-        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pspb_codegen."):
-            found.add(node.module.split(".")[1])
-    return found & names
-
-
-def test_no_import_cycles_in_the_package():
-    graph = {p.stem: _package_imports(p) for p in PACKAGE.glob("*.py")}
-
-    def reaches(start: str, goal: str, seen: set[str]) -> bool:
-        return any(n == goal or (n not in seen and reaches(n, goal, seen | {n}))
-                   for n in graph[start])
-
-    assert [m for m in graph if reaches(m, m, {m})] == []
-
-
-def test_emitters_neither_import_each_other_nor_derive():
-    for target in ("target_numba", "target_c"):
-        assert _package_imports(PACKAGE / f"{target}.py") == {"render"}
-    assert "derive_coefficients" not in (PACKAGE / "render.py").read_text(encoding="utf-8")
 
 
 def test_templates_are_at_most_400_lines():

@@ -14,7 +14,7 @@ from scipy.interpolate import CubicSpline
 
 import pspb_codegen
 from pspb_codegen import TableError
-from pspb_codegen.toml_tables import parse_tables
+from pspb_codegen.spec.toml_tables import parse_tables
 
 COUPLED = ["434-c", "545-c", "656-c", "cubic-c2"]
 PROPERTY = settings(max_examples=40, deadline=None,

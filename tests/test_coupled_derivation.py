@@ -9,15 +9,15 @@ import pytest
 import sympy as sp
 
 import pspb_codegen
-from pspb_codegen.derive import (
+from pspb_codegen.compiler.derive import (
     EVALUATED_ORDERS,
     LOCAL_TIME,
     coefficient_symbols,
     derive_coefficients,
     derive_evaluator,
 )
-from pspb_codegen.spec import coupled_matrix
-from pspb_codegen.toml_tables import parse_tables
+from pspb_codegen.spec.model import coupled_matrix
+from pspb_codegen.spec.toml_tables import parse_tables
 
 #: P@0, P@1/2, A@1/2 and P@1 are dependent on a cubic (P(0) - 2P(1/2) + P(1) =
 #: A(1/2)/4), so segment 1 cannot take the unknown P at its end as a given

@@ -14,8 +14,8 @@ from conftest import run_cli
 from reference import reference_solution
 
 import pspb_codegen
-from pspb_codegen.dynamics import Controller, HipModel, inverse_dynamics, simulate, step_times
-from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.dynamics.hip import Controller, HipModel, inverse_dynamics, simulate, step_times
 
 RAD = math.pi / 180
 
@@ -170,7 +170,7 @@ def test_simulation_uses_the_rebuilt_kernel(tmp_path):
     out = tmp_path / "kernels"
     probe = textwrap.dedent(f"""
         import numpy as np, pspb_codegen
-        from pspb_codegen.dynamics import simulate, Controller
+        from pspb_codegen.dynamics.hip import simulate, Controller
         k = pspb_codegen.load("lift", {str(out)!r})
         knots = np.array([0.0, 0.5])
         states = np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]])

@@ -1,6 +1,6 @@
 """The package's NumPy evaluator against exact rationals and every kernel module's evaluate.
 
-``pspb_codegen.evaluation.evaluate`` is what plans, the report and
+``pspb_codegen.kernels.evaluation.evaluate`` is what plans, the report and
 ``simulate`` sample trajectories with; the kernels' ``evaluate`` is what users
 call.  Both must give the exact value of each segment's polynomial (computed
 here with Fractions, segment chosen by the documented rule) to a few ulps of
@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from reference import derivative_exact, evaluation_scale
 
 import pspb_codegen
-from pspb_codegen import evaluation
+from pspb_codegen.kernels import evaluation
 
 PROPERTY = settings(max_examples=30, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

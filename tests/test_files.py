@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from pspb_codegen.errors import PathError, UserError
-from pspb_codegen.files import (
+from pspb_codegen.common.errors import PathError, UserError
+from pspb_codegen.common.files import (
     check_output_dir,
     check_output_file,
     json_text,

@@ -287,7 +287,7 @@ BAD = {
                             "continuity-coupled"),
     "kernels without file": (["--table", "656-1", "--kernels", "."], "--kernels DIR"),
     "file table named like a built-in": (["--table", "434-1", "--file",
-                                          "pspb_codegen/presets/paper.toml"],
+                                          "pspb_codegen/spec/preset_tables/paper.toml"],
                                          "has the name of a built-in table"),
 }
 
@@ -318,7 +318,7 @@ def test_a_stride_in_radians_fits_with_units_rad(tmp_path):
 
 
 def _refused(args, message, tmp_path, capsys, monkeypatch):
-    fit_module = importlib.import_module("pspb_codegen.fitting")
+    fit_module = importlib.import_module("pspb_codegen.design.fitting")
 
     def no_search(*_args, **_kwargs):
         raise AssertionError("the search started")

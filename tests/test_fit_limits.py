@@ -175,8 +175,8 @@ def test_free_derivatives_only_with_limits(tmp_path):
 
 def test_python_api_takes_limits():
     import pspb_codegen
-    from pspb_codegen.errors import SettingError
-    from pspb_codegen.limits import Limits
+    from pspb_codegen.common.errors import SettingError
+    from pspb_codegen.design.limits import Limits
 
     plan = pspb_codegen.fit(TABLE, limits=Limits(acceleration=2000.0))
     independent = solve_inputs(TABLE, plan.knots, plan.states, plan.interior)
@@ -210,10 +210,10 @@ def test_an_answer_the_exact_check_refuses_is_never_returned(monkeypatch):
     """With the screen let 0.1 % over the torque limit, the best candidates it accepts break
     the limit; the fit then returns one the exact check accepts, or says none does — never
     a trajectory over the limit (checked independently)."""
-    import pspb_codegen.fit_limits as fit_limits
-    from pspb_codegen.errors import SettingError
-    from pspb_codegen.fitting import FitSettings, fit_plan, prepare
-    from pspb_codegen.limits import Limits
+    import pspb_codegen.design.fit_limits as fit_limits
+    from pspb_codegen.common.errors import SettingError
+    from pspb_codegen.design.fitting import FitSettings, fit_plan, prepare
+    from pspb_codegen.design.limits import Limits
 
     monkeypatch.setattr(fit_limits, "SCREEN_MARGIN", -1e-3)
     plan = prepare(FitSettings(table=TABLE))

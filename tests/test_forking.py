@@ -24,7 +24,7 @@ def run_probe(code: str, *args: str) -> dict:
 def test_results_come_from_children_and_failures_come_back():
     report = run_probe("""
         import json, os, threading
-        from pspb_codegen.forking import fork_is_safe, run_forked
+        from pspb_codegen.common.forking import fork_is_safe, run_forked
         parent = os.getpid()
         tasks = [lambda k=k: (k * k, os.getpid()) for k in range(7)]
         done = list(run_forked(tasks, 2))
@@ -69,7 +69,7 @@ def test_no_fork_once_numbas_thread_pool_has_started():
     report = run_probe("""
         import json, os
         import numba, numpy as np
-        from pspb_codegen.forking import fork_is_safe, run_forked
+        from pspb_codegen.common.forking import fork_is_safe, run_forked
 
         @numba.njit(parallel=True)
         def total(x):
@@ -91,10 +91,10 @@ def test_report_figures_drawn_in_children_are_the_serial_ones(tmp_path):
     report = run_probe("""
         import json, sys
         from pathlib import Path
-        from pspb_codegen.figures import draw_figures
-        from pspb_codegen.forking import fork_is_safe
-        from pspb_codegen.planning import load_reference, resolve_tables
-        from pspb_codegen.report_analysis import ReportSettings, analyse
+        from pspb_codegen.report.figures import draw_figures
+        from pspb_codegen.common.forking import fork_is_safe
+        from pspb_codegen.design.planning import load_reference, resolve_tables
+        from pspb_codegen.report.analysis import ReportSettings, analyse
         settings = ReportSettings(tables=("434-1", "656-c"), fit=False, files=(), kernels=None)
         analysis = analyse(settings, choices=resolve_tables(["434-1", "656-c"], [], None),
                            reference=load_reference(settings))
@@ -115,11 +115,11 @@ def test_report_scores_from_workers_are_the_serial_ones():
     """analyse(jobs=2) scores the tables in forked workers; metrics.json is byte-identical."""
     report = run_probe("""
         import json
-        from pspb_codegen.files import json_text
-        from pspb_codegen.forking import fork_is_safe
-        from pspb_codegen.planning import load_reference, resolve_tables
-        from pspb_codegen.records import metrics_record
-        from pspb_codegen.report_analysis import ReportSettings, analyse
+        from pspb_codegen.common.files import json_text
+        from pspb_codegen.common.forking import fork_is_safe
+        from pspb_codegen.design.planning import load_reference, resolve_tables
+        from pspb_codegen.report.records import metrics_record
+        from pspb_codegen.report.analysis import ReportSettings, analyse
         names = ("434-1", "656-c", "545-2")
         settings = ReportSettings(tables=names, fit=False, files=(), kernels=None)
         reference = load_reference(settings)

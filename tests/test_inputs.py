@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from conftest import run_cli
 
-import pspb_codegen.dynamics as dynamics
-from pspb_codegen.dynamics import Controller, HipModel, simulate
-from pspb_codegen.errors import SettingError
-from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
-from pspb_codegen.stability import rk4_step_bound, stable_step
+import pspb_codegen.dynamics.hip as dynamics
+from pspb_codegen.common.errors import SettingError
+from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
+from pspb_codegen.dynamics.hip import Controller, HipModel, simulate
+from pspb_codegen.dynamics.stability import rk4_step_bound, stable_step
 
 
 def refused(args, message, tmp_path, command="simulate"):
@@ -204,7 +204,7 @@ def test_every_json_writer_is_strict():
     from pathlib import Path
 
     import pspb_codegen
-    from pspb_codegen.files import json_text
+    from pspb_codegen.common.files import json_text
 
     package = Path(pspb_codegen.__file__).parent
     for path in package.rglob("*.py"):

@@ -175,8 +175,8 @@ def test_dynamic_peaks_at_the_planned_cycle(dynamic_run, expected_planned):
 def test_check_limits_at_the_planned_cycle(table, kernels):
     """The one call a fit makes.  434-1's acceleration (so its torque) jumps at the knots and
     its largest |power| is negative; 545-1's largest |torque| is negative."""
-    from pspb_codegen.limits import Limits, check_limits
-    from pspb_codegen.planning import PlanSettings, load_reference, plan_builtin
+    from pspb_codegen.design.limits import Limits, check_limits
+    from pspb_codegen.design.planning import PlanSettings, load_reference, plan_builtin
 
     plan = plan_builtin(load_reference(PlanSettings()), table)
     expected = all_peaks(planned(1.0, table))
@@ -194,7 +194,7 @@ def test_search_finds_the_last_crossing_of_a_non_monotone_peak():
     """Synthetic peak 1/s² plus a bump above the limit at s ∈ (2.9, 3.1): the limit holds
     just above the 1/s² crossing (s = 1) but not on every slower cycle, so the answer is
     where the bump falls back below it, between 3 and 3.1."""
-    from pspb_codegen.limits import search
+    from pspb_codegen.design.limits import search
 
     def peak(s: float) -> float:
         return 1.0 / s**2 + max(0.0, 1.5 * (1 - ((s - 3.0) / 0.1) ** 2))

@@ -1,6 +1,6 @@
 """What the paper's numbers can be (issue 16): the Wirtinger bound and the signed sum.
 
-The product path is :mod:`pspb_codegen.paper_checks` on the generated kernels'
+The product path is :mod:`pspb_codegen.gait.paper_checks` on the generated kernels'
 samples (``pspb_codegen.load``).  Expected values come from an independent
 route: every segment polynomial solved again with ``numpy.linalg.solve`` in
 physical time (``tests/reference.py``), evaluated with NumPy, and the
@@ -19,8 +19,9 @@ from reference import segment_values, solve_coupled_dense, solve_numpy
 from scipy.integrate import simpson
 
 import pspb_codegen
-from pspb_codegen import paper_checks as pc
-from pspb_codegen.gait import (
+from pspb_codegen.gait import paper_checks as pc
+from pspb_codegen.gait.paper import PAPER_RESULTS
+from pspb_codegen.gait.strides import (
     PAPER_CYCLE,
     PAPER_TOE_OFF,
     FourierReference,
@@ -28,7 +29,6 @@ from pspb_codegen.gait import (
     gait_plan,
     plan_inputs,
 )
-from pspb_codegen.paper import PAPER_RESULTS
 
 GRID = 101
 PAPER_KNOTS = gait_plan(PAPER_CYCLE, PAPER_TOE_OFF)
@@ -105,7 +105,7 @@ def rmse_of(samples, reference) -> dict[str, float]:
 def checks_of(setup: Setup) -> dict:
     samples = {n: setup.product_samples(n) for n in setup.plans}
     rmse = {n: rmse_of(s, setup.reference) for n, s in samples.items()}
-    return pc.paper_checks(setup.knots, setup.reference, samples, rmse, PAPER_RESULTS)
+    return pc.paper_checks_record(setup.knots, setup.reference, samples, rmse, PAPER_RESULTS)
 
 
 # ---- the bound --------------------------------------------------------------------
@@ -259,7 +259,7 @@ def test_winter_paper_timing_ties_and_the_section(setups):
         assert pc.relative_difference(velocity[a], velocity[b]) < 1e-7
     assert pc.relative_difference(velocity["545-1"], velocity["545-2"]) > 0.1
     assert velocity["656-1"] < velocity["434-1"] / 100
-    text = "\n".join(pc.render_section(checks, setup.knots, GRID, PAPER_RESULTS))
+    text = "\n".join(pc.paper_checks_section(checks, setup.knots, GRID, PAPER_RESULTS))
     assert text.startswith("## What the paper's numbers can be\n")
     assert "T_max = 0.360 s, so the bound is 0.1146 s" in text
     assert text.count("| breaks it ") == 5 and "| 434-2 | 0.0172 | 0.2141 |" in text
@@ -273,7 +273,7 @@ def test_winter_paper_timing_ties_and_the_section(setups):
 def test_section_off_the_grid_says_the_ties_break(setups):
     setup = setups["csu", "data"]
     assert not pc.knots_on_grid(setup.knots, GRID)
-    text = "\n".join(pc.render_section(checks_of(setup), setup.knots, GRID, PAPER_RESULTS))
+    text = "\n".join(pc.paper_checks_section(checks_of(setup), setup.knots, GRID, PAPER_RESULTS))
     assert "not every knot is a grid point" in text
     assert "does not reproduce the paper's pattern of ties" in text
     assert "deg/s tie (" not in text and text.count("do not tie (") == 3

@@ -16,8 +16,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pspb_codegen.peak_roots import piecewise_peaks
-from pspb_codegen.target_numba import shared_block
+from pspb_codegen.compiler.targets.numba import shared_block
+from pspb_codegen.kernels.peak_roots import piecewise_peaks
 
 
 def _random_cycle(kernel, rng):
@@ -88,7 +88,7 @@ def test_bad_arguments_are_refused(coeffs, knots, message):
 
 
 def test_every_module_holds_the_shared_block_verbatim(kernels, all_tables):
-    block = shared_block("peak_roots.py")
+    block = shared_block("kernels/peak_roots.py")
     assert "def _one_segment_peaks(" in block and "def _refine_root(" in block
     for name in all_tables:
         source = Path(kernels[name].__file__).read_text(encoding="utf-8")

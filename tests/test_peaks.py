@@ -30,7 +30,7 @@ from reference import (
 )
 
 import pspb_codegen
-from pspb_codegen.toml_tables import parse_tables
+from pspb_codegen.spec.toml_tables import parse_tables
 
 #: A table at the schema's highest degree (12), built by the tests.
 DEGREE_12_TOML = """

@@ -5,7 +5,7 @@ cover the three modes, damping, model mismatch, initial error, a coarse dt
 whose steps do not line up with the 101-sample grid (so the grid really is
 interpolated), and the CSU stride with its own timing.  The trunk pitch is
 not a CLI option: it is exercised through the documented Python entry
-``pspb_codegen.dynamics.simulate`` with the model and controller objects it
+``pspb_codegen.dynamics.hip.simulate`` with the model and controller objects it
 takes, on coefficients from the independent dense solve.  Expected values
 come from ``independent_dynamics.py`` (SciPy DOP853 at rtol 1e-12, gains and
 parameters as literals from docs/dynamics.md).
@@ -24,7 +24,7 @@ from conftest import run_cli
 from scipy.special import ellipj, ellipk
 
 import pspb_codegen
-from pspb_codegen.dynamics import Controller, HipModel, simulate
+from pspb_codegen.dynamics.hip import Controller, HipModel, simulate
 
 RAD = math.pi / 180
 #: name -> (CLI arguments, table, stride, timing, the same case for the independent route)

@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 
 import pspb_codegen
-from pspb_codegen.errors import SettingError
-from pspb_codegen.gait import paper_knots
-from pspb_codegen.planning import (
+from pspb_codegen.common.errors import SettingError
+from pspb_codegen.design.planning import (
     PlanSettings,
     load_reference,
     make_plan,
     plan_builtin,
 )
-from pspb_codegen.records import plan_record, reference_record
-from pspb_codegen.report_analysis import ReportSettings
+from pspb_codegen.gait.strides import paper_knots
+from pspb_codegen.report.analysis import ReportSettings
+from pspb_codegen.report.records import plan_record, reference_record
 
 
 @pytest.fixture(scope="module")

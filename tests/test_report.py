@@ -11,8 +11,9 @@ import pytest
 from conftest import SHARED, run_cli
 
 import pspb_codegen
-from pspb_codegen import metrics
-from pspb_codegen.gait import (
+from pspb_codegen.gait import metrics
+from pspb_codegen.gait.paper import PAPER_RESULTS
+from pspb_codegen.gait.strides import (
     FourierReference,
     GaitDataError,
     Stride,
@@ -21,11 +22,10 @@ from pspb_codegen.gait import (
     parse_stride_csv,
     read_stride_csv,
 )
-from pspb_codegen.paper import PAPER_RESULTS
-from pspb_codegen.records import metrics_record
-from pspb_codegen.report import write_report
-from pspb_codegen.report_analysis import ReportSettings, analyse
-from pspb_codegen.report_text import fmt, render_markdown
+from pspb_codegen.report.analysis import ReportSettings, analyse
+from pspb_codegen.report.prose import fmt, render_markdown
+from pspb_codegen.report.records import metrics_record
+from pspb_codegen.report.writing import write_report
 
 OPENSIM = SHARED / "gait" / "opensim_subject01_walk1.csv"
 

@@ -1,4 +1,4 @@
-"""The closed forms' path into compiled code (pspb_codegen/straight_line.py).
+"""The closed forms' path into compiled code (pspb_codegen/compiler/straight_line.py).
 
 ``_straight_line`` emits a closed form's operations as LLVM instructions
 instead of letting numba type and lower them.  Its claim is exact: the
@@ -19,8 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from pspb_codegen.straight_line import _straight_line
-from pspb_codegen.target_numba import shared_block
+from pspb_codegen.compiler.straight_line import _straight_line
+from pspb_codegen.compiler.targets.numba import shared_block
 
 
 def every_construct(a, b, c):
@@ -135,7 +135,7 @@ def test_real_closed_forms_give_numbas_bits(kernels):
 
 
 def test_every_module_holds_the_shared_block_verbatim(kernels, all_tables):
-    block = shared_block("straight_line.py")
+    block = shared_block("compiler/straight_line.py")
     assert "def _straight_line(" in block and "def _power(" in block
     for name in all_tables:
         source = Path(kernels[name].__file__).read_text(encoding="utf-8")

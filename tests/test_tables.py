@@ -9,8 +9,8 @@ import pytest
 
 import pspb_codegen
 from pspb_codegen import Constraint, ConstraintTable, Segment, TableError
-from pspb_codegen.continuity import knot_continuity
-from pspb_codegen.toml_tables import parse_order, parse_tables
+from pspb_codegen.spec.continuity import knot_continuity
+from pspb_codegen.spec.toml_tables import parse_order, parse_tables
 
 PAPER_LAYOUTS = {
     # Tables I-VI of the paper: (start, end, interior) orders per segment.

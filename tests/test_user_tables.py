@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import USER_TABLES_TOML, run_cli
 
-from pspb_codegen.errors import PathError, SettingError, TableError
-from pspb_codegen.planning import PlanSettings, load_reference, resolve_tables
-from pspb_codegen.runtime import KernelNotBuiltError
+from pspb_codegen.common.errors import PathError, SettingError, TableError
+from pspb_codegen.design.planning import PlanSettings, load_reference, resolve_tables
+from pspb_codegen.kernels.loading import KernelNotBuiltError
 
 OTHER_767 = USER_TABLES_TOML.replace('degree = 6\nstart = ["P", "V", "A"]',
                                      'degree = 5\nstart = ["P", "V"]', 1)
@@ -28,7 +28,7 @@ def test_user_and_builtin_tables_mix(user_toml, user_kernel_dir):
     assert [c.name for c in choices] == ["767-s", "656-1"]
     assert choices[0].kernel.__file__ == str((user_kernel_dir / "pspb_767_s.py").resolve())
     assert choices[1].kernel.TABLE_NAME == "656-1" and choices[1].table.source.startswith(
-        "pspb_codegen/presets/")
+        "pspb_codegen/spec/preset_tables/")
     everything = [c.name for c in resolve_tables((), [user_toml], user_kernel_dir)]
     assert everything[:10] == ["434-1", "434-2", "545-1", "545-2", "656-1", "656-2", "434-c",
                                "545-c", "656-c", "cubic-c2"]

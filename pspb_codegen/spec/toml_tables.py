@@ -1,7 +1,7 @@
 """Reading constraint tables: the TOML format and the built-in presets.
 
 The presets (the paper's Tables I-VI) are themselves TOML files shipped in
-``pspb_codegen/spec/presets/``, read by the same parser as user tables, so there is
+``pspb_codegen/spec/preset_tables/``, read by the same parser as user tables, so there is
 one way to define a table.  ``docs/tables.md`` documents the format.
 """
 
@@ -21,7 +21,7 @@ _TABLE_KEYS = {"name", "description", "segment", "knot"}
 _KNOT_KEYS = {"at", "continuous"}
 _SEGMENT_KEYS = {"degree", "start", "end", "interior"}
 _INTERIOR_KEYS = {"at", "order"}
-PRESET_PACKAGE = "pspb_codegen.spec.presets"
+PRESET_PACKAGE = "pspb_codegen.spec.preset_tables"
 
 
 def parse_tables(text: str, source: str) -> tuple[ConstraintTable, ...]:
@@ -102,7 +102,7 @@ def presets() -> tuple[ConstraintTable, ...]:
     # The paper's tables first, then the others by file name.
     for entry in sorted(folder.iterdir(), key=lambda e: (e.name != "paper.toml", e.name)):
         if entry.name.endswith(".toml"):
-            source = f"pspb_codegen/spec/presets/{entry.name}"
+            source = f"pspb_codegen/spec/preset_tables/{entry.name}"
             found.extend(parse_tables(entry.read_text(encoding="utf-8"), source))
     check_unique(found)
     return tuple(found)
