@@ -2,7 +2,7 @@
 # table: '434-1'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: a2b5003eb60906323ea4347a746b450ec1d6a6c9b0297cc301eabde8751da81b
+# content-sha256: 1cadc611276bbb3526b9d52b97b1ccaf75f0c8b5af87e631a9044984a2fb030e
 """numba kernels of the PSPB constraint table 434-1.
 
 Layout of one phase (a trajectory tiles it over k phases):

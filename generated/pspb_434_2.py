@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 5b44c8f3c606f31b13995146ec8cb165e645728eb469c0dcf00912fca667db3a
+# content-sha256: 8276663ee1d51c1797d79cf3eb87637eb4818cb8c16409a1c3951a7899f0f94f
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '434-c'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 150f8226d65829fee1cf143571e5d8200547504d124a7f8948917d7b5178b31d
+# content-sha256: dbb4508cac5a632c9f74380a75d3db44d317c2d87ae29f1cffc6ea08d0c318e0
 """numba kernels of the PSPB constraint table 434-c.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '545-1'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 4a77a5005fe2846266e7a2f6e246b99abdd3612121afe2552f98b66d5f409272
+# content-sha256: 3a1732b105dda8f8065615307573233f205073e48acb2fa04e51e71e23041670
 """numba kernels of the PSPB constraint table 545-1.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 09328542b73e50693b373921989004f896740bfd7a792689777acefe660c472e
+# content-sha256: 1fab481dcd547998d0c7f1f3c595bc7db0ff29511d05cb97749c14b52925083f
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '545-c'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 70c993c9ff0c923188637574299cd2b7294d8bb6d7a5551ab5ced4f1eb587ecb
+# content-sha256: de321730c61ce0b27b646b78fd0cf632eb5a5653bf387dc8cefee64247d7ad39
 """numba kernels of the PSPB constraint table 545-c.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 4c1e354d64475cf3a46ef5e819e486a8e442419f225dc5f4f13ccb966e4be7f9
+# content-sha256: ef1c068d4ffa496f3e341c7448c8fb7e47dd5290067979511cb509b29b693601
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 86679cfd3b76478ea979e88f426365da6a3ece445af161d73c20cd9c27c8dd41
+# content-sha256: 00ac9f7336317c3f55d2b0e16d7f5685497814394743212a74259453d4b669b1
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -2,7 +2,7 @@
 # table: '656-c'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: c413a1d78c23b40d75933e7b1c252aa9637e4d203d5d68168c12447cc0493574
+# content-sha256: 69aaea78ab9389d9b53579196743126274a5e05eb2fbeaf5e339195087dd1c1b
 """numba kernels of the PSPB constraint table 656-c.
 
 Layout of one phase (a trajectory tiles it over k phases):

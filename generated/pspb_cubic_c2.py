@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 5734c0b78deed2864ab4d189a6bafee14c2e46d0c38070ea14df91e63e8e4c7e
+# content-sha256: 1deaff461e41f6f3d6ee5431e054a7318a35479829ad38f8a5beb79287c019c8
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):

@@ -39,8 +39,8 @@ QUANTITIES = ("position", "velocity", "acceleration", "jerk")
 
 def stride(name: str) -> tuple[np.ndarray, np.ndarray, float]:
     """Time (s, from 0), hip angle (deg) and toe-off fraction of a shipped stride."""
-    meta = tomllib.loads((PACKAGE / "reference" / "strides.toml").read_text("utf-8"))[name]
-    with open(PACKAGE / "reference" / meta["file"], newline="", encoding="utf-8") as f:
+    meta = tomllib.loads((PACKAGE / "gait" / "reference" / "strides.toml").read_text("utf-8"))[name]
+    with open(PACKAGE / "gait" / "reference" / meta["file"], newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     time = np.array([float(r["time_s"]) for r in rows])
     angle = np.array([float(r["hip_flexion_deg"]) for r in rows])
@@ -93,7 +93,7 @@ def _fraction(value) -> Fraction:
 def preset_tables() -> dict[str, dict]:
     """``name -> {"segments": [(degree, [(at, order), ...])], "couplings": {knot: orders}}``."""
     out = {}
-    for path in sorted((PACKAGE / "presets").glob("*.toml")):
+    for path in sorted((PACKAGE / "spec" / "preset_tables").glob("*.toml")):
         out.update(toml_tables(path.read_text("utf-8")))
     return out
 

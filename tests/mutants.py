@@ -21,13 +21,13 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-REPORT = ["tests/test_pinned_report.py"]
-SIMULATE = ["tests/test_pinned_dynamics.py", "tests/test_pinned_report.py::"
+REPORT = ["tests/report/test_pinned_report.py"]
+SIMULATE = ["tests/dynamics/test_pinned_dynamics.py", "tests/report/test_pinned_report.py::"
             "test_winter_dynamics_match_an_independent_integration"]
-BOTH = [*REPORT, "tests/test_pinned_dynamics.py"]
-LIMITS = ["tests/test_limits.py"]
-FIT = ["tests/test_fit.py"]
-FIT_LIMITS = ["tests/test_fit_limits.py"]
+BOTH = [*REPORT, "tests/dynamics/test_pinned_dynamics.py"]
+LIMITS = ["tests/design/test_limits.py"]
+FIT = ["tests/design/test_fit.py"]
+FIT_LIMITS = ["tests/design/test_fit_limits.py"]
 
 # The end of the loop body of _unchecked_evaluate_batch_chunks (not of the sums' loop).
 BATCH_LOOP_END = ("            _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)\n"
@@ -56,13 +56,14 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "kd-halved": ("pspb_codegen/dynamics/hip.py", "scale * 2.0 * DEFAULT_OMEGA",
                   "scale * DEFAULT_OMEGA", SIMULATE, "default derivative gain halved"),
     "report-stretch": ("pspb_codegen/report/analysis.py",
-                       "metrics.error_summary(samples, model.pvaj(grid))",
-                       "metrics.error_summary(samples, model.pvaj(grid * 1.001))", REPORT,
+                       "error_summary(samples, model.pvaj(grid))",
+                       "error_summary(samples, model.pvaj(grid * 1.001))", REPORT,
                        "report scores against the reference at 0.1 % stretched times"),
     # ---- metrics ----
     "ade-n-1": ("pspb_codegen/gait/metrics.py", "np.sqrt(np.sum(e**2)) / e.size",
                 "np.sqrt(np.sum(e**2)) / (e.size - 1)", BOTH, "ADE divides by N − 1"),
-    "mae-n+1": ("pspb_codegen/gait/metrics.py", "float(np.mean(np.abs(np.asarray(error, dtype=float))))",
+    "mae-n+1": ("pspb_codegen/gait/metrics.py",
+                "float(np.mean(np.abs(np.asarray(error, dtype=float))))",
                 "float(np.sum(np.abs(np.asarray(error, dtype=float)))"
                 " / (np.asarray(error).size + 1))", BOTH, "MAE divides by N + 1"),
     "jump-sign": ("pspb_codegen/gait/metrics.py", "jumps[k - 1, r] = right - left",
@@ -161,7 +162,8 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                           "tau[:, -1] = durations * (1 - 1e-3)  #", LIMITS,
                           "dynamic peaks miss the left limits at the knots"),
     # ---- fit ----
-    "fit-toe-off-moves": ("pspb_codegen/design/fitting.py", "fixed = sorted({0, toe, len(knots) - 1})",
+    "fit-toe-off-moves": ("pspb_codegen/design/fitting.py",
+                          "fixed = sorted({0, toe, len(knots) - 1})",
                           "fixed = sorted({0, toe - 1, len(knots) - 1})", FIT,
                           "the fit moves toe-off and keeps the knot before it"),
     "fit-min-segment": ("pspb_codegen/design/fit_search.py",
@@ -199,96 +201,100 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                  "return float(error[0])", FIT_LIMITS,
                                  "the polish ignores the limits"),
     "sum-rows-jerk": ("generated/pspb_656_1.py", "            row3[s] = 6*c3 + tau",
-                      "            row3[s] = 5*c3 + tau", ["tests/test_kernels.py"],
+                      "            row3[s] = 5*c3 + tau", ["tests/kernels/test_kernels.py"],
                       "the vectorised row evaluator of the batch sums gets J wrong (656-1)"),
     "batch-unclean-ignored": ("generated/pspb_656_1.py",
                               "        if b == 0 and _batch_is_clean(knots_b, states_b,"
                               " interior_b):",
-                              "        if b == 0:", ["tests/test_kernels.py"],
+                              "        if b == 0:", ["tests/kernels/test_kernels.py"],
                               "a batch is taken as clean once its first trajectory is"),
     "batch-interior-unread": ("generated/pspb_545_2.py",
                               "total += interior_b[b, i] - interior_b[b, i]\n" + BATCH_LOOP_END,
-                              "total += 0.0\n" + BATCH_LOOP_END, ["tests/test_batch_checks.py"],
+                              "total += 0.0\n" + BATCH_LOOP_END,
+                              ["tests/kernels/test_batch_checks.py"],
                               "evaluate_batch's loop does not check the interior values"),
     "batch-knot-order-unread": ("generated/pspb_656_1.py",
                                 "                    total += 1.0\n" + BATCH_LOOP_REST,
                                 "                    total += 0.0\n" + BATCH_LOOP_REST,
-                                ["tests/test_batch_checks.py"],
+                                ["tests/kernels/test_batch_checks.py"],
                                 "evaluate_batch's loop takes any knots as increasing"),
     "batch-thread-ranges": ("generated/pspb_545_2.py",
                             "thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)",
                             "thread * n_chunks // n_threads, thread * n_chunks // n_threads"
                             " + n_chunks // n_threads)",
-                            ["tests/test_batch_threads.py"],
+                            ["tests/kernels/test_batch_threads.py"],
                             "the batch's threads leave the chunks of the remainder undone"),
     "batch-shared-scratch": ("generated/pspb_545_2.py",
                              "loop(*inputs, out, dirt, *(s[thread] for s in scratch),",
                              "loop(*inputs, out, dirt, *(s[0] for s in scratch),",
-                             ["tests/test_batch_threads.py"],
+                             ["tests/kernels/test_batch_threads.py"],
                              "the batch's threads share one scratch array"),
     "thread-scratch-unpadded": ("generated/pspb_545_2.py",
                                 "np.empty((n_threads, size + 8))", "np.empty((n_threads, size))",
-                                ["tests/test_batch_threads.py"],
+                                ["tests/kernels/test_batch_threads.py"],
                                 "the threads' scratch rows share a cache line at their ends"),
     "helpers-inherit-nrt": ("generated/pspb_656_1.py",
                             '_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False,'
                             ' "_nrt": True}',
                             '_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False}',
-                            ["tests/test_batch_threads.py"],
+                            ["tests/kernels/test_batch_threads.py"],
                             "helpers take NRT from their first caller (the batch's loops: none)"),
     "kernels-inherit-fastmath": ("generated/pspb_656_1.py",
                                  '_KERNEL = {"cache": True, "error_model": "numpy",'
                                  ' "fastmath": False, "_nrt": True}',
                                  '_KERNEL = {"cache": True, "error_model": "numpy",'
                                  ' "_nrt": True}',
-                                 ["tests/test_batch_threads.py"],
+                                 ["tests/kernels/test_batch_threads.py"],
                                  "kernels take fastmath (no NaN) from a user's fastmath caller"),
     "batch-ctrl-c-early": ("generated/pspb_656_1.py",
                            "            except KeyboardInterrupt as error:\n"
                            "                interrupted = error\n",
                            "            except KeyboardInterrupt as error:\n"
                            "                raise error\n",
-                           ["tests/test_batch_threads.py"],
+                           ["tests/kernels/test_batch_threads.py"],
                            "Ctrl-C returns while the batch's threads still write"),
     "batch-culprit-off-by-one": ("generated/pspb_656_1.py",
                                  'raise KernelArgumentError("trajectory ", b, ": "',
                                  'raise KernelArgumentError("trajectory ", b + 1, ": "',
-                                 ["tests/test_batch_checks.py", "tests/test_kernels.py"],
+                                 ["tests/kernels/test_batch_checks.py",
+                                  "tests/kernels/test_kernels.py"],
                                  "a refused batch names the trajectory after the culprit"),
     "evaluation-left-knot": ("pspb_codegen/kernels/evaluation.py", 'side="right"', 'side="left"',
-                             ["tests/test_evaluation.py"],
+                             ["tests/kernels/test_evaluation.py"],
                              "the package's evaluator gives a time on a knot to the left segment"),
     "evaluation-acceleration-halved": ("pspb_codegen/kernels/evaluation.py", "2.0 * a", "a",
-                                       ["tests/test_evaluation.py", *REPORT],
+                                       ["tests/kernels/test_evaluation.py", *REPORT],
                                        "the package's evaluator returns f''/2 as the acceleration"),
-    "peaks-end-dropped": ("pspb_codegen/kernels/peak_roots.py", "for p in range(-1, counts[r + 1]):",
-                          "for p in range(0, counts[r + 1]):", ["tests/test_peak_roots.py"],
+    "peaks-end-dropped": ("pspb_codegen/kernels/peak_roots.py",
+                          "for p in range(-1, counts[r + 1]):",
+                          "for p in range(0, counts[r + 1]):", ["tests/kernels/test_peak_roots.py"],
                           "the shared peaks forget each segment's end value"),
     # ---- the closed forms' path into compiled code ----
     "straight-line-constant-rounding": ("pspb_codegen/compiler/straight_line.py",
                                         "ast.Div: operator.truediv",
                                         "ast.Div: lambda a, b: a * (1.0 / b)",
-                                        ["tests/test_straight_line.py::"
+                                        ["tests/compiler/test_straight_line.py::"
                                          "test_every_construct_gives_numbas_bits"],
                                         "constant fractions folded as a * (1/b), not as a / b"),
     "straight-line-stale-source": ("pspb_codegen/compiler/straight_line.py",
                                    '"co_code", "co_consts", "co_names", "co_varnames")):',
-                                   ')):', ["tests/test_straight_line.py"],
+                                   ')):', ["tests/compiler/test_straight_line.py"],
                                    "a closed form whose file changed after the import is "
                                    "compiled from the new source"),
     "straight-line-power-bits": ("generated/pspb_656_1.py",
                                  "result = base if result is None else builder.fmul(result, base)",
-                                 "result = base", ["tests/test_kernels.py"],
+                                 "result = base", ["tests/kernels/test_kernels.py"],
                                  "integer powers keep only their highest bit (656-1)"),
     "straight-line-alone-sub": ("generated/pspb_656_c.py", 'ast.Sub: "fsub"', 'ast.Sub: "fadd"',
-                                ["tests/test_coupled.py"],
+                                ["tests/compiler/test_coupled.py"],
                                 "differences emitted as sums in 656-c's unoptimised closed form"),
     # ---- the screened kernels behind the Python entries ----
     "screen-interior-unread": ("generated/pspb_545_2.py",
                                "        dirt += interior[i] - interior[i]\n"
                                "    for j in range(t.shape[0]):",
                                "        dirt += 0.0\n    for j in range(t.shape[0]):",
-                               ["tests/test_screened_kernels.py", "tests/test_kernels.py"],
+                               ["tests/kernels/test_screened_kernels.py",
+                                "tests/kernels/test_kernels.py"],
                                "trajectory's screen passes interior values that are not finite"),
     "screen-columns-strict": ("generated/pspb_545_2.py",
                               "or states.shape[1] < STATE_COLUMNS\n"
@@ -297,7 +303,7 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                               "or states.shape[1] <= STATE_COLUMNS\n"
                               "            or interior.shape[0] != n_phases * N_INTERIOR\n"
                               "            or out.shape[0] != n_knots - 1",
-                              ["tests/test_screened_kernels.py"],
+                              ["tests/kernels/test_screened_kernels.py"],
                               "coefficients' screen refuses states with just the columns needed"),
     "screen-peaks-order-unread": ("generated/pspb_656_c.py",
                                   "        dirt += 0.0 if knots[i - 1] < knots[i] else 1.0\n"
@@ -322,13 +328,14 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                   "    roots = np.empty((_PEAK_ROWS, _PEAK_ROWS))\n"
                                   "    counts = np.empty(_PEAK_ROWS, np.int64)\n"
                                   "    one = ",
-                                  ["tests/test_screened_kernels.py", "tests/test_peaks.py"],
+                                  ["tests/kernels/test_screened_kernels.py",
+                                   "tests/kernels/test_peaks.py"],
                                   "peaks' screen takes any knots as increasing (656-c)"),
     # ---- work in forked processes ----
     "costliest-first-order": ("pspb_codegen/common/forking.py",
                               "        yield order[k], result, seconds",
                               "        yield k, result, seconds",
-                              ["tests/test_build_cache.py", *REPORT],
+                              ["tests/compiler/test_build_cache.py", *REPORT],
                               "results of cost-ordered work filed under another task's index"),
 }
 

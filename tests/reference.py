@@ -211,7 +211,7 @@ def random_inputs(table, rng, n_phases=2):
 
 
 # Peaks: the extrema of P, V, A, J per segment, two routes sharing no code
-# with the kernels' root isolation (tests/test_peaks.py).
+# with the kernels' root isolation (tests/kernels/test_peaks.py).
 
 def normalised(row, duration: float):
     """The segment's polynomial in s = tau / T (numpy's Polynomial)."""

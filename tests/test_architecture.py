@@ -20,7 +20,7 @@ import pspb_codegen
 PACKAGE = REPO / "pspb_codegen"
 #: The stages and concerns, one folder each (docs/architecture.md).
 SUBPACKAGES = ("bench", "commands", "common", "compiler", "design", "dynamics", "gait",
-               "kernels", "report", "spec")
+               "kernels", "recordings", "report", "spec")
 TOP_LEVEL = {"__init__.py", "__main__.py", "cli.py"}
 
 
@@ -52,7 +52,8 @@ PLANTS = {
     "compiler imports design": ("compiler/derive.py", "from ..design import fit\n",
                                 "Layers", "pspb_codegen.compiler.derive -> pspb_codegen.design"),
     "lazy reversed import": ("kernels/loading.py",
-                             "\n\ndef _planted():\n    from ..gait import Stride\n    return Stride\n",
+                             "\n\ndef _planted():\n    from ..gait import Stride\n"
+                             "    return Stride\n",
                              "Layers", "pspb_codegen.kernels.loading -> pspb_codegen.gait"),
     "siblings of one layer": ("gait/metrics.py", "from ..dynamics import HipModel\n",
                               "Layers", "pspb_codegen.gait.metrics -> pspb_codegen.dynamics"),
@@ -151,7 +152,8 @@ def test_importing_the_package_stays_cheap():
 def test_targets_import_nothing_of_the_package_but_render():
     graph = grimp.build_graph("pspb_codegen", cache_dir=None)
     for target in ("numba", "c"):
-        imported = graph.find_modules_directly_imported_by(f"pspb_codegen.compiler.targets.{target}")
+        module = f"pspb_codegen.compiler.targets.{target}"
+        imported = graph.find_modules_directly_imported_by(module)
         assert {m for m in imported if m.startswith("pspb_codegen")} == {
             "pspb_codegen.compiler.render"}
     render = (PACKAGE / "compiler" / "render.py").read_text(encoding="utf-8")

@@ -82,6 +82,9 @@ class PlanSettings:
         Stride duration of a CSV that gives time as percent of the cycle.
     units : str or None
         Units of a CSV's angle column: ``"deg"`` (the default) or ``"rad"``.
+    periodic : bool
+        A reference that repeats: no drift term, every state the same at the
+        cycle's end and its start (``fit --periodic``).
 
     Raises
     ------
@@ -97,6 +100,7 @@ class PlanSettings:
     column: str | None = None
     cycle_duration: float | None = None
     units: str | None = None
+    periodic: bool = False
 
     def __post_init__(self) -> None:
         if self.timing not in TIMINGS:
@@ -179,7 +183,7 @@ class Reference:
 def load_reference(settings: PlanSettings) -> Reference:
     """Load the stride, fit its model and place the knots of the settings' timing."""
     stride = load_stride(settings)
-    fitted = FourierReference.fit(stride, settings.harmonics)
+    fitted = FourierReference.fit(stride, settings.harmonics, periodic=settings.periodic)
     if settings.timing == "paper":
         cycle = PAPER_CYCLE
         toe_off = settings.toe_off if settings.toe_off is not None else PAPER_TOE_OFF
@@ -390,7 +394,6 @@ def resolve_tables(names: Sequence[str] = (), files: Sequence[str | Path] = (),
         raise SettingError(f"table(s) named twice: {', '.join(repeated)}")
     return tuple(TableChoice(builtin[n], load(n)) if n in builtin
                  else TableChoice(user[n], load_table(user[n], kernels)) for n in names)
-
 
 
 def _float_array(values) -> np.ndarray:

@@ -14,8 +14,20 @@ from functools import partial
 
 import numpy as np
 
-from ..common import __version__
+from ..common import SettingError, __version__, run_costliest_first
+from ..design import (
+    FitResult,
+    Plan,
+    PlanSettings,
+    Reference,
+    TableChoice,
+    fit_plan,
+    load_reference,
+    resolve_tables,
+)
+from ..dynamics import Controller, simulate
 from ..gait import (
+    PAPER_RESULTS,
     QUANTITIES,
     error_summary,
     integrated_squared_jerk,
@@ -24,15 +36,8 @@ from ..gait import (
     rmse,
     window_times,
 )
-from ..kernels import NUMPY_EVALUATOR
+from ..kernels import NUMPY_EVALUATOR, piecewise_peaks
 from ..spec import KnotContinuity, knot_continuity
-from ..dynamics import Controller, simulate
-from ..common import SettingError
-from ..design import FitResult, fit_plan
-from ..common import run_costliest_first
-from ..gait import PAPER_RESULTS
-from ..kernels import piecewise_peaks
-from ..design import Plan, PlanSettings, Reference, TableChoice, load_reference, resolve_tables
 from ..spec import tables as builtin_names
 
 

@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dynamics import Simulation
-from ..common import figure_png, save_figure, write_atomically
-from ..common import run_forked
-from ..gait import QUANTITIES, UNITS, WINDOW
+from ..common import figure_png, run_forked, save_figure, write_atomically
 from ..design import Plan
+from ..dynamics import Simulation
+from ..gait import QUANTITIES, UNITS, WINDOW
 from .analysis import Analysis
 
 SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}

@@ -12,13 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common import __version__
+from ..common import __version__, ensure_dir, json_text, save_figure, write_atomically
+from ..design import LIMIT_UNITS, FitResult, Plan, check_limits, limit_option
 from ..gait import QUANTITIES, UNITS
 from .figures import SYMBOLS, pyplot, segment_curves
-from ..common import ensure_dir, json_text, save_figure, write_atomically
-from ..design import FitResult
-from ..design import LIMIT_UNITS, check_limits, limit_option
-from ..design import Plan
 from .records import fit_record, plan_errors
 
 

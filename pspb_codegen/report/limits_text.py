@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..design import LIMITED, LIMIT_UNITS, LimitsResult, limit_option
+from ..design import LIMIT_UNITS, LIMITED, LimitsResult, limit_option
 
 
 def _number(value: float) -> str:

@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .figures import draw_figures
 from ..common import ensure_dir, json_text, write_atomically
-from .records import metrics_record
 from .analysis import Analysis
+from .figures import draw_figures
 from .prose import render_markdown
+from .records import metrics_record
 
 
 def write_report(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:

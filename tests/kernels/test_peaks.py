@@ -52,7 +52,7 @@ end = ["P", "V"]
 #: of compiling its ``coefficients`` too).
 TABLES = [*pspb_codegen.tables(), "deg12"]
 SPECS = {**{name: pspb_codegen.table(name) for name in pspb_codegen.tables()},
-         "deg12": parse_tables(DEGREE_12_TOML, "tests/test_peaks.py")[0]}
+         "deg12": parse_tables(DEGREE_12_TOML, "tests/kernels/test_peaks.py")[0]}
 EPS = np.finfo(float).eps
 PROPERTY = settings(max_examples=30, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

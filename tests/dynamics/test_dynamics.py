@@ -156,7 +156,7 @@ def test_simulate_cli_writes_json_and_png(tmp_path):
     assert params["model"]["thigh_mass"] == 15.961 and params["controller"]["mode"] == "pd"
     assert params["integrator"]["dt_max_s"] == 1e-4
     assert (out / "simulation.png").read_bytes()[:4] == b"\x89PNG"
-    # Each refusal, its exact line and "nothing written": tests/test_inputs.py.
+    # Each refusal, its exact line and "nothing written": tests/commands/test_inputs.py.
     unknown = run_cli("simulate", "--table", "nope", "--out", str(tmp_path / "bad"))
     assert unknown.returncode == 2 and "unknown table(s) nope; known: 434-1" in unknown.stderr
     assert not (tmp_path / "bad").exists()

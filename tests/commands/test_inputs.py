@@ -212,6 +212,6 @@ def test_every_json_writer_is_strict():
         calls = text.split("json.dump")[1:]
         strict = [call for call in calls if "allow_nan=False" in call.split("\n\n")[0][:300]]
         assert len(strict) == len(calls), path
-    assert "json.dump" in (package / "files.py").read_text(encoding="utf-8")
+    assert "json.dump" in (package / "common" / "files.py").read_text(encoding="utf-8")
     with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
         json_text({"x": [1.0, math.nan]})

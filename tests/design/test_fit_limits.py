@@ -18,6 +18,7 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
+from conftest import REPO
 from independent_fit import reference, solve_inputs
 from independent_limits import dynamic_peak, kinematic_peak
 
@@ -181,7 +182,7 @@ def test_python_api_takes_limits():
     plan = pspb_codegen.fit(TABLE, limits=Limits(acceleration=2000.0))
     independent = solve_inputs(TABLE, plan.knots, plan.states, plan.interior)
     assert kinematic_peak(independent, 2) <= 2000.0 * (1 + 1e-9)
-    with pytest.raises(SettingError, match=r"pspb_codegen\.limits\.Limits"):
+    with pytest.raises(SettingError, match=r"pspb_codegen\.design\.Limits"):
         pspb_codegen.fit(TABLE, limits={"velocity": 100})
 
 
@@ -198,11 +199,10 @@ def test_help_teaches_the_limit_options():
 
 def test_documentation_quotes_the_mean_slope_refusal():
     """docs/limits.md quotes the refusal of `--max-velocity 20`; its slope, recomputed."""
-    from pathlib import Path
 
     model, knots, _, _ = reference("winter")
     slope = abs(model(knots[-1]) - model(knots[3])) / (knots[-1] - knots[3])
-    text = (Path(__file__).resolve().parent.parent / "docs" / "limits.md").read_text("utf-8")
+    text = (REPO / "docs" / "limits.md").read_text("utf-8")
     assert f"at least {float(slope):.4g} deg/s between them" in text
 
 
