@@ -32,6 +32,10 @@ what moves:
   constraint of order >= 1, is solved by least squares for each candidate (not searched).
   --free knots: they are read off the reference at the moved knots.
   Continuity-coupled tables (434-c, ...) fit their knot times only.
+  --periodic: the reference's Fourier model has no drift term and the free states at the
+  cycle's end are the same unknowns as its start's, so P, V, A, J (every state the table
+  pins) are equal there: the gait repeats without a step at heel strike. The search runs
+  with the ends free, then the ends are tied and the moving knots polished (Nelder-Mead).
 
 actuator limits (--max-*, any of them):
   The fit returns the best candidate whose trajectory respects every limit on the
@@ -79,6 +83,10 @@ def register(commands: argparse._SubParsersAction) -> None:
                      help="shortest segment, as a fraction of the cycle (default: 0.02)")
     fit.add_argument("--seed", type=int, default=0, metavar="N",
                      help="seed of the global search (default: 0)")
+    fit.add_argument("--periodic", action="store_true",
+                     help="a gait that repeats: the reference without drift, every state at "
+                     "the cycle's end equal to its start's (no step at heel strike when the "
+                     "cycle is walked again)")
     fit.add_argument("--out", type=Path, default=Path("fit"), metavar="DIR",
                      help="output folder (default: fit/)")
     add_limit_options(fit, "actuator limits on the planned cycle (optional; magnitudes, "
@@ -102,14 +110,15 @@ def run(args: argparse.Namespace) -> int:
     settings = FitSettings(table=args.table, file=args.file, kernels=args.kernels,
                            free=args.free, objective=args.objective,
                            min_segment=args.min_segment, seed=args.seed, limits=limits,
-                           **stride_settings(args))
+                           periodic=args.periodic, **stride_settings(args))
     check_output_dir(args.out)
     plan = prepare(settings)
     if plan.table.coupled and settings.free != "knots":
         print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
               file=sys.stderr)
     result = fit_plan(plan, free=settings.free, objective=settings.objective,
-                      min_segment=settings.min_segment, seed=settings.seed, limits=limits)
+                      min_segment=settings.min_segment, seed=settings.seed, limits=limits,
+                      periodic=settings.periodic)
     for path in write_fit(result, args.out):
         print(f"{path}: written", file=sys.stderr)
     before = plan_errors(result.initial)["position"]["rmse"]

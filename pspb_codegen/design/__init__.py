@@ -9,7 +9,10 @@ Role
     :class:`Limits`; :func:`shortest_cycle` finds the fastest uniformly
     time-scaled cycle that respects them, from the exact peaks (velocity,
     acceleration, jerk) or the hip model's inverse dynamics (torque, torque
-    rate, power).
+    rate, power).  A gait of several joints (:func:`plan_gait`) shares its
+    events' knots between the joints, repeats without a step
+    (:mod:`.periodic`) and is time-scaled as a whole under per-joint limits
+    (:func:`gait_limits`).
 In
     Settings (a table, a stride, a timing), loaded kernels
     (:mod:`pspb_codegen.kernels`), the hip model (:mod:`pspb_codegen.dynamics`).
@@ -22,6 +25,16 @@ Where new things go
 """
 
 from .fitting import FitResult, FitSettings, fit, fit_plan, fit_problem, prepare
+from .joints import (
+    GAIT_HARMONICS,
+    GaitLimits,
+    GaitPlan,
+    JointCurve,
+    JointPlan,
+    gait_limits,
+    joint_reference,
+    plan_gait,
+)
 from .limits import (
     KINEMATIC,
     LIMIT_UNITS,
@@ -50,6 +63,7 @@ from .planning import (
 )
 
 __all__ = [
+    "GAIT_HARMONICS",
     "GRID_SAMPLES",
     "KINEMATIC",
     "LIMITED",
@@ -58,6 +72,10 @@ __all__ = [
     "CyclePeaks",
     "FitResult",
     "FitSettings",
+    "GaitLimits",
+    "GaitPlan",
+    "JointCurve",
+    "JointPlan",
     "LimitCheck",
     "Limits",
     "LimitsResult",
@@ -70,11 +88,14 @@ __all__ = [
     "fit",
     "fit_plan",
     "fit_problem",
+    "gait_limits",
+    "joint_reference",
     "limit_option",
     "load_reference",
     "load_stride",
     "make_plan",
     "plan_builtin",
+    "plan_gait",
     "prepare",
     "resolve_tables",
     "shortest_cycle",

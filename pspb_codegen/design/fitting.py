@@ -35,7 +35,8 @@ Importing this module imports neither SciPy nor numba (the search does).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 from itertools import pairwise
 from numbers import Integral
 from pathlib import Path
@@ -47,7 +48,7 @@ import numpy as np
 from ..common import SettingError
 from ..kernels import KernelNotBuiltError
 from ..spec import ConstraintTable
-from .fit_search import FitProblem, search
+from .fit_search import FitProblem, SearchResult, search
 from .planning import Plan, PlanSettings, load_reference, make_plan, resolve_tables
 
 if TYPE_CHECKING:  # limits imports SciPy: only when a fit has limits
@@ -240,6 +241,9 @@ class FitResult:
         Candidate knot sets scored (each one trajectory, its free inputs solved).
     seconds : float
         The search's own time (the compiled kernel loaded before the clock starts).
+    periodic : bool
+        Whether the cycle's end states are tied to its start's
+        (:mod:`~pspb_codegen.design.periodic`).
     limits : Limits or None
         The limits the fit respects.
     limit_check : LimitCheck or None
@@ -258,6 +262,7 @@ class FitResult:
     fitted_objective: float
     evaluations: int
     seconds: float
+    periodic: bool = False
     limits: Limits | None = None
     limit_check: LimitCheck | None = None
     model: HipModel | None = None
@@ -265,12 +270,15 @@ class FitResult:
 
 def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
              min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
-             limits: Limits | None = None, model: HipModel | None = None) -> FitResult:
+             limits: Limits | None = None, model: HipModel | None = None,
+             periodic: bool = False) -> FitResult:
     """Fit ``plan``'s table on its reference, starting from ``plan`` (see :func:`fit_problem`).
 
     With ``limits``, the best fit that respects them on the plan's cycle
     (``model``: the hip model of torque, torque rate and power; default
-    :class:`~.dynamics.HipModel`).
+    :class:`~.dynamics.HipModel`).  ``periodic``: the free states at the
+    cycle's end are those at its start (:func:`~.periodic.periodic_fit`); the
+    plan's reference must be periodic (``PlanSettings(periodic=True)``).
 
     Raises
     ------
@@ -278,6 +286,10 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
         As :func:`fit_problem`; with limits, one no fit can meet (before the
         search when it is provable, else after it, naming the closest peak).
     """
+    if periodic and plan.reference.model.drift != 0.0:
+        raise SettingError(f"a periodic fit of table {plan.name} needs a periodic reference "
+                           "(PlanSettings(periodic=True)): this one drifts by "
+                           f"{plan.reference.model.drift:.3g}° over the cycle")
     problem = fit_problem(plan, free, objective, min_segment)
     screen = None
     if limits is not None:
@@ -291,6 +303,10 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
     fitted = problem.plan_at(found.knots)
     if not found.feasible:
         raise SettingError(unmet_message(fitted, limits, model, found.evaluations))
+    if periodic:
+        found, fitted = _tied(problem, found, polish=limits is None)
+        if screen is not None and not screen.accepts(fitted):
+            raise SettingError(unmet_message(fitted, limits, model, found.evaluations))
     grid = problem.grid
     sq = ((plan.evaluate(grid) - problem.target) ** 2).sum(axis=0)
     check = None
@@ -300,7 +316,19 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
         check = check_limits(fitted, limits, model)
     return FitResult(plan, fitted, effective_free(plan.table, free), objective, min_segment, seed,
                      float(problem.weights @ sq), found.objective, found.evaluations,
-                     found.seconds, limits, check, model)
+                     found.seconds, periodic, limits, check, model)
+
+
+def _tied(problem: FitProblem, found: SearchResult, *, polish: bool) -> tuple[SearchResult, Plan]:
+    """The search's answer with the cycle's end tied to its start (and polished so)."""
+    from .periodic import periodic_fit
+
+    start = time.perf_counter()
+    tied = periodic_fit(problem, found.knots, polish=polish)
+    fitted = problem.plan.with_inputs(knots=tied.knots, states=tied.states,
+                                      interior=tied.interior)
+    return replace(found, knots=tied.knots, objective=tied.objective,
+                   seconds=found.seconds + time.perf_counter() - start), fitted
 
 
 def prepare(settings: FitSettings) -> Plan:
@@ -320,7 +348,7 @@ def fit_result(settings: FitSettings) -> FitResult:
     """Run the fit the settings describe (:func:`prepare`, then :func:`fit_plan`)."""
     return fit_plan(prepare(settings), free=settings.free, objective=settings.objective,
                     min_segment=settings.min_segment, seed=settings.seed,
-                    limits=settings.limits)
+                    limits=settings.limits, periodic=settings.periodic)
 
 
 def fit(table: str, *, reference: str = "winter", timing: str = "paper",
@@ -329,12 +357,14 @@ def fit(table: str, *, reference: str = "winter", timing: str = "paper",
         free: str = "both",
         objective: str = "position", min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
         file: str | Path | None = None, kernels: str | Path | None = None,
-        limits: Limits | None = None) -> Plan:
+        limits: Limits | None = None, periodic: bool = False) -> Plan:
     """Fit a table's via-point times and free derivatives to a stride; the fitted plan.
 
     The arguments are those of ``python -m pspb_codegen fit`` (see
     :class:`FitSettings` and :class:`~.planning.PlanSettings`); ``limits``
-    (:class:`~pspb_codegen.design.limits.Limits`) are its ``--max-*`` options.  The plan's
+    (:class:`~pspb_codegen.design.Limits`) are its ``--max-*`` options, ``periodic`` its
+    ``--periodic`` (a reference without drift, the cycle's end states tied to its
+    start's, so the gait repeats without a step).  The plan's
     ``knots``, ``states``, ``interior`` and ``coefficients`` go to its
     kernel, :func:`~pspb_codegen.to_ppoly` or the C target as they are.
 
@@ -350,4 +380,4 @@ def fit(table: str, *, reference: str = "winter", timing: str = "paper",
         cycle_duration=cycle_duration, units=units, harmonics=harmonics, table=table,
         file=None if file is None else Path(file), kernels=None if kernels is None
         else Path(kernels), free=free, objective=objective, min_segment=min_segment,
-        seed=seed, limits=limits)).fitted
+        seed=seed, limits=limits, periodic=periodic)).fitted

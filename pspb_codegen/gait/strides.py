@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -252,6 +252,8 @@ def check_stride(stride: Stride) -> None:
 
 #: What :class:`FourierReference` is, as the report and its records name it.
 REFERENCE_MODEL = "least-squares Fourier series plus linear drift"
+#: The same without the drift term (``periodic=True``): a gait that repeats.
+PERIODIC_REFERENCE_MODEL = "least-squares Fourier series (periodic: no drift term)"
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,34 +285,48 @@ class FourierReference:
     residual_rms: float
     residual_max: float
     stride: Stride
+    periodic: bool = False
 
     @property
     def harmonics(self) -> int:
         return len(self.cosines)
 
     @classmethod
-    def fit(cls, stride: Stride, harmonics: int = DEFAULT_HARMONICS) -> FourierReference:
-        """Fit a stride by linear least squares."""
+    def fit(cls, stride: Stride, harmonics: int = DEFAULT_HARMONICS, *,
+            periodic: bool = False) -> FourierReference:
+        """Fit a stride by linear least squares.
+
+        ``periodic``: no drift term (``drift = 0``), so P, V, A, J and every
+        higher derivative are equal at the cycle's end and its start: what a
+        gait that repeats needs (the stride's open-loop drift goes into the
+        residual instead of becoming a step at every heel strike).
+        """
         if harmonics < 1:
             raise SettingError("harmonics must be at least 1")
         if 2 * harmonics + 2 > len(stride.time):
             raise GaitDataError(f"{stride.source}: {harmonics} harmonics need at least "
                                 f"{2 * harmonics + 2} samples, the stride has {len(stride.time)}")
         x = stride.time / stride.duration
-        columns = [np.ones_like(x), x - 0.5]
+        columns = [np.ones_like(x)] + ([] if periodic else [x - 0.5])
         for h in range(1, harmonics + 1):
             columns += [np.cos(2 * np.pi * h * x), np.sin(2 * np.pi * h * x)]
         design = np.stack(columns, axis=1)
         coef, *_ = np.linalg.lstsq(design, stride.angle, rcond=None)
         residual = stride.angle - design @ coef
+        if periodic:  # the same layout as with a drift, the drift zero
+            coef = np.concatenate([coef[:1], [0.0], coef[1:]])
         return cls(stride.duration, float(coef[0]), float(coef[1]), coef[2::2].copy(),
                    coef[3::2].copy(), float(np.sqrt(np.mean(residual**2))),
-                   float(np.abs(residual).max()), stride)
+                   float(np.abs(residual).max()), stride, periodic)
 
     def scaled(self, duration: float) -> FourierReference:
         """The same motion time-scaled to another cycle duration."""
-        return FourierReference(duration, self.mean, self.drift, self.cosines, self.sines,
-                                self.residual_rms, self.residual_max, self.stride)
+        return replace(self, duration=duration)
+
+    @property
+    def description(self) -> str:
+        """What the model is, as the report and the records say it."""
+        return PERIODIC_REFERENCE_MODEL if self.periodic else REFERENCE_MODEL
 
     def derivative(self, t, order: int = 0) -> np.ndarray:
         """``d^order angle / dt^order`` at times ``t`` (degrees, seconds)."""

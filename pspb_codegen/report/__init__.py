@@ -23,6 +23,7 @@ Where new things go
 from .analysis import Analysis, ReportSettings, TableAnalysis, analyse
 from .figures import draw_figures, draw_simulation
 from .fit_output import write_fit
+from .gait_output import gait_record, write_gait
 from .limits_text import render_limits
 from .prose import render_markdown
 from .records import (
@@ -44,6 +45,7 @@ __all__ = [
     "draw_figures",
     "draw_simulation",
     "fit_record",
+    "gait_record",
     "limits_record",
     "metrics_record",
     "plan_errors",
@@ -53,5 +55,6 @@ __all__ = [
     "render_markdown",
     "simulation_record",
     "write_fit",
+    "write_gait",
     "write_report",
 ]

@@ -11,12 +11,16 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from ..gait import QUANTITIES, UNITS, WINDOW_SAMPLES, paper_checks_section
-from .fit_output import report_section
-from ..gait import REFERENCE_MODEL
-from ..gait import PAPER_RESULTS
-from .analysis import Analysis, TableAnalysis
+from ..gait import (
+    PAPER_RESULTS,
+    QUANTITIES,
+    UNITS,
+    WINDOW_SAMPLES,
+    paper_checks_section,
+)
 from ..spec import order_name
+from .analysis import Analysis, TableAnalysis
+from .fit_output import report_section
 
 #: Each coupled preset beside the paper's table of the same degrees that gives
 #: the most at the via points.
@@ -50,7 +54,7 @@ def render_markdown(analysis: Analysis, figures: Sequence[str] = ()) -> str:
         f"knots {', '.join(f'{k:.3f}' for k in ref.knots)} s; metrics on {analysis.samples} "
         "samples over the cycle.",
         "",
-        f"Reference model: {REFERENCE_MODEL}, {model.harmonics} harmonics; fit residual against "
+        f"Reference model: {model.description}, {model.harmonics} harmonics; fit residual against "
         f"the recorded samples {model.residual_rms:.4f}° RMS, "
         f"{model.residual_max:.4f}° max; the stride ends "
         f"{ref.end_minus_start:+.3f}° from where it starts, absorbed by the drift term. "

@@ -14,15 +14,20 @@ import math
 
 import numpy as np
 
-from ..gait import QUANTITIES, error_summary
+from ..design import (
+    GRID_SAMPLES,
+    LIMITED,
+    CyclePeaks,
+    FitResult,
+    Limits,
+    LimitsResult,
+    Plan,
+    Reference,
+)
 from ..dynamics import Simulation
-from ..design import FitResult
-from ..gait import REFERENCE_MODEL
-from ..design import LIMITED
-from ..design import CyclePeaks, Limits, LimitsResult
-from ..design import GRID_SAMPLES, Plan, Reference
-from .analysis import Analysis, TableAnalysis
+from ..gait import QUANTITIES, error_summary
 from ..spec import order_name
+from .analysis import Analysis, TableAnalysis
 
 
 def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
@@ -38,7 +43,7 @@ def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
         "toe_off_fraction": reference.toe_off,
         "knots_s": reference.knots.tolist(),
         "samples": samples,
-        "model": REFERENCE_MODEL,
+        "model": model.description,
         "harmonics": model.harmonics,
         "drift_deg": model.drift,
         "fit_residual_rms_deg": model.residual_rms,
@@ -108,7 +113,8 @@ def fit_record(result: FitResult) -> dict:
                 "interior": plan.interior.tolist()}
 
     return {"table": result.fitted.name, "free": result.free, "objective": result.objective,
-            "seed": result.seed, "reference": reference_record(result.initial.reference),
+            "seed": result.seed, "periodic": result.periodic,
+            "reference": reference_record(result.initial.reference),
             "initial": {**side(result.initial), "metrics": plan_errors(result.initial)},
             "fitted": {**side(result.fitted),
                        "coefficients": result.fitted.coefficients.tolist(),

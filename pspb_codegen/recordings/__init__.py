@@ -1,0 +1,32 @@
+"""Lab recordings: C3D, OpenSim Storage and marker tables read, filtered, turned into
+sagittal joint angles and cut into strides.
+
+Role
+    Where a gait comes from when it is not one hand-cut hip stride.  One
+    reader per format returns a :class:`Recording` (markers, joint angles,
+    force plates in one data model); the processing low-pass filters the
+    markers, computes hip, knee and ankle angles in one convention, finds
+    heel strikes and toe-offs, and cuts every complete stride of a side.
+In
+    A file (``.c3d``, ``.mot``/``.sto``, ``.csv``) or a shipped recording's name.
+Out
+    :class:`Recording`; then the strides of a side, each time-normalised to
+    101 points, their mean ± SD per joint.
+Where new things go
+    A new format: a reader module returning a :class:`Recording`; a new marker
+    set: its labels and angle definitions beside the others.  Nothing here
+    plans or fits (that is :mod:`pspb_codegen.design`).
+"""
+
+from .trial import CONVENTIONS, JOINTS, SIDES, ForcePlate, JointAngles, MarkerSet, Recording, RecordingError
+
+__all__ = [
+    "CONVENTIONS",
+    "JOINTS",
+    "SIDES",
+    "ForcePlate",
+    "JointAngles",
+    "MarkerSet",
+    "Recording",
+    "RecordingError",
+]

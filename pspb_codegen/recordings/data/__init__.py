@@ -1,0 +1,1 @@
+"""Shipped recordings (data only; see PROVENANCE.md)."""

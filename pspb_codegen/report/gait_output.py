@@ -1,0 +1,267 @@
+"""What ``gait`` writes: ``gait.json``, ``gait.md``, the figures, and the controller's C.
+
+Every number comes from the recording's strides (:mod:`pspb_codegen.recordings`),
+the gait's plans (:class:`~pspb_codegen.design.GaitPlan`) and its limits
+(:class:`~pspb_codegen.design.GaitLimits`); nothing is read back from a record.
+Angles in degrees in the one convention of docs/gait.md (hip and knee flexion,
+ankle dorsiflexion positive).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..common import __version__
+from ..design import KINEMATIC, LIMIT_UNITS, GaitLimits, GaitPlan, JointPlan, Plan
+from ..gait import QUANTITIES, error_summary
+from ..recordings import CONVENTIONS
+from .figures import SYMBOLS, pyplot, segment_curves
+
+
+def position_errors(plan: Plan, joint: JointPlan) -> dict[str, float]:
+    """RMSE, ADE, MAE, max of the position against the joint's mean curve, at its samples."""
+    samples = np.zeros((len(joint.grid), 4))
+    samples[:, 0] = plan.evaluate(joint.grid)[:, 0]
+    target = np.zeros_like(samples)
+    target[:, 0] = joint.curve.mean_deg
+    return error_summary(samples, target)["position"]
+
+
+def within_sd(plan: Plan, joint: JointPlan) -> float | None:
+    """Fraction of the mean curve's samples where the plan stays inside mean ± 1 SD."""
+    if joint.curve.sd_deg is None:
+        return None
+    gap = np.abs(plan.evaluate(joint.grid)[:, 0] - joint.curve.mean_deg)
+    return float(np.mean(gap <= joint.curve.sd_deg))
+
+
+def cycle_closure(plan: Plan) -> list[float]:
+    """P, V, A, J at the cycle's start minus at its end: the step walked again at heel strike."""
+    ends = plan.evaluate(np.array([plan.knots[0], plan.knots[-1]]))
+    return (ends[0] - ends[1]).tolist()
+
+
+def plan_side(plan: Plan, joint: JointPlan) -> dict:
+    """A joint's plan as ``gait.json`` gives it (``states[i][r]``: derivative r at knot i)."""
+    errors = position_errors(plan, joint)
+    return {"knots_s": plan.knots.tolist(),
+            "states": plan.states[:, :plan.table.state_columns].tolist(),
+            "interior": plan.interior.tolist(),
+            "coefficients": plan.coefficients.tolist(),
+            "rmse_deg": errors["rmse"], "position_vs_mean_deg": errors,
+            "within_sd": within_sd(plan, joint),
+            "closure_pvaj": cycle_closure(plan)}
+
+
+def gait_limits_record(limits: GaitLimits) -> dict:
+    """``gait.json["limits"]``: the shortest common cycle, the binding joint, every joint's."""
+    at_shortest = limits.peaks_at(limits.factor)
+    return {
+        "limits": {j: {f"{q}_{_unit_key(q)}": v for q, v in given.items()}
+                   for j, given in limits.limits.items()},
+        "shortest_cycle_s": limits.shortest_cycle_s,
+        "planned_cycle_s": limits.planned_cycle_s,
+        "factor": limits.factor,
+        "binding_joint": limits.binding_joint,
+        "binding": limits.binding[limits.binding_joint],
+        "joints": {j: {"shortest_cycle_s": limits.factors[j] * limits.planned_cycle_s
+                       if j in limits.factors else None,
+                       "binding": limits.binding.get(j),
+                       "at_planned": _peaks_record(limits.planned_peaks[j]),
+                       "at_shortest": _peaks_record(at_shortest[j])}
+                   for j in limits.planned_peaks},
+    }
+
+
+def _unit_key(quantity: str) -> str:
+    return {"velocity": "deg_s", "acceleration": "deg_s2", "jerk": "deg_s3"}[quantity]
+
+
+def _peaks_record(peaks: Mapping[str, float]) -> dict:
+    return {f"{q}_{_unit_key(q)}": peaks[q] for q in KINEMATIC}
+
+
+def gait_record(data, gait: GaitPlan, limits: GaitLimits | None) -> dict:
+    """The content of ``gait.json``."""
+    joints = {}
+    for name, joint in gait.joints.items():
+        joints[name] = {
+            "convention": CONVENTIONS[name],
+            "mean_deg": np.asarray(joint.curve.mean_deg).tolist(),
+            "sd_deg": None if joint.curve.sd_deg is None
+            else np.asarray(joint.curve.sd_deg).tolist(),
+            "table": joint.planned.name,
+            "reference": {"model": joint.planned.reference.model.description,
+                          "harmonics": joint.planned.reference.model.harmonics,
+                          "residual_rms_deg": joint.planned.reference.model.residual_rms},
+            "paper_knots": plan_side(joint.planned, joint),
+            "fitted": None if joint.fit is None else plan_side(joint.fit.fitted, joint),
+        }
+    return {
+        "generator": f"pspb_codegen {__version__}",
+        "recording": data.source,
+        "side": data.side,
+        "cutoff_hz": data.cutoff_hz,
+        "convention": data.convention,
+        "cycle_s": gait.cycle_s,
+        "toe_off_fraction": gait.toe_off,
+        "shared_knots_s": gait.shared_knots.tolist(),
+        "strides": [{"start_s": s.start_s, "end_s": s.end_s, "toe_off_s": s.toe_off_s,
+                     "duration_s": s.duration_s, "toe_off_fraction": s.toe_off_fraction,
+                     "events": s.events} for s in data.strides],
+        "joints": joints,
+        "limits": None if limits is None else gait_limits_record(limits),
+    }
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    if value is None:
+        return "—"
+    return f"{value:.{digits}g}" if abs(value) < 1e4 else f"{value:,.0f}"
+
+
+def gait_markdown(data, gait: GaitPlan, limits: GaitLimits | None,
+                  figures: list[str]) -> str:
+    """``gait.md``: the strides, each joint's plan and fit, the limits, the figures."""
+    n = len(data.strides)
+    lines = [
+        f"# Gait of {data.source} ({data.side} side)",
+        "",
+        f"Generated by pspb_codegen {__version__}. {n} complete stride{'s' if n != 1 else ''}; "
+        f"markers low-pass filtered at {data.cutoff_hz:g} Hz (2nd-order Butterworth forward "
+        "and backward, the cut-off the −3 dB point of both passes); angles in degrees, hip and "
+        "knee flexion and ankle dorsiflexion positive (docs/gait.md).",
+        "",
+        f"Mean cycle {gait.cycle_s:.4g} s, toe-off at {gait.toe_off:.3f} of it: the knots every "
+        f"joint shares are {', '.join(f'{k:.4g}' for k in gait.shared_knots)} s.",
+        "",
+        "| stride | start (s) | end (s) | duration (s) | toe-off | events |",
+        "| ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for i, s in enumerate(data.strides, 1):
+        lines.append(f"| {i} | {s.start_s:.3f} | {s.end_s:.3f} | {s.duration_s:.3f} | "
+                     f"{s.toe_off_fraction:.3f} | {s.events} |")
+    lines += ["", "## Joints", "",
+              "Position against each joint's mean curve (its samples); *within SD*: the share "
+              "of the cycle inside mean ± 1 SD of the strides (— for one stride); *closure*: "
+              "the largest step in P, V, A, J when the cycle is walked again.", "",
+              "| joint | table | range of motion (°) | paper knots: RMSE (°) | fitted: RMSE (°) "
+              "| fitted: within SD | closure P, V, A, J |",
+              "| --- | --- | ---: | ---: | ---: | ---: | --- |"]
+    for name, joint in gait.joints.items():
+        mean = np.asarray(joint.curve.mean_deg)
+        paper = position_errors(joint.planned, joint)["rmse"]
+        fitted = None if joint.fit is None else position_errors(joint.fit.fitted, joint)["rmse"]
+        closure = cycle_closure(joint.plan)
+        lines.append(f"| {name} | {joint.planned.name} | {mean.max() - mean.min():.1f} | "
+                     f"{_number(paper)} | {_number(fitted)} | "
+                     f"{_number(None if joint.fit is None else within_sd(joint.plan, joint), 3)} "
+                     f"| {', '.join(f'{c:.1e}' for c in closure)} |")
+    if limits is not None:
+        lines += ["", "## Limits", "",
+                  f"Shortest common cycle **{limits.shortest_cycle_s:.4g} s** (planned "
+                  f"{limits.planned_cycle_s:.4g} s), all joints time-scaled together; binding: "
+                  f"**{limits.binding_joint}** ({limits.binding[limits.binding_joint]}).", "",
+                  "| joint | limits | its own shortest cycle (s) |", "| --- | --- | ---: |"]
+        for name, given in limits.limits.items():
+            text = ", ".join(f"{q} {v:g} {LIMIT_UNITS[q]}" for q, v in given.items())
+            own = limits.factors[name] * limits.planned_cycle_s
+            lines.append(f"| {name} | {text} | {own:.4g} |")
+    lines += ["", "## Figures", "", *(f"![{f}]({f})" for f in figures), ""]
+    return "\n".join(lines)
+
+
+def draw_joint(data, joint: JointPlan, name: str, path: Path) -> Path:
+    """``gait_<joint>.png``: every stride thin, mean ± SD, the paper-knot plan and the fit."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    percent = np.linspace(0.0, 100.0, len(joint.curve.mean_deg))
+    for i, stride in enumerate(data.strides):
+        ax.plot(percent, stride.degrees[name], color="0.6", lw=0.7,
+                label="strides" if i == 0 else None)
+    mean = np.asarray(joint.curve.mean_deg)
+    if joint.curve.sd_deg is not None:
+        sd = np.asarray(joint.curve.sd_deg)
+        ax.fill_between(percent, mean - sd, mean + sd, color="0.85", label="mean ± 1 SD")
+    ax.plot(percent, mean, color="black", lw=1.4, label="mean")
+    scale = 100.0 / joint.planned.cycle_duration
+    for plan, colour, label in ((joint.planned, "tab:blue", "paper knots"),
+                                *(((joint.fit.fitted, "tab:red", "fitted"),) if joint.fit else ())):
+        for i, (ts, values) in enumerate(segment_curves(plan)):
+            ax.plot(ts * scale, values[:, 0], color=colour, lw=1.2, label=label if i == 0 else None)
+        ax.plot(plan.knots * scale, plan.states[:, 0], "o", color=colour, ms=3.5)
+    toe = joint.planned.toe_off_time * scale
+    ax.axvline(toe, color="0.3", lw=0.8, ls="--", label="toe-off")
+    ax.set_xlabel("gait cycle (%)")
+    ax.set_ylabel(f"{name} ({CONVENTIONS[name]}, deg)")
+    ax.set_title(f"{name}: {joint.planned.name} on {len(data.strides)} stride(s) of "
+                 f"{data.source}", loc="left")
+    ax.legend(loc="best", ncol=3, frameon=False)
+    fig.tight_layout()
+    from ..common import save_figure
+
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def draw_gait(gait: GaitPlan, path: Path) -> Path:
+    """``gait.png``: every joint's P, V, A, J over one cycle, one column per derivative."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(gait.joints), 4, figsize=(13, 2.6 * len(gait.joints)),
+                             sharex=True, squeeze=False)
+    for row, (name, joint) in enumerate(gait.joints.items()):
+        plan = joint.plan
+        for r, q in enumerate(QUANTITIES):
+            ax = axes[row, r]
+            for ts, values in segment_curves(plan):
+                ax.plot(100.0 * ts / gait.cycle_s, values[:, r], color="tab:red", lw=1.1)
+            ax.axvline(100.0 * gait.toe_off, color="0.3", lw=0.7, ls="--")
+            ax.set_title(f"{name} {SYMBOLS[q]}", loc="left")
+        axes[row, 0].set_ylabel(f"{name} (deg, /s, /s², /s³)")
+    for ax in axes[-1]:
+        ax.set_xlabel("gait cycle (%)")
+    tables = ", ".join(f"{j} {p.plan.name}" for j, p in gait.joints.items())
+    fig.suptitle(f"The gait's plan: {tables} over a {gait.cycle_s:.3g} s cycle (toe-off dashed)")
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    from ..common import save_figure
+
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
+               c_out: Path | None = None, name: str = "gait") -> list[Path]:
+    """Write ``gait.json``, ``gait.md``, the figures and, with ``c_out``, the C; their paths.
+
+    Everything is rendered in memory first, so a failure writes nothing.
+    """
+    from ..common import ensure_dir, json_text, write_atomically
+
+    figures = {"gait.png": lambda p: draw_gait(gait, p)}
+    for joint_name, joint in gait.joints.items():
+        figures[f"gait_{joint_name}.png"] = (
+            lambda p, j=joint, n=joint_name: draw_joint(data, j, n, p))
+    files = {"gait.json": json_text(gait_record(data, gait, limits)).encode("utf-8"),
+             "gait.md": gait_markdown(data, gait, limits, list(figures)).encode("utf-8")}
+    sources = {}
+    if c_out is not None:
+        from ..compiler import render_gait_c
+
+        joints = [(j, p.plan.knots, p.plan.coefficients) for j, p in gait.joints.items()]
+        sources = render_gait_c(name, joints, source=str(data.source))
+    ensure_dir(out)
+    written = [draw(out / file) for file, draw in figures.items()]
+    for file, content in files.items():
+        write_atomically(out / file, content)
+        written.append(out / file)
+    if c_out is not None:
+        ensure_dir(c_out)
+        for file, text in sources.items():
+            write_atomically(c_out / file, text.encode("utf-8"))
+            written.append(c_out / file)
+    return written
