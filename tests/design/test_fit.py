@@ -25,8 +25,8 @@ from pspb_codegen.cli import main
 TABLES = ("656-1", "545-2", "434-1")
 #: Fitted position RMSE against the recorded samples, at most this times the paper knots'.
 RATIO = {"winter": 0.15, "csu": 0.30}
-KEYS = {"table", "free", "objective", "seed", "periodic", "reference", "initial", "fitted", "evaluations",
-        "seconds", "limits", "at_planned"}
+KEYS = {"table", "free", "objective", "seed", "periodic", "reference", "initial", "fitted",
+        "evaluations", "seconds", "limits", "at_planned"}
 SIDE_KEYS = {"knots_s", "states", "interior", "metrics"}
 
 
