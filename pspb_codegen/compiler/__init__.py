@@ -48,6 +48,7 @@ _DEFINED_IN = {
     "RECIPROCAL": "derive",
     "DerivedTable": "derive",
     "derive_coefficients": "derive",
+    "render_gait_c": "gait_export",
     "ReducedTable": "cse",
     "reduce_table": "cse",
     "Target": "render",
