@@ -11,6 +11,7 @@ import to it (the contracts in ``pyproject.toml``):
 ``design/``        a table planned on a stride, fitted to it, within actuator limits
 ``dynamics/``      the hip model (Table VII), its inverse dynamics, RK4 simulation
 ``gait/``          strides, their reference model, metrics, the paper's numbers
+``recordings/``    lab recordings (C3D, OpenSim, marker CSV) -> filtered angles, strides
 ``compiler/``      stages 2-5: derivation (SymPy), CSE, rendering per target, writing
 ``kernels/``       the runtime: :func:`load` a generated module; NumPy evaluation,
                    exact peaks, SciPy ``PPoly``
@@ -39,6 +40,7 @@ __all__ = [
     "fit",
     "load",
     "parse_tables",
+    "read_recording",
     "read_table_file",
     "table",
     "tables",
@@ -53,4 +55,8 @@ def __getattr__(name: str):
         from .design import fit
 
         return fit
+    if name == "read_recording":  # NumPy, SciPy and ezc3d, on first use too
+        from .recordings import read_recording
+
+        return read_recording
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -331,6 +331,16 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                   ["tests/kernels/test_screened_kernels.py",
                                    "tests/kernels/test_peaks.py"],
                                   "peaks' screen takes any knots as increasing (656-c)"),
+    # ---- a gait that repeats ----
+    "periodic-untied": ("pspb_codegen/design/periodic.py",
+                        'key = ("state", 0 if knot == last else knot, order)',
+                        'key = ("state", knot, order)', ["tests/design/test_joints.py"],
+                        "the periodic fit solves the cycle's end states on their own"),
+    "gait-limit-order": ("pspb_codegen/design/joints.py",
+                         "need = {q: (peaks[joint][q] / value) ** (1.0 / KINEMATIC[q])",
+                         "need = {q: (peaks[joint][q] / value) ** (1.0 / (KINEMATIC[q] + 1))",
+                         ["tests/design/test_joints.py"],
+                         "a gait's shortest cycle takes the wrong root of its peaks"),
     # ---- work in forked processes ----
     "costliest-first-order": ("pspb_codegen/common/forking.py",
                               "        yield order[k], result, seconds",

@@ -132,11 +132,12 @@ def test_each_subpackage_says_what_comes_in_and_goes_out(name):
 
 
 def test_the_public_api_is_unchanged():
-    # The names of the package before it was split into subpackages (issue 25).
+    # The names of the package before it was split into subpackages (issue 25), and
+    # read_recording (issue 26).
     assert sorted(pspb_codegen.__all__) == [
         "Constraint", "ConstraintTable", "KernelNotBuiltError", "PathError", "Segment",
         "SettingError", "TableError", "UserError", "__version__", "fit", "load",
-        "parse_tables", "read_table_file", "table", "tables", "to_ppoly"]
+        "parse_tables", "read_recording", "read_table_file", "table", "tables", "to_ppoly"]
     assert [n for n in pspb_codegen.__all__ if not hasattr(pspb_codegen, n)] == []
 
 

@@ -141,7 +141,9 @@ def run(args: argparse.Namespace) -> int:
     tables = joint_tables(args)
     limits = joint_limits(args, tables)
     markers = pairs(args.markers, "--markers")
-    choices = dict(zip(tables, table_choices(args, list(tables.values())), strict=True))
+    names = list(dict.fromkeys(tables.values()))  # a table may serve several joints
+    by_name = dict(zip(names, table_choices(args, names), strict=True))
+    choices = {joint: by_name[name] for joint, name in tables.items()}
     check_output_dir(args.out)
     if args.c_out is not None:
         check_output_dir(args.c_out, "--c-out")

@@ -18,15 +18,36 @@ Where new things go
     plans or fits (that is :mod:`pspb_codegen.design`).
 """
 
-from .trial import CONVENTIONS, JOINTS, SIDES, ForcePlate, JointAngles, MarkerSet, Recording, RecordingError
+from .filtering import DEFAULT_CUTOFF_HZ, TWO_PASS_CORRECTION, design_frequency_hz, lowpass
+from .gait_data import GaitData, gait_data, read_recording
+from .reading import KNOWN_RECORDINGS, read
+from .trial import (
+    CONVENTIONS,
+    JOINTS,
+    SIDES,
+    ForcePlate,
+    JointAngles,
+    MarkerSet,
+    Recording,
+    RecordingError,
+)
 
 __all__ = [
     "CONVENTIONS",
+    "DEFAULT_CUTOFF_HZ",
     "JOINTS",
+    "KNOWN_RECORDINGS",
     "SIDES",
+    "TWO_PASS_CORRECTION",
     "ForcePlate",
+    "GaitData",
     "JointAngles",
     "MarkerSet",
     "Recording",
     "RecordingError",
+    "design_frequency_hz",
+    "gait_data",
+    "lowpass",
+    "read",
+    "read_recording",
 ]
