@@ -102,6 +102,14 @@ class GaitPlan:
         """The knots every joint has: the cycle's start, toe-off and end, s."""
         return np.array([0.0, self.toe_off * self.cycle_s, self.cycle_s])
 
+    def c_sources(self, name: str = "gait", source: str = "") -> dict[str, str]:
+        """The gait's plan as one C99 header and source for a controller
+        (:func:`pspb_codegen.compiler.render_gait_c`): ``{"NAME.h": ..., "NAME.c": ...}``."""
+        from ..compiler import render_gait_c
+
+        return render_gait_c(name, [(joint, p.plan.knots, p.plan.coefficients)
+                                    for joint, p in self.joints.items()], source=source)
+
 
 def joint_reference(joint: str, curve: JointCurve, cycle_s: float, toe_off: float,
                     source: str, harmonics: int = GAIT_HARMONICS) -> Reference:

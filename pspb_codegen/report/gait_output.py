@@ -248,12 +248,7 @@ def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
             lambda p, j=joint, n=joint_name: draw_joint(data, j, n, p))
     files = {"gait.json": json_text(gait_record(data, gait, limits)).encode("utf-8"),
              "gait.md": gait_markdown(data, gait, limits, list(figures)).encode("utf-8")}
-    sources = {}
-    if c_out is not None:
-        from ..compiler import render_gait_c
-
-        joints = [(j, p.plan.knots, p.plan.coefficients) for j, p in gait.joints.items()]
-        sources = render_gait_c(name, joints, source=str(data.source))
+    sources = gait.c_sources(name, str(data.source)) if c_out is not None else {}
     ensure_dir(out)
     written = [draw(out / file) for file, draw in figures.items()]
     for file, content in files.items():

@@ -372,3 +372,21 @@ def test_fit_kernels_affine_map_parallel_and_checks():
                             free_interior, t)
     with pytest.raises(ValueError, match="t: must be sorted"):
         kernel.fit_response(knots, states, interior, free_states, free_interior, t[::-1].copy())
+
+
+def test_fit_periodic_closes_the_cycle(tmp_path):
+    """``--periodic``: the fitted states at the cycle's end are those at its start, and the
+    trajectory solved independently from them has no step in P, V, A, J when walked again."""
+    record = run_fit(tmp_path, "--table", "656-1", "--timing", "data", "--periodic")
+    assert record["periodic"] is True
+    assert record["reference"]["drift_deg"] == 0.0
+    assert "periodic" in record["reference"]["model"]
+    fitted = record["fitted"]
+    states = np.array(fitted["states"])
+    assert np.all(np.abs(states[-1] - states[0]) <= 1e-9 * np.ptp(states, axis=0))
+    trajectory = solve_inputs("656-1", fitted["knots_s"], states, fitted["interior"])
+    knots = fitted["knots_s"]
+    for r in range(4):
+        step = (trajectory(np.array([knots[-1]]), r, side="left")[0]
+                - trajectory(np.array([knots[0]]), r)[0])
+        assert abs(step) <= 1e-9 * np.ptp(states[:, r]), r
