@@ -90,9 +90,9 @@ class ForcePlate:
     name: str
     rate_hz: float
     time_s: np.ndarray
-    force_N: np.ndarray
+    force_N: np.ndarray  # noqa: N815 (the unit in the name, as the records spell it)
     cop_m: np.ndarray
-    free_moment_Nm: np.ndarray
+    free_moment_Nm: np.ndarray  # noqa: N815
     foot: str | None = None
 
 
