@@ -85,11 +85,20 @@ class SagittalPlane:
         return np.column_stack((xyz @ self.forward, xyz[:, self.vertical_axis]))
 
 
+#: The shipped 2-D marker sets hold one leg's markers: which one (their PROVENANCE.md).
+ONE_LEG = {"winter": "right", "csu": "right"}
+
+
 def check_side(recording: Recording, side: str) -> str:
-    """The side, refused in one line unless it is one of :data:`SIDES`."""
+    """The side, refused in one line unless it is one of :data:`SIDES` and one the
+    recording holds (a shipped 2-D marker set holds one leg, :data:`ONE_LEG`)."""
     if side not in SIDES:
         raise RecordingError(f"{recording.source}: side must be one of {', '.join(SIDES)}, "
                              f"not {side!r}")
+    leg = ONE_LEG.get(recording.marker_set)
+    if leg is not None and side != leg:
+        raise RecordingError(f"{recording.source}: this 2-D recording holds the {leg} leg's "
+                             f"markers only, not the {side} one's")
     return side
 
 

@@ -261,6 +261,7 @@ BAD = {
     "cut-off above half the rate": (lambda p: ["winter", "--cutoff", "40"], "half"),
     "forces with a csv": (lambda p: ["winter", "--forces", str(GRF)], "only with"),
     "unknown table": (lambda p: ["winter", "--joints", "hip=999-9"], "unknown table"),
+    "a side the recording lacks": (lambda p: ["csu", "--side", "left"], "right leg's markers"),
 }
 
 
