@@ -30,6 +30,17 @@ def position_errors(plan: Plan, joint: JointPlan) -> dict[str, float]:
     return error_summary(samples, target)["position"]
 
 
+def reference_errors(plan: Plan, joint: JointPlan) -> dict[str, dict[str, float]]:
+    """RMSE, ADE, MAE, max of P, V, A, J against the joint's periodic reference model.
+
+    What the fit minimises; the mean curve's own drift (end minus start) is
+    not in it: a gait that repeats cannot follow a drift, so against the
+    samples (:func:`position_errors`) every plan keeps the model's residual.
+    """
+    model = plan.reference.model
+    return error_summary(plan.evaluate(joint.grid), model.pvaj(joint.grid))
+
+
 def within_sd(plan: Plan, joint: JointPlan) -> float | None:
     """Fraction of the mean curve's samples where the plan stays inside mean ± 1 SD."""
     if joint.curve.sd_deg is None:
@@ -52,6 +63,8 @@ def plan_side(plan: Plan, joint: JointPlan) -> dict:
             "interior": plan.interior.tolist(),
             "coefficients": plan.coefficients.tolist(),
             "rmse_deg": errors["rmse"], "position_vs_mean_deg": errors,
+            "rmse_vs_reference_deg": reference_errors(plan, joint)["position"]["rmse"],
+            "vs_reference": reference_errors(plan, joint),
             "within_sd": within_sd(plan, joint),
             "closure_pvaj": cycle_closure(plan)}
 
@@ -96,7 +109,9 @@ def gait_record(data, gait: GaitPlan, limits: GaitLimits | None) -> dict:
             "table": joint.planned.name,
             "reference": {"model": joint.planned.reference.model.description,
                           "harmonics": joint.planned.reference.model.harmonics,
-                          "residual_rms_deg": joint.planned.reference.model.residual_rms},
+                          "residual_rms_deg": joint.planned.reference.model.residual_rms,
+                          "mean_end_minus_start_deg": float(joint.curve.mean_deg[-1]
+                                                            - joint.curve.mean_deg[0])},
             "paper_knots": plan_side(joint.planned, joint),
             "fitted": None if joint.fit is None else plan_side(joint.fit.fitted, joint),
         }
@@ -115,6 +130,12 @@ def gait_record(data, gait: GaitPlan, limits: GaitLimits | None) -> dict:
         "joints": joints,
         "limits": None if limits is None else gait_limits_record(limits),
     }
+
+
+def _rmse_pair(plan: Plan, joint: JointPlan) -> str:
+    samples = position_errors(plan, joint)["rmse"]
+    model = reference_errors(plan, joint)["position"]["rmse"]
+    return f"{_number(samples)} ({_number(model)})"
 
 
 def _number(value: float | None, digits: int = 4) -> str:
@@ -145,19 +166,22 @@ def gait_markdown(data, gait: GaitPlan, limits: GaitLimits | None,
         lines.append(f"| {i} | {s.start_s:.3f} | {s.end_s:.3f} | {s.duration_s:.3f} | "
                      f"{s.toe_off_fraction:.3f} | {s.events} |")
     lines += ["", "## Joints", "",
-              "Position against each joint's mean curve (its samples); *within SD*: the share "
-              "of the cycle inside mean ± 1 SD of the strides (— for one stride); *closure*: "
-              "the largest step in P, V, A, J when the cycle is walked again.", "",
-              "| joint | table | range of motion (°) | paper knots: RMSE (°) | fitted: RMSE (°) "
-              "| fitted: within SD | closure P, V, A, J |",
-              "| --- | --- | ---: | ---: | ---: | ---: | --- |"]
+              "RMSE of the position against each joint's mean curve at its samples, and in "
+              "brackets against the mean curve's periodic reference model (what the plans "
+              "follow: a gait that repeats cannot follow the mean curve's drift, end − start, "
+              "so against the samples every plan keeps the model's residual); *within SD*: the "
+              "share of the cycle inside mean ± 1 SD of the strides (— for one stride); "
+              "*closure*: the step in P, V, A, J when the cycle is walked again.", "",
+              "| joint | table | range of motion (°) | end − start of the mean (°) | paper knots: "
+              "RMSE (°) | fitted: RMSE (°) | fitted: within SD | closure P, V, A, J |",
+              "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |"]
     for name, joint in gait.joints.items():
         mean = np.asarray(joint.curve.mean_deg)
-        paper = position_errors(joint.planned, joint)["rmse"]
-        fitted = None if joint.fit is None else position_errors(joint.fit.fitted, joint)["rmse"]
+        paper = _rmse_pair(joint.planned, joint)
+        fitted = "—" if joint.fit is None else _rmse_pair(joint.fit.fitted, joint)
         closure = cycle_closure(joint.plan)
         lines.append(f"| {name} | {joint.planned.name} | {mean.max() - mean.min():.1f} | "
-                     f"{_number(paper)} | {_number(fitted)} | "
+                     f"{mean[-1] - mean[0]:+.2f} | {paper} | {fitted} | "
                      f"{_number(None if joint.fit is None else within_sd(joint.plan, joint), 3)} "
                      f"| {', '.join(f'{c:.1e}' for c in closure)} |")
     if limits is not None:

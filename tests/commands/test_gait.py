@@ -209,6 +209,41 @@ def test_the_opensim_trial_gives_the_stride_its_force_plate_covers(tmp_path):
     assert 25 <= ranges["hip"] <= 55 and 50 <= ranges["knee"] <= 75 and 18 <= ranges["ankle"] <= 45
 
 
+def periodic_model(mean: np.ndarray, harmonics: int):
+    """A least-squares Fourier series without drift of samples over one cycle, as a callable of
+    the fraction of the cycle."""
+    x = np.linspace(0.0, 1.0, len(mean))
+
+    def columns(u):
+        h = np.arange(1, harmonics + 1)
+        return np.column_stack([np.ones_like(u), np.cos(2 * np.pi * np.outer(u, h)),
+                                np.sin(2 * np.pi * np.outer(u, h))])
+
+    coef, *_ = np.linalg.lstsq(columns(x), mean, rcond=None)
+    return lambda u: columns(np.asarray(u, dtype=float)) @ coef
+
+
+def test_on_a_drifting_stride_the_fit_follows_the_periodic_model(tmp_path):
+    """bmc_gait.c3d's one stride ends 1.3-1.9° from where it starts: no periodic plan can
+    follow that at the samples, but against the mean curve's periodic model (recomputed here)
+    the fit is at most 0.15x the paper knots' RMSE."""
+    record = gait(tmp_path / "out", "--recording", str(C3D), "--fit")
+    grid = np.linspace(0.0, 1.0, 101)
+    for joint, entry in record["joints"].items():
+        model = periodic_model(np.array(entry["mean_deg"]), entry["reference"]["harmonics"])
+        rmse = {}
+        for side in ("paper_knots", "fitted"):
+            plan = entry[side]
+            trajectory = solve_inputs(entry["table"], plan["knots_s"], plan["states"],
+                                      plan["interior"])
+            error = trajectory(grid * record["cycle_s"]) - model(grid)
+            rmse[side] = float(np.sqrt(np.mean(error ** 2)))
+            assert plan["rmse_vs_reference_deg"] == pytest.approx(rmse[side], rel=1e-6)
+        assert rmse["fitted"] <= 0.15 * rmse["paper_knots"], (joint, rmse)
+        drift = entry["mean_deg"][-1] - entry["mean_deg"][0]
+        assert entry["reference"]["mean_end_minus_start_deg"] == pytest.approx(drift)
+
+
 def test_the_c3d_trial_gives_its_one_complete_right_stride(tmp_path):
     record = gait(tmp_path / "out", "--recording", str(C3D))
     (stride,) = record["strides"]
