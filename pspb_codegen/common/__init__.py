@@ -8,7 +8,7 @@ In
 Out
     :class:`UserError` and its kinds (one line, exit status 2 on the command
     line), atomic writes into folders checked before any work, work run in
-    forked processes when that is safe.
+    forked processes when that is safe, names imported on first use.
 Where new things go
     Only what at least two layers need and that knows nothing of tables,
     kernels or gaits; anything with domain knowledge belongs to its layer.
@@ -34,6 +34,7 @@ from .files import (
     write_json,
 )
 from .forking import fork_is_safe, run_costliest_first, run_forked, usable_cpus
+from .lazy import lazy_names
 from .version import __version__
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "figure_png",
     "fork_is_safe",
     "json_text",
+    "lazy_names",
     "run_costliest_first",
     "run_forked",
     "save_figure",

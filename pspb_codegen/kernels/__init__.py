@@ -20,7 +20,7 @@ Names are imported on first use: ``import pspb_codegen`` (``load``,
 ``to_ppoly``) imports neither NumPy nor numba.
 """
 
-from importlib import import_module
+from ..common import lazy_names
 
 #: Public name -> the module of this package that defines it.
 _DEFINED_IN = {
@@ -39,8 +39,4 @@ _DEFINED_IN = {
 __all__ = sorted(_DEFINED_IN)
 
 
-def __getattr__(name: str):
-    # PEP 562: the defining module is imported when a name is first asked for.
-    if name not in _DEFINED_IN:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(import_module(f"{__name__}.{_DEFINED_IN[name]}"), name)
+__getattr__ = lazy_names(__name__, _DEFINED_IN)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .source_files import read_bytes
 from .trial import ForcePlate, MarkerSet, Recording, RecordingError
 
 _METRES = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -54,7 +55,7 @@ def read_c3d(path: str | Path, markers: Mapping[str, str] | None = None) -> Reco
         Missing, empty or malformed file, unknown units, a bad mapping.
     """
     source = str(path)
-    check_c3d(_file_bytes(path, source), source)
+    check_c3d(read_bytes(path, "a C3D file"), source)
     import ezc3d  # only here: the C++ extension is not needed to import the package
     try:
         c3d = ezc3d.c3d(source, extract_forceplat_data=True)
@@ -84,22 +85,6 @@ def read_c3d(path: str | Path, markers: Mapping[str, str] | None = None) -> Reco
         markers=MarkerSet(rate_hz=rate, time_s=time, positions=positions,
                           vertical_axis=vertical, planar=False),
         angles=None, plates=_plates(c3d, vertical, source), marker_set=marker_set)
-
-
-def _file_bytes(path: str | Path, source: str) -> bytes:
-    """The file's bytes, refused in one line when it is missing, a folder or empty."""
-    file = Path(path)
-    if file.is_dir():
-        raise RecordingError(f"{source}: is a folder, not a C3D file")
-    try:
-        data = file.read_bytes()
-    except FileNotFoundError:
-        raise RecordingError(f"{source}: no such file") from None
-    except OSError as exc:
-        raise RecordingError(f"{source}: cannot be read ({exc.strerror or exc})") from None
-    if not data:
-        raise RecordingError(f"{source}: the file is empty")
-    return data
 
 
 def _strings(params: Mapping, group: str, name: str) -> list[str]:

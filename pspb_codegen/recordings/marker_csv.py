@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .opensim import read_text, sampling_rate
+from .source_files import read_text, sampling_rate
 from .trial import ForcePlate, MarkerSet, Recording, RecordingError
 
 #: The 2-D marker roles every table must give: a trunk marker above the hip (Winter's
