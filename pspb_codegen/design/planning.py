@@ -16,6 +16,10 @@ stage                  input                           output
                                                        coefficients
 =====================  ==============================  ===========================
 
+:class:`PlanSettings` and :func:`load_stride` live in :mod:`.timing` (re-exported
+here).  The knots follow the table: ``n`` segments per phase put ``n - 1`` via
+points in stance and in swing (:meth:`Reference.knots_for`).
+
 A :class:`Plan` is rebuilt, never edited: :meth:`Plan.with_inputs` (moved
 knots, solved states: a fit) and :meth:`Plan.time_scaled` (the same motion
 faster or slower: actuator limits) recompute the coefficients through the
@@ -30,7 +34,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from numbers import Integral
 from pathlib import Path
 from types import ModuleType
 
@@ -38,100 +41,24 @@ import numpy as np
 
 from ..common import PathError, SettingError, TableError
 from ..gait import (
-    ANGLE_UNITS,
-    DEFAULT_HARMONICS,
     DEFAULT_TOE_OFF,
     PAPER_CYCLE,
     PAPER_TOE_OFF,
-    STRIDE_DURATION,
     FourierReference,
     Stride,
-    builtin_stride,
-    builtin_strides,
     gait_plan,
     plan_inputs,
-    read_stride_csv,
 )
 from ..kernels import evaluate, load, load_table
 from ..spec import ConstraintTable, check_unique, presets, read_table_file
 from ..spec import table as builtin_table
+from .timing import TIMINGS, PlanSettings, load_stride
 
-TIMINGS = ("paper", "data")
+__all__ = ["GRID_SAMPLES", "TIMINGS", "Plan", "PlanSettings", "Reference", "TableChoice",
+           "load_reference", "load_stride", "make_plan", "plan_builtin", "resolve_tables"]
+
 #: Samples of the grid a plan is scored on (the paper's 101 over one cycle).
 GRID_SAMPLES = 101
-
-
-@dataclass(frozen=True)
-class PlanSettings:
-    """Which stride a table is planned on, and on which timing.
-
-    Attributes
-    ----------
-    reference : str
-        ``"winter"``, ``"csu"`` or the path of a stride CSV.
-    timing : str
-        ``"paper"``: a 1.0 s cycle with toe-off at 0.6 of it, the reference
-        time-scaled to it; ``"data"``: the stride's own duration and toe-off.
-    toe_off : float or None
-        Toe-off as a fraction of the cycle, overriding the timing's.
-    harmonics : int
-        Harmonics of the reference's Fourier model.
-    column : str or None
-        Angle column of a CSV reference.
-    cycle_duration : float or None
-        Stride duration of a CSV that gives time as percent of the cycle.
-    units : str or None
-        Units of a CSV's angle column: ``"deg"`` (the default) or ``"rad"``.
-    periodic : bool
-        A reference that repeats: no drift term, every state the same at the
-        cycle's end and its start (``fit --periodic``).
-
-    Raises
-    ------
-    SettingError
-        On construction, for a value out of range; the message names the
-        option as the command line spells it.
-    """
-
-    reference: str = "winter"
-    timing: str = "paper"
-    toe_off: float | None = None
-    harmonics: int = DEFAULT_HARMONICS
-    column: str | None = None
-    cycle_duration: float | None = None
-    units: str | None = None
-    periodic: bool = False
-
-    def __post_init__(self) -> None:
-        if self.timing not in TIMINGS:
-            raise SettingError(f"timing must be 'paper' or 'data', got {self.timing!r}")
-        if self.toe_off is not None and not 0 < self.toe_off < 1:
-            raise SettingError(f"--toe-off must be a fraction in (0, 1), got {self.toe_off}")
-        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, Integral) \
-                or self.harmonics < 1:
-            raise SettingError(f"--harmonics must be at least 1, got {self.harmonics}")
-        if self.units not in (None, *ANGLE_UNITS):
-            raise SettingError(f"--units must be 'deg' or 'rad', got {self.units!r}")
-        low, high = STRIDE_DURATION
-        if self.cycle_duration is not None and not low <= self.cycle_duration <= high:
-            raise SettingError(f"--cycle-duration must be {low:g}–{high:g} s (one walking "
-                               f"stride), got {self.cycle_duration:g}")
-        if self.reference in builtin_strides():
-            for option, value in (("--column", self.column),
-                                  ("--cycle-duration", self.cycle_duration),
-                                  ("--units", self.units)):
-                if value is not None:
-                    raise SettingError(f"{option} is for a CSV reference; the built-in stride "
-                                       f"{self.reference!r} does not take it")
-
-
-def load_stride(settings: PlanSettings) -> Stride:
-    """The stride named by the settings (built-in or CSV)."""
-    if settings.reference in builtin_strides():
-        return builtin_stride(settings.reference)
-    return read_stride_csv(settings.reference, column=settings.column,
-                           cycle_duration=settings.cycle_duration,
-                           units=settings.units or "deg")
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,8 +77,9 @@ class Reference:
     toe_off : float
         Toe-off as a fraction of the cycle.
     knots : ndarray
-        The timing's knots (:func:`~.gait.gait_plan`): cycle start, via
-        points at 20 % and 80 % of each phase, toe-off, cycle end.
+        The timing's knots for 3 segments per phase (:func:`~.gait.gait_plan`):
+        cycle start, via points at 20 % and 80 % of each phase, toe-off, cycle
+        end; :meth:`knots_for` places them for any number of segments.
     """
 
     stride: Stride
@@ -164,6 +92,21 @@ class Reference:
     def cycle_duration(self) -> float:
         """Planned cycle duration, s."""
         return self.model.duration
+
+    @property
+    def toe_off_time(self) -> float:
+        """Time of toe-off (the end of stance), s."""
+        return float(self.knots[(len(self.knots) - 1) // 2])
+
+    def knots_for(self, segments: int) -> np.ndarray:
+        """The timing's knots for a table of ``segments`` segments per phase.
+
+        ``segments - 1`` via points per phase (:func:`~.gait.via_fractions`);
+        with 3, :attr:`knots` themselves.
+        """
+        if len(self.knots) == 2 * segments + 1:
+            return self.knots
+        return gait_plan(self.cycle_duration, self.toe_off, segments)
 
     @property
     def end_minus_start(self) -> float:
@@ -245,9 +188,14 @@ class Plan:
         return tuple(range(0, len(self.knots), len(self.table.segments)))
 
     @property
+    def toe_off_knot(self) -> int:
+        """Index of the toe-off knot (the end of stance): the table's segments per phase."""
+        return len(self.table.segments)
+
+    @property
     def toe_off_time(self) -> float:
         """Time of toe-off (the end of the first phase), s."""
-        return float(self.knots[len(self.table.segments)])
+        return float(self.knots[self.toe_off_knot])
 
     @property
     def toe_off(self) -> float:
@@ -307,9 +255,10 @@ def make_plan(reference: Reference, table: ConstraintTable, kernel: ModuleType,
     kernel : module
         The table's kernel module (``pspb_codegen.load(table.name[, folder])``).
     knots : ndarray, optional
-        Where to put the knots; by default the reference's timing's.
+        Where to put the knots; by default the reference's timing's for the
+        table's segments per phase (:meth:`Reference.knots_for`).
     """
-    knots = reference.knots if knots is None else _float_array(knots)
+    knots = reference.knots_for(len(table.segments)) if knots is None else _float_array(knots)
     states, interior = plan_inputs(table, reference.model, knots)
     return Plan(table, kernel, reference, knots, states, interior,
                 kernel.coefficients(knots, states, interior))

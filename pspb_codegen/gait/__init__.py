@@ -5,8 +5,12 @@ Role
     recorded hip angle from heel strike to heel strike (built-in ones in
     ``reference/``, with their provenance, or a CSV); :class:`FourierReference`
     is its smooth model (P, V, A, J at any time); :func:`gait_plan` places the
-    knots of stance and swing.  The metrics (RMSE, the paper's ADE, via-point
-    windows, knot jumps, ∫J²) take plain arrays; :data:`PAPER_RESULTS` are the
+    knots of stance and swing, ``n - 1`` via points in each for a table of
+    ``n`` segments per phase (:func:`via_fractions`).  A stride file holds one
+    stride (:func:`strides_in` counts the strides a file repeats) and may be
+    comma-, tab- or semicolon-separated, with a byte-order mark and header
+    names in any case (``stride_csv.py``).  The metrics (RMSE, the paper's
+    ADE, via-point windows, knot jumps, ∫J²) take plain arrays; :data:`PAPER_RESULTS` are the
     paper's published figures, printed beside ours and never computed with,
     and :func:`paper_checks_record` says what they can be.
 In
@@ -52,6 +56,8 @@ from .strides import (
     parse_stride_csv,
     plan_inputs,
     read_stride_csv,
+    strides_in,
+    via_fractions,
 )
 
 __all__ = [
@@ -86,5 +92,7 @@ __all__ = [
     "plan_inputs",
     "read_stride_csv",
     "rmse",
+    "strides_in",
+    "via_fractions",
     "window_times",
 ]

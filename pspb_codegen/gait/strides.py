@@ -1,10 +1,13 @@
 """Recorded gait strides, their smooth reference model, and the gait plan.
 
-A :class:`Stride` is one recorded hip angle from heel strike to heel strike.
+A :class:`Stride` is one recorded hip angle from heel strike to heel strike
+(a CSV's text is read by :mod:`.stride_csv`; :func:`check_stride` refuses
+what is not one stride, several repeated ones included).
 :class:`FourierReference` fits it with a least-squares Fourier series plus a
 linear drift term (no stride is exactly periodic) and gives P, V, A, J (and
 higher derivatives) at any time.  :func:`gait_plan` places the knots of the
-two phases, stance then swing, and :func:`plan_inputs` reads the knot states
+two phases, stance then swing, with any number of segments per phase
+(:func:`via_fractions`), and :func:`plan_inputs` reads the knot states
 and interior values of a table off the reference.
 
 Units: degrees and seconds throughout.
@@ -12,24 +15,26 @@ Units: degrees and seconds throughout.
 
 from __future__ import annotations
 
-import csv
-import math
 import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
+from numbers import Integral
 from pathlib import Path
 
 import numpy as np
 
-from ..common import SettingError, UserError
+from ..common import SettingError
 from ..spec import ConstraintTable
+from .stride_csv import GaitDataError, read_columns
 
-TIME_COLUMNS = ("time_s", "time")
-PERCENT_COLUMNS = ("percent_cycle", "percent")
-DEFAULT_ANGLE_COLUMN = "hip_flexion_deg"
-MIN_SAMPLES = 20
-#: Durations of one walking stride, heel strike to heel strike, s (with a wide margin).
-STRIDE_DURATION = (0.4, 3.0)
+#: Durations of one walking stride, heel strike to heel strike, s: 6 s admits slow
+#: (exoskeleton-assisted) gait; several strides are refused by :func:`strides_in`.
+STRIDE_DURATION = (0.4, 6.0)
+#: Harmonics searched for the oscillation a stride file repeats (:func:`strides_in`).
+STRIDE_SEARCH_HARMONICS = 24
+#: k > 1 strides: harmonic k dominates and its multiples carry this share of the power
+#: (shipped strides repeated: over 0.998; one ankle stride, 2nd harmonic dominant: 0.63).
+REPEAT_POWER_SHARE = 0.9
 #: One stride ends within this many degrees of where it started.
 STRIDE_CLOSURE_DEG = 5.0
 #: A hip swings tens of degrees over a stride; a range below this (in the file's
@@ -37,16 +42,13 @@ STRIDE_CLOSURE_DEG = 5.0
 DEGREE_RANGE_MIN = 3.0
 RADIAN_RANGE_MAX = 3.0
 ANGLE_UNITS = ("deg", "rad")
-#: Via points at 20 % and 80 % of each phase (the paper's 0.12 s and 0.48 s of a 0.6 s stance).
+#: Via points at 20 % and 80 % of each phase (the paper's 0.12 s and 0.48 s of a 0.6 s
+#: stance); with other than 3 segments per phase, evenly between them (:func:`via_fractions`).
 VIA_FRACTIONS = (0.2, 0.8)
 DEFAULT_TOE_OFF = 0.6
 DEFAULT_HARMONICS = 8
 PAPER_CYCLE = 1.0
 PAPER_TOE_OFF = 0.6
-
-
-class GaitDataError(UserError, ValueError):
-    """A stride file cannot be used; the message names the file and the problem."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,7 +79,7 @@ class Stride:
 
 
 def builtin_strides() -> dict[str, str]:
-    """Names and descriptions of the shipped strides."""
+    """Names (lower case; :func:`builtin_stride` takes any case) and descriptions."""
     meta = _builtin_metadata()
     return {name: entry["description"] for name, entry in meta.items()}
 
@@ -88,10 +90,11 @@ def _builtin_metadata() -> dict:
 
 
 def builtin_stride(name: str) -> Stride:
-    """A shipped stride: ``"winter"`` (default reference) or ``"csu"``."""
+    """A shipped stride: ``"winter"`` (default reference) or ``"csu"``, in any case."""
     meta = _builtin_metadata()
-    if name not in meta:
+    if name.lower() not in meta:
         raise GaitDataError(f"no built-in stride {name!r}; known: {', '.join(meta)}")
+    name = name.lower()
     entry = meta[name]
     folder = resources.files("pspb_codegen.gait.reference")
     text = folder.joinpath(entry["file"]).read_text("utf-8")
@@ -103,18 +106,20 @@ def read_stride_csv(path: str | Path, *, column: str | None = None,
                     cycle_duration: float | None = None, units: str = "deg") -> Stride:
     """Read a user's stride from CSV.
 
-    The file needs a header row, a time column in seconds (``time_s`` or
-    ``time``) or a percent-of-cycle column (``percent_cycle`` or
-    ``percent``, then ``cycle_duration`` is required), and one angle column:
-    ``column``, else the only other column, else ``hip_flexion_deg``, in
-    degrees (``units="rad"``: radians, converted).  It must cover exactly one
-    stride, heel strike to heel strike (:func:`check_stride`).
+    The file (UTF-8, a byte-order mark allowed; columns separated by commas,
+    tabs or semicolons) needs a header row, a time column in seconds
+    (``time_s`` or ``time``) or a percent-of-cycle column (``percent_cycle``
+    or ``percent``, then ``cycle_duration`` is required), and one angle
+    column: ``column``, else the only other column, else ``hip_flexion_deg``,
+    in degrees (``units="rad"``: radians, converted); names in any case.  It
+    must cover exactly one stride, heel strike to heel strike
+    (:func:`check_stride`).
 
     Raises
     ------
     GaitDataError
         For an unreadable file, a row of another width than the header, a
-        missing or ambiguous column, non-numeric or non-finite values,
+        missing, ambiguous or repeated column, non-numeric or non-finite values,
         non-increasing time, fewer than 20 samples, or data that is not one
         stride in the given units.
     """
@@ -122,7 +127,7 @@ def read_stride_csv(path: str | Path, *, column: str | None = None,
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise GaitDataError(f"{source}: cannot read the file ({exc})") from None
+        raise GaitDataError(f"{source}: cannot read the file as UTF-8 text ({exc})") from None
     return parse_stride_csv(text, source, column=column, cycle_duration=cycle_duration,
                             name=Path(path).stem, units=units)
 
@@ -133,79 +138,14 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
     """Parse the text of a stride CSV (see :func:`read_stride_csv`)."""
     if units not in ANGLE_UNITS:
         raise SettingError(f"--units must be 'deg' or 'rad', got {units!r}")
-    rows = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
-    if not rows:
-        raise GaitDataError(f"{source}: the file is empty")
-    header = [h.strip() for h in rows[0]]
-    body = rows[1:]
+    time, angle, angle_name = read_columns(text, source, column=column,
+                                           cycle_duration=cycle_duration)
 
     def fail(problem: str) -> GaitDataError:
         return GaitDataError(f"{source}: {problem}")
 
-    for line, row in enumerate(rows[1:], 2):
-        if len(row) != len(header):
-            raise fail(f"line {line}: {len(row)} field(s), the header has {len(header)}")
-
-    time_name = next((c for c in TIME_COLUMNS if c in header), None)
-    percent_name = next((c for c in PERCENT_COLUMNS if c in header), None)
-    if time_name is None and percent_name is None:
-        raise fail(f"no time column: expected one of {', '.join(TIME_COLUMNS + PERCENT_COLUMNS)} "
-                   f"(columns: {', '.join(header)})")
-    if time_name is None and cycle_duration is None:
-        raise fail(f"the file gives time as {percent_name!r} (percent of the cycle): "
-                   "give the stride's duration with --cycle-duration SECONDS")
-    if time_name is not None and cycle_duration is not None:
-        raise fail(f"the file has a time column ({time_name!r}); --cycle-duration is only "
-                   "for files that give time as percent of the cycle")
-    if cycle_duration is not None and not (math.isfinite(cycle_duration) and cycle_duration > 0):
-        raise fail(f"cycle duration must be a positive number of seconds, got {cycle_duration}")
-    others = [h for h in header if h not in TIME_COLUMNS + PERCENT_COLUMNS]
-    if column is not None:
-        if column not in header:
-            raise fail(f"no column {column!r} (columns: {', '.join(header)})")
-        angle_name = column
-    elif len(others) == 1:
-        angle_name = others[0]
-    elif DEFAULT_ANGLE_COLUMN in others:
-        angle_name = DEFAULT_ANGLE_COLUMN
-    elif not others:
-        raise fail("no angle column besides the time column")
-    else:
-        raise fail(f"several angle columns ({', '.join(others)}): choose one with --column NAME")
-
-    def numbers(col: str) -> np.ndarray:
-        index = header.index(col)
-        values = []
-        for line, row in enumerate(body, 2):
-            try:
-                values.append(float(row[index]))
-            except (ValueError, IndexError):
-                cell = row[index] if index < len(row) else ""
-                raise fail(f"line {line}: column {col!r}: {cell!r} is not a number") from None
-        array = np.array(values, dtype=float)
-        bad = np.flatnonzero(~np.isfinite(array))
-        if bad.size:
-            raise fail(f"line {bad[0] + 2}: column {col!r} is not finite ({array[bad[0]]}); "
-                       f"{bad.size} such value(s)")
-        return array
-
-    if len(body) < MIN_SAMPLES:
-        raise fail(f"only {len(body)} samples; at least {MIN_SAMPLES} are needed for a stride")
-    if time_name is not None:
-        time = numbers(time_name)
-    else:
-        percent = numbers(percent_name)
-        if not (-0.5 <= percent[0] <= 5 and 95 <= percent[-1] <= 100.5):
-            raise fail(f"column {percent_name!r} runs from {percent[0]:g} to {percent[-1]:g}; "
-                       "one stride runs from 0 to 100 % of the cycle")
-        time = (percent - percent[0]) / (percent[-1] - percent[0]) * cycle_duration \
-            if percent[-1] != percent[0] else percent
-    angle = numbers(angle_name)
-    steps = np.diff(time)
-    if (steps <= 0).any():
-        line = int(np.flatnonzero(steps <= 0)[0]) + 3
-        raise fail(f"line {line}: time is not strictly increasing")
-    stride = Stride(name, time - time[0], _degrees(angle, units, angle_name, fail), None, source)
+    angle = _degrees(angle, units, angle_name, fail)
+    stride = Stride(name, time - time[0], angle, None, source)
     check_stride(stride)
     return stride
 
@@ -230,10 +170,19 @@ def check_stride(stride: Stride) -> None:
     Raises
     ------
     GaitDataError
-        If the duration is outside :data:`STRIDE_DURATION` or the last angle
-        is more than :data:`STRIDE_CLOSURE_DEG` from the first; the message
-        says what was found.
+        If the angle repeats (:func:`strides_in` finds several strides), the
+        duration is outside :data:`STRIDE_DURATION` or the last angle is
+        more than :data:`STRIDE_CLOSURE_DEG` from the first; the message says
+        what was found.
     """
+    count = strides_in(stride)
+    if count > 1:  # before the duration: several strides may also be too long
+        raise GaitDataError(
+            f"{stride.source}: the recording holds {count} strides, not one: its angle repeats "
+            f"{count} times in {stride.duration:.3g} s ({stride.duration / count:.3g} s each); "
+            "a stride file holds one stride, heel strike to heel strike: cut one out, or give "
+            "the lab recording to `python -m pspb_codegen gait --recording FILE`, which cuts "
+            "the strides itself (docs/gait.md)")
     low, high = STRIDE_DURATION
     if not low <= stride.duration <= high:
         found = ("shorter than one walking stride" if stride.duration < low
@@ -248,6 +197,33 @@ def check_stride(stride: Stride) -> None:
             f"({start:.1f}° at 0 s, {end:.1f}° at {stride.duration:.3g} s); one stride, heel "
             f"strike to heel strike, returns within {STRIDE_CLOSURE_DEG:g}° of its start: "
             "give exactly one stride")
+
+
+def strides_in(stride: Stride) -> int:
+    """How many strides the samples hold: the number of full oscillations the angle repeats.
+
+    A least-squares Fourier fit with drift over the whole record (up to
+    :data:`STRIDE_SEARCH_HARMONICS` harmonics, a quarter of the samples);
+    ``k > 1`` when harmonic ``k`` has the most power and its multiples carry
+    :data:`REPEAT_POWER_SHARE` of it, as in ``k`` copies of one stride (one
+    stride whose second harmonic dominates, like an ankle's, stays 1).
+    """
+    harmonics = min(STRIDE_SEARCH_HARMONICS, len(stride.time) // 4)
+    if harmonics < 2:  # too few samples to tell one oscillation from several
+        return 1
+    coef, *_ = np.linalg.lstsq(_fourier_design(stride.time / stride.duration, harmonics),
+                               stride.angle, rcond=None)
+    power = coef[2::2] ** 2 + coef[3::2] ** 2
+    k = int(np.argmax(power)) + 1
+    return k if k > 1 and power[k - 1::k].sum() >= REPEAT_POWER_SHARE * power.sum() else 1
+
+
+def _fourier_design(x: np.ndarray, harmonics: int, drift: bool = True) -> np.ndarray:
+    """Columns 1, (x - 1/2) with ``drift``, then cos and sin of each harmonic of x in [0, 1]."""
+    columns = [np.ones_like(x)] + ([x - 0.5] if drift else [])
+    for h in range(1, harmonics + 1):
+        columns += [np.cos(2 * np.pi * h * x), np.sin(2 * np.pi * h * x)]
+    return np.stack(columns, axis=1)
 
 
 #: What :class:`FourierReference` is, as the report and its records name it.
@@ -306,11 +282,7 @@ class FourierReference:
         if 2 * harmonics + 2 > len(stride.time):
             raise GaitDataError(f"{stride.source}: {harmonics} harmonics need at least "
                                 f"{2 * harmonics + 2} samples, the stride has {len(stride.time)}")
-        x = stride.time / stride.duration
-        columns = [np.ones_like(x)] + ([] if periodic else [x - 0.5])
-        for h in range(1, harmonics + 1):
-            columns += [np.cos(2 * np.pi * h * x), np.sin(2 * np.pi * h * x)]
-        design = np.stack(columns, axis=1)
+        design = _fourier_design(stride.time / stride.duration, harmonics, not periodic)
         coef, *_ = np.linalg.lstsq(design, stride.angle, rcond=None)
         residual = stride.angle - design @ coef
         if periodic:  # the same layout as with a drift, the drift zero
@@ -348,18 +320,34 @@ class FourierReference:
         return np.stack([self.derivative(t, r) for r in range(4)], axis=-1)
 
 
-def gait_plan(duration: float, toe_off: float) -> np.ndarray:
+def via_fractions(segments: int) -> tuple[float, ...]:
+    """Where the ``segments - 1`` via points of a phase sit, as fractions of it.
+
+    Evenly from 20 % to 80 % of the phase (3 segments: the paper's 20 % and
+    80 %; 4: 20, 50, 80 %), one at 50 % for 2 segments, none for 1.
+    """
+    if isinstance(segments, bool) or not isinstance(segments, Integral) or segments < 1:
+        raise SettingError(f"segments per phase must be a whole number, at least 1, "
+                           f"got {segments!r}")
+    if segments == 2:
+        return (0.5,)
+    return tuple(float(f) for f in np.linspace(*VIA_FRACTIONS, segments - 1)) \
+        if segments > 2 else ()
+
+
+def gait_plan(duration: float, toe_off: float, segments: int = 3) -> np.ndarray:
     """Knots of a two-phase cycle: stance ``[0, toe_off·T]``, then swing.
 
-    Via points sit at 20 % and 80 % of each phase.
+    Each phase has ``segments`` segments, its via points at
+    :func:`via_fractions`; knot ``segments`` is toe-off.
     """
     if not 0 < toe_off < 1:
         raise SettingError(f"toe-off must be a fraction of the cycle in (0, 1), got {toe_off}")
+    fractions = via_fractions(segments)
     split = toe_off * duration
-    a, b = VIA_FRACTIONS
     swing = duration - split
-    return np.array([0.0, a * split, b * split, split, split + a * swing, split + b * swing,
-                     duration])
+    return np.array([0.0, *(f * split for f in fractions), split,
+                     *(split + f * swing for f in fractions), duration])
 
 
 def paper_knots() -> np.ndarray:
@@ -377,8 +365,9 @@ def plan_inputs(table: ConstraintTable, reference: FourierReference,
     """
     n_segments = len(table.segments)
     if (len(knots) - 1) % n_segments:
-        raise SettingError(f"{len(knots)} knots do not tile table {table.name} "
-                         f"({n_segments} segments per phase)")
+        raise SettingError(f"{len(knots)} knots do not tile table {table.name}: its "
+                           f"{n_segments} segments per phase need a multiple of {n_segments} "
+                           f"segments ({2 * n_segments + 1} knots for stance and swing)")
     columns = max(table.state_columns, 4)
     states = np.stack([reference.derivative(knots, r) for r in range(columns)], axis=1)
     interior = []

@@ -81,7 +81,7 @@ def test_simulate_refuses_bad_settings_in_one_line(args, message, tmp_path):
 
 def test_report_refuses_bad_stride_settings_in_one_line(tmp_path):
     refused(["--cycle-duration", "0.2", "--reference", "x.csv"],
-            "--cycle-duration must be 0.4–3 s (one walking stride), got 0.2", tmp_path, "report")
+            "--cycle-duration must be 0.4–6 s (one walking stride), got 0.2", tmp_path, "report")
 
 
 def test_the_library_refuses_what_the_command_line_refuses(kernels):
