@@ -99,7 +99,8 @@ class GaitPlan:
 
     @property
     def shared_knots(self) -> np.ndarray:
-        """The knots every joint has: the cycle's start, toe-off and end, s."""
+        """The knots every joint has: the cycle's start, toe-off and end, s (a joint whose
+        table has n segments per phase has n - 1 via points of its own in each phase)."""
         return np.array([0.0, self.toe_off * self.cycle_s, self.cycle_s])
 
     def c_sources(self, name: str = "gait", source: str = "") -> dict[str, str]:
@@ -146,11 +147,6 @@ def plan_gait(curves: Mapping[str, JointCurve], cycle_s: float, toe_off: float,
     missing = [j for j in curves if j not in tables]
     if missing:
         raise SettingError(f"no table for joint(s) {', '.join(missing)}")
-    for joint, choice in tables.items():
-        if len(choice.table.segments) != 3:
-            raise SettingError(f"--joints {joint}={choice.name}: a gait plan places two via "
-                               "points in each phase, so a table needs 3 segments per phase; "
-                               f"{choice.name} has {len(choice.table.segments)}")
     joints = {}
     for joint, curve in curves.items():
         reference = joint_reference(joint, curve, cycle_s, toe_off, source)

@@ -13,6 +13,7 @@ import pytest
 from independent_fit import solve_inputs
 from independent_limits import kinematic_peak
 
+import pspb_codegen
 from pspb_codegen.common import SettingError
 from pspb_codegen.design import (
     JointCurve,
@@ -27,7 +28,6 @@ from pspb_codegen.design import (
 )
 from pspb_codegen.gait import FourierReference, builtin_stride
 from pspb_codegen.report.gait_output import plan_side
-from pspb_codegen.spec import parse_tables
 
 TABLES = {"hip": "656-1", "knee": "545-2", "ankle": "434-1"}
 
@@ -167,23 +167,22 @@ def test_a_periodic_fit_needs_a_periodic_reference():
         fit_plan(plan, periodic=True)
 
 
-def test_a_table_without_three_segments_per_phase_is_refused():
-    two = parse_tables("""
-[[table]]
-name = "two"
-[[table.segment]]
-degree = 3
-start = ["P", "V"]
-end = ["P", "V"]
-[[table.segment]]
-degree = 3
-start = ["P", "V"]
-end = ["P", "V"]
-""", "test")[0]
+def test_tables_of_other_segment_counts_share_the_events(user_kernel_dir, user_tables):
+    """A table of two segments per phase has one via point of its own in each phase, one of
+    a single segment none: the cycle's start, toe-off and end stay every joint's."""
     joints, cycle, toe_off = curves()
-    with pytest.raises(SettingError, match="3 segments per phase; two has 2"):
-        plan_gait({"hip": joints["hip"]}, cycle, toe_off, {"hip": TableChoice(two, None)},
-                  source="x")
+    two = TableChoice(user_tables["t_only"], pspb_codegen.load("t_only", user_kernel_dir))
+    one = TableChoice(user_tables["snap8"], pspb_codegen.load("snap8", user_kernel_dir))
+    (three,) = resolve_tables(["656-1"])
+    gait = plan_gait({"hip": joints["hip"], "knee": joints["knee"], "ankle": joints["ankle"]},
+                     cycle, toe_off, {"hip": three, "knee": two, "ankle": one}, source="x")
+    split = toe_off * cycle
+    assert gait.joints["knee"].plan.knots == pytest.approx(
+        [0.0, 0.5 * split, split, split + 0.5 * (cycle - split), cycle])
+    assert gait.joints["ankle"].plan.knots == pytest.approx([0.0, split, cycle])
+    for joint in gait.joints.values():
+        plan = joint.plan
+        assert plan.knots[plan.toe_off_knot] == pytest.approx(gait.shared_knots[1])
 
 
 def test_independent_route_reads_the_same_tables():
