@@ -77,8 +77,9 @@ class ReportSettings(PlanSettings):
 class ViaPoint:
     """Accuracy in the ±``metrics.WINDOW`` s window around one interior knot.
 
-    ``kind`` is ``"via point"`` or ``"toe-off"``; ``rmse`` maps each of
-    ``metrics.QUANTITIES`` to its RMSE over the window.
+    ``kind`` is ``"toe-off"`` at the reference's toe-off, else ``"via
+    point"``; ``rmse`` maps each of ``metrics.QUANTITIES`` to its RMSE over
+    the window.
     """
 
     knot: int
@@ -100,6 +101,10 @@ class TableAnalysis:
         (:func:`metrics.error_summary`).
     position_error_share : tuple of float
         Each segment's share of the squared position error on the grid.
+    knot_position_error : float
+        Largest |P − reference| at the knots, over both one-sided limits at
+        each, deg: zero to rounding for a table that pins P at both ends of
+        every segment.
     via_points : tuple of ViaPoint
         One per interior knot.
     knot_jumps : ndarray
@@ -122,6 +127,7 @@ class TableAnalysis:
     plan: Plan
     errors: Mapping[str, Mapping[str, float]]
     position_error_share: tuple[float, ...]
+    knot_position_error: float
     via_points: tuple[ViaPoint, ...]
     knot_jumps: np.ndarray
     integrated_squared_jerk: float
@@ -140,6 +146,48 @@ class TableAnalysis:
         """The jumps of one of ``metrics.QUANTITIES`` at the interior knots."""
         return self.knot_jumps[:, QUANTITIES.index(quantity)]
 
+    def longest_segments(self) -> list[int]:
+        """Index of the longest segment of each gait phase (stance, then swing)."""
+        knots = self.plan.knots
+        toe = next(v.knot for v in self.via_points if v.kind == "toe-off")
+        return [max(phase, key=lambda i: knots[i + 1] - knots[i])
+                for phase in (range(toe), range(toe, len(knots) - 1))]
+
+    def knot_class(self, knot: int) -> KnotContinuity:
+        """The structural continuity at interior knot ``knot`` of the cycle.
+
+        The table tiles the cycle: knot ``k`` is knot ``(k - 1) % n + 1`` of its
+        phase of ``n`` segments, wherever the gait's toe-off falls.
+        """
+        return self.continuity[(knot - 1) % len(self.continuity)]
+
+    def lowest_jump(self) -> tuple[int, list[int], list[int]] | None:
+        """The lowest order of P, V, A, J that some interior knot does not pin on both sides.
+
+        Returns
+        -------
+        tuple or None
+            ``(order, knots, one_sided)``: the order, the interior knots of the
+            cycle where it is not pinned on both sides (so it jumps there, in
+            general), and those of them where one side pins it; ``None`` when
+            every interior knot pins all four on both sides.
+        """
+        at = {v.knot: self.knot_class(v.knot) for v in self.via_points}
+        free = [r for r in range(len(QUANTITIES)) if any(r not in c.both for c in at.values())]
+        if not free:
+            return None
+        knots = [k for k, c in at.items() if free[0] not in c.both]
+        return free[0], knots, [k for k in knots
+                                if free[0] in at[k].left_only + at[k].right_only]
+
+    def free_position(self) -> dict[str, list[int]]:
+        """The segments (numbered from 1, as in the TOML) that leave P free at their
+        ``"start"`` and at their ``"end"``; both empty when P is pinned at every knot."""
+        segments = self.plan.table.segments
+        return {side: [i + 1 for i, s in enumerate(segments)
+                       if not any(c.at == at and c.order == 0 for c in s.constraints)]
+                for at, side in ((0, "start"), (1, "end"))}
+
 
 @dataclass(frozen=True, eq=False)
 class Analysis:
@@ -156,6 +204,14 @@ class Analysis:
     tables: Mapping[str, TableAnalysis]
     paper_checks: Mapping[str, Mapping]
     fits: Mapping[str, FitResult] = field(default_factory=dict)
+
+    def knot_groups(self) -> list[list[str]]:
+        """The tables' names grouped by their knots (the knots follow a table's segments
+        per phase), in settings order: one group when every table has the same knots."""
+        groups: dict[tuple[float, ...], list[str]] = {}
+        for name, result in self.tables.items():
+            groups.setdefault(tuple(result.plan.knots), []).append(name)
+        return list(groups.values())
 
 
 def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = None, *,
@@ -187,11 +243,15 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
     # The workers' plans, with their kernels again (a module does not pickle).
     tables = {choice.name: replace(scored[i], plan=replace(scored[i].plan, kernel=choice.kernel))
               for i, choice in enumerate(choices)}
-    checks = paper_checks_record(
-        reference.knots, reference.model.pvaj(grid),
-        {name: t.plan.evaluate(grid) for name, t in tables.items()},
-        {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
-         for name, t in tables.items()}, PAPER_RESULTS)
+    samples = {name: t.plan.evaluate(grid) for name, t in tables.items()}
+    rmses = {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
+             for name, t in tables.items()}
+    checks = paper_checks_record(reference.knots, reference.model.pvaj(grid), samples, rmses,
+                                 PAPER_RESULTS)
+    for name, t in tables.items():  # our bound is each table's: its knots, its longest segment
+        own = paper_checks_record(t.plan.knots, reference.model.pvaj(grid),
+                                  {name: samples[name]}, {name: rmses[name]}, {})
+        checks["ours"][name] = own["ours"][name]
     fits = {}
     for name, result in tables.items() if settings.fit else ():
         if progress:
@@ -214,13 +274,16 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
     """Score one plan on ``grid`` against its reference."""
     knots, coeffs, model = plan.knots, plan.coefficients, plan.reference.model
     samples = plan.evaluate(grid)
+    reference = plan.reference
+    toe_off = knots[0] + reference.toe_off * reference.cycle_duration
     via = []
     for k in range(1, len(knots) - 1):
         window = window_times(knots[k])
         errors = error_summary(plan.evaluate(window), model.pvaj(window))
-        via.append(ViaPoint(k, float(knots[k]),
-                            "toe-off" if k == len(plan.table.segments) else "via point",
-                            {q: errors[q]["rmse"] for q in QUANTITIES}))
+        # Toe-off by time, the stride's: knots placed for another number of segments per
+        # phase than the table's (make_plan's knots=) would put the table's phase end elsewhere.
+        kind = "toe-off" if np.isclose(knots[k], toe_off, rtol=0, atol=1e-9) else "via point"
+        via.append(ViaPoint(k, float(knots[k]), kind, {q: errors[q]["rmse"] for q in QUANTITIES}))
     segment_of = np.clip(np.searchsorted(knots, grid, side="right") - 1, 0, len(knots) - 2)
     squared = (samples[:, 0] - model.derivative(grid, 0)) ** 2
     share = tuple(float(squared[segment_of == i].sum() / squared.sum()) if squared.sum() else 0.0
@@ -232,6 +295,7 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
         plan=plan,
         errors=error_summary(samples, model.pvaj(grid)),
         position_error_share=share,
+        knot_position_error=_knot_position_error(coeffs, knots, model.derivative(knots, 0)),
         via_points=tuple(via),
         knot_jumps=knot_jumps(coeffs, knots),
         integrated_squared_jerk=integrated_squared_jerk(coeffs, knots),
@@ -241,3 +305,12 @@ def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:
         pd=tracked.summary(),
         pd_position_rmse=rmse(pd_error),
     )
+
+
+def _knot_position_error(coeffs: np.ndarray, knots: np.ndarray, angle: np.ndarray) -> float:
+    """max |P − reference| over both one-sided limits at every knot (``angle``: the
+    reference there), deg; segment ``i``'s limits are its value at 0 and at its length."""
+    durations = np.diff(knots)
+    starts = coeffs[:, 0]
+    ends = (coeffs * durations[:, None] ** np.arange(coeffs.shape[1])).sum(axis=1)
+    return float(max(np.abs(starts - angle[:-1]).max(), np.abs(ends - angle[1:]).max()))

@@ -1,14 +1,19 @@
-"""What ``limits`` prints: a :class:`~.limits.LimitsResult` as a few lines of text."""
+"""What ``limits`` prints: a :class:`~.limits.LimitsResult` as a few lines of text.
+
+Numbers are written by :func:`~.records.fmt` (six significant digits here: a
+limit's margin can be a small part of it), as in every other text.
+"""
 
 from __future__ import annotations
 
 import math
 
 from ..design import LIMIT_UNITS, LIMITED, LimitsResult, limit_option
+from .records import fmt
 
 
 def _number(value: float) -> str:
-    return f"{value:,.6g}" if abs(value) < 1e6 else f"{value:,.0f}"
+    return fmt(value, 6)
 
 
 def render_limits(result: LimitsResult) -> str:

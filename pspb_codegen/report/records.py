@@ -5,12 +5,20 @@
 ``fit.json`` is :func:`fit_record`;
 :func:`plan_record` is a plan's inputs and coefficients.  Every value is a
 plain ``float``/``int``/``str``/list/dict; nothing reads these dicts back to
-compute.
+compute.  Times computed from decimal inputs (knots ``toe_off · cycle``, a
+CSV's duration) are written to 15 significant digits (:func:`decimal_times`),
+so a knot at 0.68 s reads ``0.68``, not ``0.6799999999999999``.
+
+How every text of the package writes a number is here too: :func:`fmt` (one
+format: significant digits, thousands separated, ``—`` for a non-finite
+value), :func:`counted` (``1 candidate``, ``2 candidates``), :func:`listed` and
+:func:`between`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -29,6 +37,66 @@ from ..gait import QUANTITIES, error_summary
 from ..spec import order_name
 from .analysis import Analysis, TableAnalysis
 
+#: Significant digits of a time computed from decimal inputs in a record: a double holds
+#: 15 decimal digits exactly, so rounding to them removes only the binary noise of the
+#: arithmetic (0.6 + 0.2 · 0.4 = 0.6799999999999999 → 0.68).
+TIME_DIGITS = 15
+
+
+def decimal_time(value: float) -> float:
+    """``value`` rounded to :data:`TIME_DIGITS` significant digits."""
+    return float(f"{value:.{TIME_DIGITS}g}")
+
+
+def decimal_times(values: Iterable[float]) -> list[float]:
+    """Each of ``values`` rounded as :func:`decimal_time` does, as a list."""
+    return [decimal_time(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def fmt(value: float, digits: int = 4) -> str:
+    """``value`` as every text of the package writes a number.
+
+    Parameters
+    ----------
+    value : float
+    digits : int
+        Significant digits, trailing zeros kept (``0.5000``); a number of
+        more integer digits than that is written whole (``12,346``).
+
+    Returns
+    -------
+    str
+        Thousands separated from 1,000 up, scientific below 0.001
+        (``2.020e-04``), ``0`` for zero and ``—`` for a non-finite value
+        (never ``nan`` or ``inf`` in prose).
+    """
+    if not math.isfinite(value):
+        return "—"
+    if value == 0:
+        return "0"
+    magnitude = abs(value)
+    if magnitude < 1e-3:
+        return f"{value:.{digits - 1}e}"
+    # decimals after the point for `digits` significant ones, from the rounded magnitude
+    exponent = int(f"{magnitude:.{digits - 1}e}".split("e")[1])
+    return f"{value:,.{max(digits - 1 - exponent, 0)}f}"
+
+
+def listed(names: Iterable[str], last: str = "and") -> str:
+    """``a``, ``a and b``, ``a, b and c`` (``last="or"``: ``a, b or c``)."""
+    names = list(names)
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} {last} {names[-1]}"
+
+
+def between(low: str, high: str) -> str:
+    """One figure when both ends print alike (``93.8%``), else the range (``0.6%–93.8%``)."""
+    return low if low == high else f"{low}–{high}"
+
+
+def counted(count: int, noun: str, plural: str | None = None) -> str:
+    """``"1 candidate"``, ``"2 candidates"``: a count and its noun, in the right number."""
+    return f"{count:,} {noun if count == 1 else plural or noun + 's'}"
+
 
 def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
     """What ``metrics.json`` says about the reference and the timing."""
@@ -36,12 +104,12 @@ def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
     return {
         "name": stride.name,
         "source": stride.source,
-        "stride_duration_s": stride.duration,
+        "stride_duration_s": decimal_time(stride.duration),
         "data_toe_off_fraction": stride.toe_off,
         "timing": reference.timing,
-        "cycle_duration_s": reference.cycle_duration,
+        "cycle_duration_s": decimal_time(reference.cycle_duration),
         "toe_off_fraction": reference.toe_off,
-        "knots_s": reference.knots.tolist(),
+        "knots_s": decimal_times(reference.knots),
         "samples": samples,
         "model": model.description,
         "harmonics": model.harmonics,
@@ -54,7 +122,8 @@ def reference_record(reference: Reference, samples: int = GRID_SAMPLES) -> dict:
 
 def plan_record(plan: Plan) -> dict:
     """A plan's inputs and coefficients (``states[i][r]``: derivative ``r`` at knot ``i``)."""
-    return {"table": plan.name, "knots_s": plan.knots.tolist(), "states": plan.states.tolist(),
+    return {"table": plan.name, "knots_s": decimal_times(plan.knots),
+            "states": plan.states.tolist(),
             "interior": plan.interior.tolist(), "coefficients": plan.coefficients.tolist()}
 
 
@@ -63,7 +132,9 @@ def table_record(result: TableAnalysis) -> dict:
     return {
         **{q: dict(result.errors[q]) for q in QUANTITIES},
         "position_error_share_by_segment": list(result.position_error_share),
-        "via_points": [{"knot": v.knot, "time_s": v.time, "kind": v.kind, **v.rmse}
+        "knot_position_error_max_deg": result.knot_position_error,
+        "via_points": [{"knot": v.knot, "time_s": decimal_time(v.time), "kind": v.kind,
+                        **v.rmse}
                        for v in result.via_points],
         "knot_jumps": {q: result.jumps(q).tolist() for q in QUANTITIES},
         "integrated_squared_jerk_deg2_per_s5": result.integrated_squared_jerk,
@@ -105,10 +176,16 @@ def fit_record(result: FitResult) -> dict:
     ``states[i][r]`` is derivative ``r`` at knot ``i`` for every column the
     table uses (entries the table does not read are the reference's values).
     ``limits`` and ``at_planned`` (the fitted cycle's peaks, as in ``limits
-    --json``) are ``null`` for a fit without limits.
+    --json``) are ``null`` for a fit without limits.  The timing's knots are
+    rounded (:func:`decimal_times`), in both plans; a knot the search moved is
+    written as it found it, so ``fitted.knots_s`` is the fitted plan's knots.
     """
+    timing = result.initial.knots
+
     def side(plan: Plan) -> dict:
-        return {"knots_s": plan.knots.tolist(),
+        knots = [decimal_time(k) if k == t else float(k)
+                 for k, t in zip(plan.knots, timing, strict=True)]
+        return {"knots_s": knots,
                 "states": plan.states[:, :plan.table.state_columns].tolist(),
                 "interior": plan.interior.tolist()}
 
@@ -122,7 +199,7 @@ def fit_record(result: FitResult) -> dict:
             "evaluations": result.evaluations, "seconds": result.seconds,
             "limits": None if result.limits is None else limit_values_record(result.limits),
             "at_planned": None if result.limit_check is None else {
-                **cycle_peaks_record(result.limit_check.peaks),
+                **cycle_peaks_record(result.limit_check.peaks, planned=True),
                 "feasible": result.limit_check.feasible}}
 
 
@@ -136,7 +213,7 @@ def simulation_record(sim: Simulation, plan: Plan) -> dict:
     return {
         "parameters": {**sim.parameters, "table": plan.name,
                        "reference": reference_record(plan.reference),
-                       "knots_s": plan.knots.tolist()},
+                       "knots_s": decimal_times(plan.knots)},
         "grid": {"t": sim.grid_t.tolist(),
                  "desired_angle": (sim.grid_desired[:, 0] * degrees).tolist(),
                  "actual_angle": (sim.grid_angle * degrees).tolist(),
@@ -153,9 +230,14 @@ LIMIT_KEYS = {"velocity": "velocity_deg_s", "acceleration": "acceleration_deg_s2
               "power": "power_W"}
 
 
-def cycle_peaks_record(peaks: CyclePeaks) -> dict:
-    """``{"cycle_s", "peak_velocity_deg_s", ...}`` of one cycle."""
-    return {"cycle_s": peaks.cycle, **{f"peak_{LIMIT_KEYS[q]}": peaks.of(q) for q in LIMITED}}
+def cycle_peaks_record(peaks: CyclePeaks, planned: bool = False) -> dict:
+    """``{"cycle_s", "peak_velocity_deg_s", ...}`` of one cycle.
+
+    ``planned``: the cycle is the timing's (decimal inputs), rounded as
+    :func:`decimal_time` does; a cycle a search found is written as found.
+    """
+    cycle = decimal_time(peaks.cycle) if planned else peaks.cycle
+    return {"cycle_s": cycle, **{f"peak_{LIMIT_KEYS[q]}": peaks.of(q) for q in LIMITED}}
 
 
 def limit_values_record(limits: Limits) -> dict:
@@ -171,6 +253,6 @@ def limits_record(result: LimitsResult) -> dict:
         "shortest_cycle_s": result.shortest_cycle,
         "binding": result.binding,
         "at_shortest": cycle_peaks_record(result.at_shortest.peaks),
-        "at_planned": {**cycle_peaks_record(result.at_planned.peaks),
+        "at_planned": {**cycle_peaks_record(result.at_planned.peaks, planned=True),
                        "feasible": result.at_planned.feasible},
     }

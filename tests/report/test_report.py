@@ -158,9 +158,9 @@ def csv_text(rows=101, header="time_s,hip_flexion_deg",
      "line 52: 1 field.s., the header has 2"),
     (csv_text(rows=30, make=lambda i: f"{i * 0.01},{hip(i)}"), {},
      "the recording lasts 0.29 s, shorter than one walking stride; a stride, heel strike to "
-     "heel strike, lasts 0.4–3 s: give exactly one stride"),
-    (csv_text(make=lambda i: f"{i * 0.05},{hip(i)}"), {},
-     r"the recording lasts 5 s, longer than one walking stride \(is time in seconds\?\)"),
+     "heel strike, lasts 0.4–6 s: give exactly one stride"),
+    (csv_text(make=lambda i: f"{i * 0.1},{hip(i)}"), {},
+     r"the recording lasts 10 s, longer than one walking stride \(is time in seconds\?\)"),
     (csv_text(make=lambda i: f"{i * 0.01},{hip(i) + 0.15 * i}"), {},
      r"the recording ends \+15.0° from where it starts \(10.0° at 0 s, 25.0° at 1 s\); one "
      "stride, heel strike to heel strike, returns within 5° of its start"),
@@ -252,11 +252,12 @@ def test_report_metrics_json_structure(winter_report, tmp_path):
 
 
 def test_documentation_report_prints_the_papers_545_1_figure(winter_report):
-    """Documentation check only: the paper's 10.909° (a constant the report prints).
+    """Documentation check only: the paper's 10.9089° (a constant the report prints, as the
+    paper prints it).
 
     Our own figures are pinned in test_pinned_report.py.
     """
-    assert "10.909" in render_markdown(winter_report)
+    assert "10.9089" in render_markdown(winter_report)
 
 
 def test_continuity_findings(winter_report):
