@@ -213,10 +213,17 @@ def _wirtinger_lines(checks: dict, t_max: float, paper_results: PaperResults,
     if ours:
         ratios = [o["ratio_s"] for o in ours.values()]
         over = [n for n, o in ours.items() if o["ratio_s"] > o["bound_s"]]
-        lines += ["", f"Our tables' ratios on the grid lie between {min(ratios):.4f} and "
-                  f"{max(ratios):.4f} s: "
-                  + (f"above the bound for {', '.join(over)}." if over
-                     else f"every one respects the bound ({bound:.4f} s).")]
+        if len(ratios) == 1:
+            ((name, only),) = ours.items()
+            where = f"Our table's ratio on the grid ({name}) is {only['ratio_s']:.4f} s: "
+            verdict = (f"above its bound ({only['bound_s']:.4f} s)." if over
+                       else f"within its bound ({only['bound_s']:.4f} s).")
+        else:
+            where = (f"Our tables' ratios on the grid lie between {min(ratios):.4f} and "
+                     f"{max(ratios):.4f} s: ")
+            verdict = (f"above their bounds for {', '.join(over)}." if over
+                       else "each respects its own bound (its longest segment's).")
+        lines += ["", where + verdict]
     return lines
 
 

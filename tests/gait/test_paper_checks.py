@@ -264,7 +264,7 @@ def test_winter_paper_timing_ties_and_the_section(setups):
     assert "T_max = 0.360 s, so the bound is 0.1146 s" in text
     assert text.count("| breaks it ") == 5 and "| 434-2 | 0.0172 | 0.2141 |" in text
     assert "5 of the 6 published tables break the bound" in text
-    assert "every one respects the bound" in text and "every knot is a grid point" in text
+    assert "each respects its own bound" in text and "every knot is a grid point" in text
     assert f"- 434-1 {velocity['434-1']:#.5g} and 434-2 {velocity['434-2']:#.5g} deg/s tie" in text
     assert "- 545-1" in text and "deg/s do not tie" in text
     assert "reproduces the paper's pattern of ties" in text
