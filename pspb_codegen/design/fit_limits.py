@@ -15,16 +15,20 @@ candidate's least-squares solution.
   (:func:`~.motion_peaks.sampled_peaks`, batched), held to the limit less
   :data:`SCREEN_MARGIN` of it, because sampling can only under-read a peak
   (measured on 656-1: by 6e-7 to 6e-6 of it); the answer is then checked with
-  the refined peaks of :func:`~.limits.check_limits`.
+  the refined peaks of :func:`~.limits.check_limits`, once: the search's check of
+  its answer is the fit's (:attr:`~.fit_search.SearchResult.check`).
 
 :func:`check_reachable` refuses, before any search, a velocity limit that the
-positions the fit must pass through already break (mean value theorem).
+positions the fit must pass through already break (mean value theorem);
+:func:`check_before_search` runs it once per plan, whether ``prepare`` or
+``fit_plan`` asks first.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import pairwise
+from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -32,7 +36,7 @@ from ..common import SettingError
 from ..dynamics import HipModel
 from ..kernels import piecewise_peaks
 from .fit_search import FitProblem
-from .limits import KINEMATIC, LIMIT_UNITS, Limits, check_limits, limit_option
+from .limits import KINEMATIC, LIMIT_UNITS, LimitCheck, Limits, check_limits, limit_option
 from .motion_peaks import DYNAMIC, sampled_peaks
 from .planning import Plan
 
@@ -79,9 +83,10 @@ class LimitScreen:
                 rows.append(peak / (limit * (1.0 - SCREEN_MARGIN)) - 1.0)
         return np.array(rows)
 
-    def accepts(self, plan: Plan) -> bool:
-        """Whether ``plan`` meets every limit (the exact :func:`~.limits.check_limits`)."""
-        return check_limits(plan, self.limits, self.model).feasible
+    def check(self, plan: Plan) -> LimitCheck:
+        """``plan``'s exact peaks against the limits (:func:`~.limits.check_limits`;
+        ``.feasible``: it meets every one)."""
+        return check_limits(plan, self.limits, self.model)
 
 
 def check_reachable(problem: FitProblem, limits: Limits) -> None:
@@ -114,9 +119,33 @@ def check_reachable(problem: FitProblem, limits: Limits) -> None:
             f"{LIMIT_UNITS['velocity']} between them")
 
 
-def unmet_message(plan: Plan, limits: Limits, model: HipModel, evaluations: int) -> str:
-    """The one line of a fit none of whose candidates met the limits; ``plan`` is the closest."""
-    check = check_limits(plan, limits, model)
+#: The (moving knots, limits) each plan has passed :func:`check_before_search` with, so
+#: that ``fit_plan`` on a plan from ``prepare`` (the command's route) does not check it
+#: again.  Weak: an entry goes with its plan.
+_PASSED: WeakKeyDictionary[Plan, tuple[tuple[int, ...], Limits]] = WeakKeyDictionary()
+
+
+def check_before_search(problem: FitProblem, limits: Limits) -> None:
+    """The limits' refusals before any search (:func:`check_reachable`), once per plan,
+    moving knots and limits.
+
+    Raises
+    ------
+    SettingError
+        As :func:`check_reachable`.
+    """
+    key = (problem.moving, limits)
+    if _PASSED.get(problem.plan) == key:
+        return
+    check_reachable(problem, limits)
+    _PASSED[problem.plan] = key
+
+
+def unmet_message(plan: Plan, limits: Limits, model: HipModel, evaluations: int,
+                  check: LimitCheck | None = None) -> str:
+    """The one line of a fit none of whose candidates met the limits; ``plan`` is the closest
+    (``check``: its :func:`~.limits.check_limits`, if already made)."""
+    check = check if check is not None else check_limits(plan, limits, model)
     quantity = min(check.margins, key=lambda q: check.margins[q] / limits.given()[q])
     peak = check.peaks.of(quantity)
     return (f"no fit of table {plan.name} respects the limits on its {plan.cycle_duration:.4g} s "

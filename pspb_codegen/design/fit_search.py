@@ -21,11 +21,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..gait import FourierReference
 from .planning import Plan
+
+if TYPE_CHECKING:  # limits imports the hip model (numba): only for a fit with limits
+    from .limits import LimitCheck
 
 #: Differential evolution: strategy, population per dimension, generations, relative
 #: tolerance.  ``rand1bin`` explores more than SciPy's default ``best1bin``, which on these
@@ -196,6 +200,10 @@ class SearchResult:
         The search's time.
     feasible : bool
         Whether the limits accepted ``knots`` (always, without limits).
+    check : LimitCheck or None
+        With limits, the exact check of the plan at ``knots``
+        (:meth:`~.fit_limits.LimitScreen.check`), if the search made it; the
+        fit reuses it rather than checking the answer again.
     """
 
     knots: np.ndarray
@@ -203,6 +211,7 @@ class SearchResult:
     evaluations: int
     seconds: float
     feasible: bool = True
+    check: LimitCheck | None = None
 
 
 class Scores:
@@ -273,13 +282,14 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     start = time.perf_counter()
     if not problem.moving:
         objective, _ = scores(np.zeros((1, 0)))
-        feasible = screen is None or screen.accepts(problem.plan_at(problem.plan.knots))
+        check = None if screen is None else screen.check(problem.plan_at(problem.plan.knots))
         return SearchResult(problem.plan.knots, float(objective[0]), scores.evaluations,
-                            time.perf_counter() - start, feasible)
-    def answer(point: np.ndarray, feasible: bool) -> SearchResult:
+                            time.perf_counter() - start, check is None or check.feasible, check)
+
+    def answer(point: np.ndarray, feasible: bool, check=None) -> SearchResult:
         return SearchResult(problem.knots(point[None, :])[0],
                             float(scores(point[None, :])[0][0]), scores.evaluations,
-                            time.perf_counter() - start, feasible)
+                            time.perf_counter() - start, feasible, check)
 
     dimension = len(problem.moving)
     bounds = [(0.0, 1.0)] * dimension
@@ -311,9 +321,13 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
                                  "maxfev": POLISH_MAXFEV})
     if polished.fun <= scores(ranked[0][None, :])[0][0]:
         ranked.insert(0, polished.x)
+    if screen is None:
+        return answer(ranked[0], True)
     # The screen under-reads dynamic peaks by a hair: the first candidate the exact check
     # accepts is the answer (almost always the first one).
-    for point in ranked if screen is not None else ranked[:1]:
-        if screen is None or screen.accepts(problem.plan_at(problem.knots(point[None, :])[0])):
-            return answer(point, True)
-    return answer(ranked[0], False)
+    checks = []
+    for point in ranked:
+        checks.append(screen.check(problem.plan_at(problem.knots(point[None, :])[0])))
+        if checks[-1].feasible:
+            return answer(point, True, checks[-1])
+    return answer(ranked[0], False, checks[0])

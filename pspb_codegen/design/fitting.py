@@ -173,7 +173,7 @@ def fit_problem(plan: Plan, free: str = "both", objective: str = "position",
     free = effective_free(plan.table, free)
     knots = plan.knots
     cycle = plan.cycle_duration
-    toe = int(np.argmin(np.abs(knots - plan.reference.knots[3])))
+    toe = plan.toe_off_knot
     fixed = sorted({0, toe, len(knots) - 1})
     shortest = min_segment * cycle
     stretches = []
@@ -294,26 +294,24 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
     screen = None
     if limits is not None:
         from ..dynamics import HipModel
-        from .fit_limits import LimitScreen, check_reachable, unmet_message
+        from .fit_limits import LimitScreen, check_before_search, unmet_message
 
         model = model or HipModel()
-        check_reachable(problem, limits)
+        check_before_search(problem, limits)  # once: done already for a prepared plan
         screen = LimitScreen(problem, limits, model)
     found = search(problem, seed, screen)
     fitted = problem.plan_at(found.knots)
     if not found.feasible:
-        raise SettingError(unmet_message(fitted, limits, model, found.evaluations))
+        raise SettingError(unmet_message(fitted, limits, model, found.evaluations, found.check))
+    check = found.check  # the search's exact check of its answer: not made again
     if periodic:
         found, fitted = _tied(problem, found, polish=limits is None)
-        if screen is not None and not screen.accepts(fitted):
-            raise SettingError(unmet_message(fitted, limits, model, found.evaluations))
+        if screen is not None:
+            check = screen.check(fitted)
+            if not check.feasible:
+                raise SettingError(unmet_message(fitted, limits, model, found.evaluations, check))
     grid = problem.grid
     sq = ((plan.evaluate(grid) - problem.target) ** 2).sum(axis=0)
-    check = None
-    if limits is not None:
-        from .limits import check_limits
-
-        check = check_limits(fitted, limits, model)
     return FitResult(plan, fitted, effective_free(plan.table, free), objective, min_segment, seed,
                      float(problem.weights @ sq), found.objective, found.evaluations,
                      found.seconds, periodic, limits, check, model)
@@ -327,7 +325,7 @@ def _tied(problem: FitProblem, found: SearchResult, *, polish: bool) -> tuple[Se
     tied = periodic_fit(problem, found.knots, polish=polish)
     fitted = problem.plan.with_inputs(knots=tied.knots, states=tied.states,
                                       interior=tied.interior)
-    return replace(found, knots=tied.knots, objective=tied.objective,
+    return replace(found, knots=tied.knots, objective=tied.objective, check=None,
                    seconds=found.seconds + time.perf_counter() - start), fitted
 
 
@@ -338,9 +336,9 @@ def prepare(settings: FitSettings) -> Plan:
     plan = make_plan(reference, table, kernel)
     problem = fit_problem(plan, settings.free, settings.objective, settings.min_segment)
     if settings.limits is not None:
-        from .fit_limits import check_reachable
+        from .fit_limits import check_before_search
 
-        check_reachable(problem, settings.limits)
+        check_before_search(problem, settings.limits)  # fit_plan will not repeat it
     return plan
 
 

@@ -14,10 +14,11 @@ holds, for that cycle and for every slower one:
   steps of :data:`SCAN_RATIO` to the first violation, then Brent's method to
   :data:`RELATIVE_TOLERANCE`.
 
-:func:`check_limits` answers "does this plan respect these limits at its
-planned cycle" in one call (what a fit needs).  Typed results only; the
-command prints them (:mod:`pspb_codegen.commands.limits`) and
-:func:`pspb_codegen.report.records.limits_record` makes their JSON.  Degrees,
+Each limit's own shortest cycle must lie within :data:`FACTOR_RANGE` of the
+planned one, else it is refused (in logs, before any search when the closed
+form or the proven end says so).  :func:`check_limits` answers "does this plan
+respect these limits at its planned cycle" (what a fit needs).  Typed results
+only; :mod:`pspb_codegen.report` prints them and makes their JSON.  Degrees,
 seconds, N·m, W.
 """
 
@@ -31,9 +32,8 @@ import numpy as np
 
 from ..common import SettingError
 from ..dynamics import HipModel
-from ..gait import knot_jumps
 from ..kernels import piecewise_peaks
-from .motion_peaks import DYNAMIC, MotionPeaks
+from .motion_peaks import DYNAMIC, MotionPeaks, acceleration_jump, log_crossing, peak_bound
 from .planning import Plan
 
 #: Derivative order of each kinematic quantity: its peak scales as 1/s**order.
@@ -49,6 +49,10 @@ RELATIVE_TOLERANCE = 1e-10
 #: A scan that finds no violation this far below its upper end stops: the
 #: limit does not bound the cycle.
 SCAN_FLOOR = 1e-9
+#: Each limit's shortest cycle must lie within these factors of the planned cycle:
+#: outside, it is a slip (a 1e100 deg/s actuator; a 1e-300 deg/s one needs a 2e302 s
+#: cycle), and the time-scaled plan would overflow.
+FACTOR_RANGE = (1e-3, 1e3)
 _RAD = math.pi / 180.0
 
 
@@ -133,18 +137,15 @@ class LimitSolution:
 
     Attributes
     ----------
-    quantity : str
-    limit : float
+    quantity, limit : str, float
     factor : float
         Its time-scaling factor ``s`` (shortest cycle / planned cycle).
     method : str
         ``"closed form"`` or ``"search"``.
-    bracket : tuple of float
-        For a search, the scale factors ``(a, b)`` the root was solved in
-        (violated at ``a``, met at ``b``); for a closed form, ``(s, s)``.
-    upper : float
-        For a search, the proven upper end: the limit holds for every
-        ``s ≥ upper`` (from the exact kinematic peaks); closed form: ``s``.
+    bracket, upper : tuple of float, float
+        Search: the factors ``(a, b)`` the root was solved in (violated at ``a``,
+        met at ``b``) and the proven upper end (the limit holds at every
+        ``s ≥ upper``); closed form: ``(s, s)`` and ``s``.
     evaluations : int
         Peak evaluations the search made (0 for a closed form).
     """
@@ -164,10 +165,8 @@ class LimitsResult:
 
     Attributes
     ----------
-    plan : Plan
-        The planned (unscaled) plan.
-    limits : Limits
-    model : HipModel
+    plan, limits, model : Plan, Limits, HipModel
+        The planned (unscaled) plan, the limits, the hip model.
     solutions : mapping
         One :class:`LimitSolution` per given limit.
     binding : str
@@ -259,47 +258,19 @@ def check_achievable(plan: Plan, limits: Limits, model: HipModel) -> None:
             f"{plan.name} approaches as the cycle slows; the limit must exceed {gravity:.4f} N·m")
 
 
-def _upper_end(bound: list[float], limit: float) -> float:
-    """The ``s`` where ``Σ bound[k] / s^k`` (non-negative coefficients, ``bound[0] < limit``)
-    falls to ``limit``; 0 if the bound does not depend on ``s``."""
-    if not any(bound[1:]):
-        return 0.0
-
-    def excess(x: float) -> float:
-        return float(np.polynomial.polynomial.polyval(x, bound)) - limit
-
-    from scipy.optimize import brentq  # not at import: records imports this module
-
-    x = 1.0
-    while excess(x) < 0:  # increasing in x = 1/s: double until past the limit
-        x *= 2.0
-    return 1.0 / brentq(excess, 0.0, x, xtol=1e-15 * x, rtol=1e-15)
-
-
-def _dynamic_bounds(plan: Plan, model: HipModel, quantity: str) -> list[float]:
-    """Coefficients of a polynomial in ``x = 1/s`` bounding |quantity| at every ``s``,
-    from the exact kinematic peaks (rad) and the gravity range."""
-    velocity, acceleration, jerk = np.abs(kinematic_peaks(plan)[1:]).max(axis=1) * _RAD
-    gravity, _, cosine = gravity_torque_range(plan, model)
-    inertia, damping = model.inertia, model.damping
-    torque = [gravity, damping * velocity, inertia * acceleration]
-    if quantity == "torque":
-        return torque
-    if quantity == "torque_rate":
-        return [0.0, cosine * velocity, damping * acceleration, inertia * jerk]
-    return [0.0, *(c * velocity for c in torque)]  # power: |τ| |V|/s
-
-
 def search(peak: Callable[[float], float], limit: float, upper: float,
-           quantity: str = "") -> LimitSolution:
+           quantity: str = "", floor: float | None = None) -> LimitSolution:
     """The smallest ``s`` with ``peak(s') ≤ limit`` for every ``s' ≥ s`` (as far as a scan
     in steps of :data:`SCAN_RATIO` below the proven ``upper`` end can tell).
 
     ``peak(s) ≤ limit`` must hold for every ``s ≥ upper``.  Steps down from
     ``upper`` to the first violation ``a``, then solves ``peak(s) = limit`` on
-    ``[a, a·SCAN_RATIO]`` by Brent's method.
+    ``[a, a·SCAN_RATIO]`` by Brent's method.  Once the limit has held down to
+    below ``floor`` (default :data:`SCAN_FLOOR` × ``upper``) the scan stops:
+    factor 0, bracket ``(0, lowest s that held)``.
     """
     count = 0
+    floor = SCAN_FLOOR * upper if floor is None else floor
 
     def excess(s: float) -> float:
         nonlocal count
@@ -310,9 +281,9 @@ def search(peak: Callable[[float], float], limit: float, upper: float,
 
     met = upper
     while True:
-        below = met / SCAN_RATIO
-        if below < SCAN_FLOOR * upper:
+        if met < floor:
             return LimitSolution(quantity, limit, 0.0, "search", (0.0, met), upper, count)
+        below = met / SCAN_RATIO
         if excess(below) > 0:
             break
         met = below
@@ -321,21 +292,82 @@ def search(peak: Callable[[float], float], limit: float, upper: float,
     return LimitSolution(quantity, limit, float(factor), "search", (below, met), upper, count)
 
 
-def solve_limit(plan: Plan, model: HipModel, quantity: str, limit: float,
-                motion: MotionPeaks | None = None) -> LimitSolution:
-    """The shortest time-scaling factor one limit allows."""
+def _seconds(log_seconds: float) -> str:
+    """``exp(log_seconds)`` s to 4 significant digits, however large or small."""
+    exponent = math.floor(log_seconds / math.log(10))
+    mantissa = float(f"{math.exp(log_seconds - exponent * math.log(10)):.4g}")
+    if mantissa >= 10:
+        mantissa, exponent = mantissa / 10, exponent + 1
+    return f"{mantissa * 10.0**exponent:.4g} s" if -4 <= exponent < 6 else \
+        f"{mantissa:.4g}e{exponent:+03d} s"
+
+
+def _out_of_range(plan: Plan, quantity: str, limit: float, cycle: str,
+                  hint: str = "") -> SettingError:
+    """The refusal of a limit whose shortest cycle is outside :data:`FACTOR_RANGE`."""
+    low, high = FACTOR_RANGE
+    return SettingError(
+        f"{limit_option(quantity)} {limit:g} {LIMIT_UNITS[quantity]} is out of range for table "
+        f"{plan.name}: the shortest cycle it allows is {cycle} (the planned cycle is "
+        f"{plan.cycle_duration:.4g} s); limits are taken when their shortest cycle is "
+        f"{low:g}–{high:g} × the planned cycle{hint}")
+
+
+def _start(plan: Plan, model: HipModel, quantity: str, limit: float,
+           motion: MotionPeaks) -> LimitSolution | float:
+    """A kinematic limit's closed form, or a dynamic one's proven upper end (0: it does not
+    bound the cycle); refused when its factor is provably outside :data:`FACTOR_RANGE`
+    (decided in logs: ``(peak / limit) ** (1 / r)`` overflows for absurd limits)."""
+    low, high = FACTOR_RANGE
+    log_cycle = math.log(plan.cycle_duration)
     if quantity in KINEMATIC:
         order = KINEMATIC[quantity]
         peak = float(np.abs(kinematic_peaks(plan)[order]).max())
+        if peak > 0:
+            log_factor = (math.log(peak) - math.log(limit)) / order
+            if not math.log(low) <= log_factor <= math.log(high):
+                raise _out_of_range(plan, quantity, limit, _seconds(log_factor + log_cycle),
+                                    f" (for this table, {limit_option(quantity)} "
+                                    f"{peak / high**order:.4g} to {peak / low**order:.4g} "
+                                    f"{LIMIT_UNITS[quantity]})")
         factor = (peak / limit) ** (1.0 / order)
         return LimitSolution(quantity, limit, factor, "closed form", (factor, factor), factor, 0)
-    motion = motion or MotionPeaks.of(plan, model)
-    # A hair above the bound's crossing, so rounding cannot put the proven end
-    # on the wrong side.
-    upper = _upper_end(_dynamic_bounds(plan, model, quantity), limit) * (1 + 1e-9)
-    if upper == 0:
+    velocity, acceleration, jerk = np.abs(kinematic_peaks(plan)[1:]).max(axis=1) * _RAD
+    gravity, _, cosine = gravity_torque_range(plan, model)
+    bound = peak_bound(quantity, model, velocity, acceleration, jerk, gravity, cosine)
+    # A hair above the bound's crossing, so rounding cannot put the proven end on the
+    # wrong side.
+    log_upper = log_crossing(bound, limit) + 1e-9
+    if log_upper == -math.inf:
+        return 0.0
+    if log_upper < math.log(low):
+        raise _out_of_range(plan, quantity, limit, "at most " + _seconds(log_upper + log_cycle))
+    if log_upper > math.log(high) and motion.peak(quantity, high) > limit:
+        if quantity == "torque":  # tends to G, not to 0: no 1/s law to extrapolate
+            cycle = (f"between {_seconds(math.log(high) + log_cycle)} and "
+                     + _seconds(log_upper + log_cycle))
+        else:  # torque rate and power fall as K/s on slow cycles: K from s = high
+            log_k = math.log(high) + math.log(motion.peak(quantity, high))
+            cycle = "about " + _seconds(log_k - math.log(limit) + log_cycle)
+        raise _out_of_range(plan, quantity, limit, cycle)
+    return math.exp(log_upper)
+
+
+def _finish(plan: Plan, quantity: str, limit: float, start: LimitSolution | float,
+            motion: MotionPeaks) -> LimitSolution:
+    """One limit's solution: ``start`` (from :func:`_start`) itself, or the search from its
+    proven upper end, held to :data:`FACTOR_RANGE`."""
+    if isinstance(start, LimitSolution):
+        return start
+    if start == 0:  # the bound does not depend on s
         return LimitSolution(quantity, limit, 0.0, "search", (0.0, 0.0), 0.0, 0)
-    return search(lambda s: motion.peak(quantity, s), limit, upper, quantity)
+    low, high = FACTOR_RANGE
+    found = search(lambda s: motion.peak(quantity, s), limit, start, quantity, floor=low)
+    if not low <= found.factor <= high:  # factor 0: the limit held down to below the range
+        at = math.log(found.factor or found.bracket[1]) + math.log(plan.cycle_duration)
+        raise _out_of_range(plan, quantity, limit, ("" if found.factor else "at most ")
+                            + _seconds(at))
+    return found
 
 
 def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) -> LimitsResult:
@@ -344,14 +376,17 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) ->
     Raises
     ------
     SettingError
-        If a limit cannot be met (:func:`check_achievable`), or if no limit
-        bounds the cycle (every limited quantity is zero: any duration does).
+        If a limit cannot be met (:func:`check_achievable`), if its own shortest
+        cycle is outside :data:`FACTOR_RANGE` × the planned one (before any
+        search when the closed form or the proven bound says so), or if no
+        limit bounds the cycle (every limited quantity is zero: any duration does).
     """
     model = model or HipModel()
     check_achievable(plan, limits, model)
     motion = MotionPeaks.of(plan, model)
-    solutions = {q: solve_limit(plan, model, q, value, motion)
-                 for q, value in limits.given().items()}
+    given = limits.given()
+    started = {q: _start(plan, model, q, value, motion) for q, value in given.items()}
+    solutions = {q: _finish(plan, q, given[q], start, motion) for q, start in started.items()}
     binding = max(solutions, key=lambda q: solutions[q].factor)
     factor = solutions[binding].factor
     if not factor > 0:
@@ -360,12 +395,3 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) ->
     return LimitsResult(plan, limits, model, solutions, binding, factor,
                         check_limits(plan.time_scaled(factor), limits, model),
                         check_limits(plan, limits, model), acceleration_jump(plan))
-
-
-def acceleration_jump(plan: Plan) -> float:
-    """Largest jump of the acceleration at a knot, deg/s²; 0 when it is only rounding
-    (below 1e-9 of the peak acceleration)."""
-    jumps = np.abs(knot_jumps(plan.coefficients, plan.knots)[:, 2])
-    largest = float(jumps.max()) if jumps.size else 0.0
-    peak = float(np.abs(kinematic_peaks(plan)[2]).max())
-    return largest if largest > 1e-9 * peak else 0.0

@@ -16,6 +16,11 @@ where the acceleration, hence the torque, jumps), then every sample that is a
 local maximum of the absolute value is refined by a golden-section search
 over its two neighbouring sample intervals, evaluated from the segment's
 polynomial itself.  See docs/limits.md for how exact that is.
+
+Also here: :func:`peak_bound` and :func:`log_crossing`, the polynomial in 1/s
+that bounds each dynamic peak from the exact kinematic ones and where it falls
+to a limit (the search's proven upper end, in logs so that no limit
+overflows); :func:`acceleration_jump`, the torque's steps at the knots.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics import HipModel, inverse_dynamics
+from ..gait import knot_jumps
+from ..kernels import piecewise_peaks
 from .planning import Plan
 
 #: Dynamic quantities, in the order :meth:`MotionPeaks.peaks` returns them.
@@ -127,17 +134,66 @@ class MotionPeaks:
         return np.maximum(fc, fd)
 
 
+def acceleration_jump(plan: Plan) -> float:
+    """Largest jump of the acceleration at a knot, deg/s² (the torque steps by ``I`` times
+    it, ÷ s²); 0 when it is only rounding (below 1e-9 of the peak acceleration)."""
+    jumps = np.abs(knot_jumps(plan.coefficients, plan.knots)[:, 2])
+    largest = float(jumps.max()) if jumps.size else 0.0
+    peak = float(np.abs(piecewise_peaks(plan.coefficients, plan.knots)[2]).max())
+    return largest if largest > 1e-9 * peak else 0.0
+
+
 def segment_derivatives(coefficients: np.ndarray) -> np.ndarray:
     """``(4, *coefficients.shape)``: coefficients of the derivatives 0..3 of each
     segment polynomial (ascending powers of its local time, zero-padded)."""
     width = coefficients.shape[-1]
     out = np.zeros((4, *coefficients.shape))
     power = np.arange(width, dtype=float)
-    for r in range(4):
+    for r in range(min(4, width)):  # a degree-d segment has no derivative above d: zeros
         # d^r/dτ^r τ^(j+r) = (j+r)!/j! τ^j
         falling = np.prod([power[r:] - k for k in range(r)], axis=0) if r else 1.0
         out[r, ..., :width - r] = coefficients[..., r:] * falling
     return out
+
+
+def peak_bound(quantity: str, model: HipModel, velocity: float, acceleration: float,
+               jerk: float, gravity: float, cosine: float) -> list[float]:
+    """Coefficients of a polynomial in ``x = 1/s`` bounding |quantity| at every scaling ``s``.
+
+    From the peak magnitudes of V, A, J (rad) and the largest ``m g c |sin|`` and
+    ``m g c |cos|`` over the angles (N·m); docs/limits.md, *The search*.
+    """
+    torque = [gravity, model.damping * velocity, model.inertia * acceleration]
+    if quantity == "torque":
+        return torque
+    if quantity == "torque_rate":
+        return [0.0, cosine * velocity, model.damping * acceleration, model.inertia * jerk]
+    return [0.0, *(c * velocity for c in torque)]  # power: |τ| |V|/s
+
+
+def log_crossing(bound: list[float], limit: float) -> float:
+    """``log s`` where ``Σ bound[k] / s^k`` (non-negative coefficients, ``bound[0] < limit``)
+    falls to ``limit``; ``-inf`` if the bound does not depend on ``s``.
+
+    Solved in ``y = log(1/s)`` so that no limit, however large or small, overflows: each
+    term ``b_k x^k`` reaches ``limit − b_0`` alone at ``x_k``, so the root lies in
+    ``[min x_k / n, min x_k]`` (``n`` terms), where every term is at most ``limit − b_0``.
+    """
+    terms = [(k, math.log(b)) for k, b in enumerate(bound) if k and b > 0]
+    if not terms:
+        return -math.inf
+    room = math.log(limit - bound[0])
+    top = min((room - log_b) / k for k, log_b in terms)
+    if len(terms) == 1:
+        return -top
+
+    def excess(y: float) -> float:  # Σ b_k e^{k y} / (limit − b_0) − 1, increasing in y
+        return sum(math.exp(log_b + k * y - room) for k, log_b in terms) - 1.0
+
+    from scipy.optimize import brentq  # not at import: records imports this module
+
+    # top + 1e-12: rounding in k·top can leave the excess a hair below 0 at top itself
+    return -brentq(excess, top - math.log(len(terms)), top + 1e-12, xtol=1e-15, rtol=1e-15)
 
 
 def sampled_peaks(coefficients: np.ndarray, knots: np.ndarray, model: HipModel,
