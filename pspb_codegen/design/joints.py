@@ -229,6 +229,29 @@ def gait_limits(gait: GaitPlan, limits: Mapping[str, Mapping[str, float]]) -> Ga
                     for q, value in given.items()}
             binding[joint] = max(need, key=need.get)
             factors[joint] = need[binding[joint]]
+            for q, factor in need.items():
+                _check_range(joint, q, given[q], factor, peaks[joint][q], gait.cycle_s)
     joint = max(factors, key=factors.get)
     return GaitLimits({j: dict(g) for j, g in limits.items() if g}, peaks, factors, binding,
                       factors[joint], joint, gait.cycle_s)
+
+
+#: A limit is taken when its shortest cycle is this many times the planned one, or more …
+SHORTEST_FACTOR = 1e-3
+#: … and at most this many (as ``limits`` takes them).
+LONGEST_FACTOR = 1e3
+
+
+def _check_range(joint: str, quantity: str, value: float, factor: float, peak: float,
+                 cycle_s: float) -> None:
+    """Refuse a limit whose shortest cycle is absurd, giving the cycle and the sane range."""
+    if SHORTEST_FACTOR <= factor <= LONGEST_FACTOR:
+        return
+    r = KINEMATIC[quantity]
+    low, high = peak / LONGEST_FACTOR ** r, peak / SHORTEST_FACTOR ** r
+    raise SettingError(
+        f"{limit_option(quantity)} {joint}={value:g} {LIMIT_UNITS[quantity]} is out of range: "
+        f"the shortest cycle it allows is {factor * cycle_s:.4g} s (the planned cycle is "
+        f"{cycle_s:.4g} s); limits are taken when their shortest cycle is "
+        f"{SHORTEST_FACTOR:g}–{LONGEST_FACTOR:g} × the planned one (for the {joint}, "
+        f"{limit_option(quantity)} {low:.4g} to {high:.4g} {LIMIT_UNITS[quantity]})")

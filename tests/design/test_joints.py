@@ -131,6 +131,8 @@ def test_the_shortest_common_cycle_and_its_binding_joint(gait):
     ({"hip": {"velocity": -1.0}}, "must be a positive finite number"),
     ({"hip": {"velocity": float("nan")}}, "must be a positive finite number"),
     ({}, "no limit given"),
+    ({"hip": {"velocity": 1e100}}, "is out of range: the shortest cycle it allows is"),
+    ({"knee": {"jerk": 1e-300}}, r"1e-300 deg/s³ is out of range"),
 ])
 def test_bad_limits_are_refused(gait, limits, message):
     with pytest.raises(SettingError, match=message):
