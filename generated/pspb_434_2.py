@@ -2,7 +2,7 @@
 # table: '434-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 8276663ee1d51c1797d79cf3eb87637eb4818cb8c16409a1c3951a7899f0f94f
+# content-sha256: dc23821f78e0457ce5546f3a8fe8211015e5143c086bf6d118d32f368f4ad844
 """numba kernels of the PSPB constraint table 434-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -137,6 +137,16 @@ def _sum_of_differences(x, n_rows, n_cols):
     for i in range(n_rows):
         for r in range(n_cols):
             total += x[i, r] - x[i, r]
+    return total
+
+
+@njit(**_REASSOC)
+def _dirt_of(x):
+    # The sum of x - x over a 1-D array: 0 exactly when every entry is finite,
+    # NaN otherwise; one loop that "reassoc" lets LLVM vectorise.
+    total = 0.0
+    for i in range(x.shape[0]):
+        total += x[i] - x[i]
     return total
 
 
@@ -537,7 +547,11 @@ def _screened_coefficients_into(knots, states, interior, out):
     if dirt != 0.0:  # NaN too
         return 1.0
     _solve(knots, states, interior, n_phases, out)
-    return 0.0
+    flat_out = out.reshape(out.size)
+    result = 0.0
+    for i in range(flat_out.shape[0]):
+        result += flat_out[i] - flat_out[i]
+    return result
 
 
 @njit(**_KERNEL)
@@ -718,7 +732,11 @@ def _screened_evaluate_into(coeffs, knots, t, out):
     if dirt != 0.0:  # NaN too
         return 1.0
     _evaluate(coeffs, knots, t, out)
-    return 0.0
+    flat_out = out.reshape(out.size)
+    result = 0.0
+    for i in range(flat_out.shape[0]):
+        result += flat_out[i] - flat_out[i]
+    return result
 
 
 @njit(**_KERNEL)
@@ -771,7 +789,11 @@ def _screened_trajectory_into(knots, states, interior, t, out):
     coeffs = np.empty((n_knots - 1, MAX_DEGREE + 1))
     _solve(knots, states, interior, n_phases, coeffs)
     _evaluate(coeffs, knots, t, out)
-    return 0.0
+    flat_out = out.reshape(out.size)
+    result = 0.0
+    for i in range(flat_out.shape[0]):
+        result += flat_out[i] - flat_out[i]
+    return result
 
 
 @njit(**_KERNEL)
@@ -849,6 +871,7 @@ def _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt
     n_chunks = dirt.shape[0]
     for chunk in range(first, stop):
         total = 0.0
+        result = 0.0
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
             # one before adds 1.  So total stays 0 exactly for a clean trajectory.
@@ -862,7 +885,8 @@ def _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt
                 total += interior_b[b, i] - interior_b[b, i]
             _solve(knots_b[b], states_b[b], interior_b[b], n_phases, coeffs)
             _evaluate_flat(coeffs, knots_b[b], t, out[b])
-        dirt[chunk] = total
+            result += _dirt_of(out[b].reshape(4 * t.shape[0]))  # still in the cache
+        dirt[chunk] = total + (0.0 if result == 0.0 else 0.5)
 
 
 @njit(**_HELPER, parallel=True)
@@ -911,6 +935,7 @@ def _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, 
     n_chunks = dirt.shape[0]
     for chunk in range(first, stop):
         total = 0.0
+        result = 0.0
         for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
             # x - x is 0 for finite x, NaN otherwise; each knot not above the
             # one before adds 1.  So total stays 0 exactly for a clean trajectory.
@@ -938,7 +963,8 @@ def _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, 
             out[b, 1] = v
             out[b, 2] = a
             out[b, 3] = jerk
-        dirt[chunk] = total
+            result += (p - p) + (v - v) + (a - a) + (jerk - jerk)
+        dirt[chunk] = total + (0.0 if result == 0.0 else 0.5)
 
 
 @njit(**_HELPER, parallel=True)
@@ -1095,6 +1121,8 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
         return
     chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
+    if dirt[chunk] == 0.5:  # clean inputs, a result that is not finite
+        _refuse_result(checked.kernel.py_func.__name__[5:-5], out)  # _jit_NAME_into
     for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
         one = slice(b, b + 1)
         try:
@@ -1311,7 +1339,11 @@ def _screened_segment_peaks_into(coeffs, knots, out):
     counts = np.empty(_PEAK_ROWS, np.int64)
     for i in range(knots.shape[0] - 1):
         _one_segment_peaks(coeffs[i], knots[i + 1] - knots[i], q, roots, counts, out[i])
-    return 0.0
+    flat_out = out.reshape(out.size)
+    result = 0.0
+    for i in range(flat_out.shape[0]):
+        result += flat_out[i] - flat_out[i]
+    return result
 
 
 @njit(**_KERNEL)
@@ -1380,7 +1412,11 @@ def _screened_peaks_into(coeffs, knots, out):
                 out[r, 0] = one[r, 0]
             if i == 0 or one[r, 1] > out[r, 1]:
                 out[r, 1] = one[r, 1]
-    return 0.0
+    flat_out = out.reshape(out.size)
+    result = 0.0
+    for i in range(flat_out.shape[0]):
+        result += flat_out[i] - flat_out[i]
+    return result
 
 
 @njit(**_KERNEL)
@@ -1854,6 +1890,24 @@ def _as_output(value, argument):
     )
 
 
+def _refuse_result(name, out):
+    """Raise KernelArgumentError naming the first entry of ``out`` that is not finite, if any.
+
+    The inputs passed their checks, so the result overflowed double
+    precision: values too large, segments too short for them (the closed
+    forms divide by powers of the durations), or times far outside the knots.
+    """
+    bad = np.argwhere(~np.isfinite(out))
+    if bad.shape[0]:
+        index = tuple(int(i) for i in bad[0])
+        raise KernelArgumentError(
+            name, ": the result is not finite: out", list(index), " = ", float(out[index]),
+            " (", bad.shape[0], " of ", out.size, " entries), though every input is; the "
+            "inputs overflow double precision (values too large, segments too short for "
+            "them, or times far outside the knots): rescale time or values",
+        )
+
+
 def _empty(shape):
     # An output for converted inputs; a negative size (no knots) is left to
     # the kernel's own check, which names the argument.
@@ -1884,11 +1938,13 @@ def coefficients(knots, states, interior):
         knots, states, interior = _coefficients_entry.inputs(knots, states, interior)
         out = _empty((knots.shape[0] - 1, MAX_DEGREE + 1))
     try:
-        refused = _coefficients_screened.call(knots, states, interior, out)
+        screen = _coefficients_screened.call(knots, states, interior, out)
     except _REFUSED:
-        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
-    if refused:
-        _coefficients_entry.run(knots, states, interior, out)
+        screen = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if screen:
+        if screen == 1.0:
+            _coefficients_entry.run(knots, states, interior, out)
+        _refuse_result('coefficients', out)
     return out
 
 
@@ -1898,11 +1954,13 @@ def coefficients_into(knots, states, interior, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        refused = _coefficients_screened.call(knots, states, interior, out)
+        screen = _coefficients_screened.call(knots, states, interior, out)
     except _REFUSED:
-        refused = _coefficients_screened.convert_and_call(knots, states, interior, out)
-    if refused:
-        _coefficients_entry.run(knots, states, interior, out)
+        screen = _coefficients_screened.convert_and_call(knots, states, interior, out)
+    if screen:
+        if screen == 1.0:
+            _coefficients_entry.run(knots, states, interior, out)
+        _refuse_result('coefficients', out)
     return out
 
 
@@ -1930,11 +1988,13 @@ def evaluate(coeffs, knots, t):
         coeffs, knots, t = _evaluate_entry.inputs(coeffs, knots, t)
         out = _empty((t.shape[0], 4))
     try:
-        refused = _evaluate_screened.call(coeffs, knots, t, out)
+        screen = _evaluate_screened.call(coeffs, knots, t, out)
     except _REFUSED:
-        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
-    if refused:
-        _evaluate_entry.run(coeffs, knots, t, out)
+        screen = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if screen:
+        if screen == 1.0:
+            _evaluate_entry.run(coeffs, knots, t, out)
+        _refuse_result('evaluate', out)
     return out
 
 
@@ -1944,11 +2004,13 @@ def evaluate_into(coeffs, knots, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        refused = _evaluate_screened.call(coeffs, knots, t, out)
+        screen = _evaluate_screened.call(coeffs, knots, t, out)
     except _REFUSED:
-        refused = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
-    if refused:
-        _evaluate_entry.run(coeffs, knots, t, out)
+        screen = _evaluate_screened.convert_and_call(coeffs, knots, t, out)
+    if screen:
+        if screen == 1.0:
+            _evaluate_entry.run(coeffs, knots, t, out)
+        _refuse_result('evaluate', out)
     return out
 
 
@@ -1977,11 +2039,13 @@ def trajectory(knots, states, interior, t):
         knots, states, interior, t = _trajectory_entry.inputs(knots, states, interior, t)
         out = _empty((t.shape[0], 4))
     try:
-        refused = _trajectory_screened.call(knots, states, interior, t, out)
+        screen = _trajectory_screened.call(knots, states, interior, t, out)
     except _REFUSED:
-        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
-    if refused:
-        _trajectory_entry.run(knots, states, interior, t, out)
+        screen = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if screen:
+        if screen == 1.0:
+            _trajectory_entry.run(knots, states, interior, t, out)
+        _refuse_result('trajectory', out)
     return out
 
 
@@ -1991,11 +2055,13 @@ def trajectory_into(knots, states, interior, t, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        refused = _trajectory_screened.call(knots, states, interior, t, out)
+        screen = _trajectory_screened.call(knots, states, interior, t, out)
     except _REFUSED:
-        refused = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
-    if refused:
-        _trajectory_entry.run(knots, states, interior, t, out)
+        screen = _trajectory_screened.convert_and_call(knots, states, interior, t, out)
+    if screen:
+        if screen == 1.0:
+            _trajectory_entry.run(knots, states, interior, t, out)
+        _refuse_result('trajectory', out)
     return out
 
 
@@ -2106,11 +2172,13 @@ def peaks(coeffs, knots):
         coeffs, knots = _peaks_entry.inputs(coeffs, knots)
         out = _empty((4, 2))
     try:
-        refused = _peaks_screened.call(coeffs, knots, out)
+        screen = _peaks_screened.call(coeffs, knots, out)
     except _REFUSED:
-        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
-    if refused:
-        _peaks_entry.run(coeffs, knots, out)
+        screen = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if screen:
+        if screen == 1.0:
+            _peaks_entry.run(coeffs, knots, out)
+        _refuse_result('peaks', out)
     return out
 
 
@@ -2120,11 +2188,13 @@ def peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        refused = _peaks_screened.call(coeffs, knots, out)
+        screen = _peaks_screened.call(coeffs, knots, out)
     except _REFUSED:
-        refused = _peaks_screened.convert_and_call(coeffs, knots, out)
-    if refused:
-        _peaks_entry.run(coeffs, knots, out)
+        screen = _peaks_screened.convert_and_call(coeffs, knots, out)
+    if screen:
+        if screen == 1.0:
+            _peaks_entry.run(coeffs, knots, out)
+        _refuse_result('peaks', out)
     return out
 
 
@@ -2151,11 +2221,13 @@ def segment_peaks(coeffs, knots):
         coeffs, knots = _segment_peaks_entry.inputs(coeffs, knots)
         out = _empty((knots.shape[0] - 1, 4, 2))
     try:
-        refused = _segment_peaks_screened.call(coeffs, knots, out)
+        screen = _segment_peaks_screened.call(coeffs, knots, out)
     except _REFUSED:
-        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
-    if refused:
-        _segment_peaks_entry.run(coeffs, knots, out)
+        screen = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if screen:
+        if screen == 1.0:
+            _segment_peaks_entry.run(coeffs, knots, out)
+        _refuse_result('segment_peaks', out)
     return out
 
 
@@ -2165,11 +2237,13 @@ def segment_peaks_into(coeffs, knots, out):
     ``out`` must be a writeable C-contiguous float64 array of that shape.
     """
     try:
-        refused = _segment_peaks_screened.call(coeffs, knots, out)
+        screen = _segment_peaks_screened.call(coeffs, knots, out)
     except _REFUSED:
-        refused = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
-    if refused:
-        _segment_peaks_entry.run(coeffs, knots, out)
+        screen = _segment_peaks_screened.convert_and_call(coeffs, knots, out)
+    if screen:
+        if screen == 1.0:
+            _segment_peaks_entry.run(coeffs, knots, out)
+        _refuse_result('segment_peaks', out)
     return out
 
 

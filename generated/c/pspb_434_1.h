@@ -3,7 +3,7 @@
  * table: 434-1
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: 1df58e1bef296990830e07e68bad847df16742f1d8072a7ba4866bfcaf35be1a
+ * content-sha256: bf8a2ddc56a4393c7e50448f96411385a4ad800b94f6535a835bb6704638f301
  */
 /* PSPB constraint table 434-1: Paper Table I, 4-3-4 PSPB-1: acceleration pinned at the phase start and end
  *
@@ -19,6 +19,10 @@
 #define PSPB_434_1_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_434_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_434_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_434_1_H */

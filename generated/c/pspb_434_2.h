@@ -3,7 +3,7 @@
  * table: 434-2
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: 98264090be96b3865805cef2580c4b40a7d6676275b4014f0a774fda5be6da11
+ * content-sha256: c70482afecf26c54c4a6dd1e4737367917712abbe5638f93c3448e51ffdd1b56
  */
 /* PSPB constraint table 434-2: Paper Table II, 4-3-4 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -19,6 +19,10 @@
 #define PSPB_434_2_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_434_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_434_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_434_2_H */

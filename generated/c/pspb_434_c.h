@@ -3,7 +3,7 @@
  * table: 434-c
  * source: pspb_codegen/spec/preset_tables/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 354f8cc802ffb7c9243cafe1137b5e9705f8af9a6f99cc360e502758879f1226
+ * content-sha256: 9eb0504c09b1d0bd63292eee476ce1f54aee7d58e7e81a3f55b6501bb42a850f
  */
 /* PSPB constraint table 434-c: Classical 4-3-4: P, V, A at the phase ends, P at the via points, V and A continuous there
  *
@@ -21,6 +21,10 @@
 #define PSPB_434_C_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -74,5 +78,9 @@ int pspb_434_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_434_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_434_C_H */

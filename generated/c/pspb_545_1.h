@@ -3,7 +3,7 @@
  * table: 545-1
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: ed055436049c3968d868874fd52df930024f0a04adfd9b55cf3cb99b40248381
+ * content-sha256: b99cd47209d9ee40f32d97e86d49cefd89a0f3c55936b1cfe0824af016951e21
  */
 /* PSPB constraint table 545-1: Paper Table III, 5-4-5 PSPB-1: acceleration and jerk at the phase start, acceleration at the middle segment's start
  *
@@ -19,6 +19,10 @@
 #define PSPB_545_1_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_545_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_545_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_545_1_H */

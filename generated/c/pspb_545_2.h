@@ -3,7 +3,7 @@
  * table: 545-2
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: 2681c460f085c031af7d6f0ffbd47500c3477fde7d7a1b49a5a9dbaf494bf275
+ * content-sha256: 7d161494e08dd3d9fde5ec5dc9872a003c5f845cd4e1cfe52215031c40c4d45f
  */
 /* PSPB constraint table 545-2: Paper Table IV, 5-4-5 PSPB-2: acceleration at both ends of the outer segments, Pm in the middle segment
  *
@@ -19,6 +19,10 @@
 #define PSPB_545_2_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_545_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_545_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_545_2_H */

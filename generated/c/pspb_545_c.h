@@ -3,7 +3,7 @@
  * table: 545-c
  * source: pspb_codegen/spec/preset_tables/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 64b97e8b9b61295b53a81330b1060968fcb40345af799058ccd3470202ab7190
+ * content-sha256: 868c2344596d57f13a5d9ddaefbdd31b88345231f5fcd06a79627c21eb41382d
  */
 /* PSPB constraint table 545-c: 5-4-5: P, V, A at the phase ends, P at the via points and Pm in the middle, V, A, J continuous
  *
@@ -21,6 +21,10 @@
 #define PSPB_545_C_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -74,5 +78,9 @@ int pspb_545_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_545_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_545_C_H */

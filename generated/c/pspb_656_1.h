@@ -3,7 +3,7 @@
  * table: 656-1
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: 3f1e42e9a531d7982004d04847a0e17e69b9fa34517b36c8201372ee933f1f47
+ * content-sha256: 99c1c5ca9ed531b0b1374ec00d24180139f0bcffd6440f6dfcc43397ffc35fc0
  */
 /* PSPB constraint table 656-1: Paper Table V, 6-5-6 PSPB-1: jerk pinned at the phase start and end
  *
@@ -19,6 +19,10 @@
 #define PSPB_656_1_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_656_1_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_656_1_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_656_1_H */

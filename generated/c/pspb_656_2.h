@@ -3,7 +3,7 @@
  * table: 656-2
  * source: pspb_codegen/spec/preset_tables/paper.toml
  * sympy: 1.14.0
- * content-sha256: abddafda7fe8eb299beb36971c30586107bbfda2a27a732270a0c833c1fc80eb
+ * content-sha256: c07531732da18c74d7c16f0ecdc062e4159658ae630c9f40364ab0cc5d4bc464
  */
 /* PSPB constraint table 656-2: Paper Table VI, 6-5-6 PSPB-2: mid-point position Pm in the first and last segments
  *
@@ -19,6 +19,10 @@
 #define PSPB_656_2_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -72,5 +76,9 @@ int pspb_656_2_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_656_2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_656_2_H */

@@ -3,7 +3,7 @@
  * table: 656-c
  * source: pspb_codegen/spec/preset_tables/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 42c6e232a6edbb9cfa0117546711571a5cce740df04b02c5853887c0c9d6df30
+ * content-sha256: 195c40f9f4ad1e95dc976486caa201194e1cafb6707f027c0dfa57cc96e99b61
  */
 /* PSPB constraint table 656-c: 6-5-6: P, V, A, J at the phase ends, P at the via points, V, A, J, S continuous
  *
@@ -21,6 +21,10 @@
 #define PSPB_656_C_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -74,5 +78,9 @@ int pspb_656_c_peaks(const double *coeffs, const double *knots, size_t n_knots,
  * derivative r over the closed segment i. */
 int pspb_656_c_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                              double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_656_C_H */

@@ -3,7 +3,7 @@
  * table: cubic-c2
  * source: pspb_codegen/spec/preset_tables/coupled.toml
  * sympy: 1.14.0
- * content-sha256: 43cb1b20e3b327d7c71fbf3ff604010bcb70bcff84be8b0642b9d44d1cd2f04f
+ * content-sha256: 8affe1b6f721a78358b48f883c219fff353033fbc4536a0413e39188aa9f7ac7
  */
 /* PSPB constraint table cubic-c2: Clamped cubic spline: P at every knot, V at the phase ends, V and A continuous at the via points
  *
@@ -21,6 +21,10 @@
 #define PSPB_CUBIC_C2_H
 
 #include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {  /* C linkage for C++ callers */
+#endif
 
 #ifndef PSPB_ERROR_CODES
 #define PSPB_ERROR_CODES
@@ -74,5 +78,9 @@ int pspb_cubic_c2_peaks(const double *coeffs, const double *knots, size_t n_knot
  * derivative r over the closed segment i. */
 int pspb_cubic_c2_segment_peaks(const double *coeffs, const double *knots, size_t n_knots,
                                 double *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PSPB_CUBIC_C2_H */

@@ -8,28 +8,32 @@ common subexpressions of :func:`~pspb_codegen.compiler.reduce_table`).
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from ..common import EXIT_OK, TableError
 from ..spec import ConstraintTable, knot_continuity, order_name, tables_from
+from .build import program
 
 
 def register(commands: argparse._SubParsersAction) -> None:
     """Add the ``list`` and ``show`` parsers."""
     listing = commands.add_parser(
-        "list", help="list tables and their constraint layouts",
+        "list", prog=f"{program()} list", help="list tables and their constraint layouts",
         description="List the built-in tables (or those of FILEs) with the constraints "
         "of every segment.",
     )
     listing.add_argument("files", nargs="*", metavar="TABLE.toml")
 
     show = commands.add_parser(
-        "show", help="print a table's closed form and via-point continuity",
+        "show", prog=f"{program()} show",
+        help="print a table's closed form and via-point continuity",
         description="Print each segment's closed-form coefficients, as derived by SymPy, "
         "and for every knot which derivative orders both neighbouring segments pin "
         "(continuous when the knot states are consistent) and which one side leaves "
-        "free (the mismatch at the via point).",
+        "free (the mismatch at the via point). A table whose derivation takes more "
+        "than 2 s names each step on stderr as it runs.",
     )
     show.add_argument("name", metavar="NAME", help="table name, e.g. 656-1")
     show.add_argument("--file", metavar="TABLE.toml", type=Path,
@@ -57,7 +61,7 @@ def list_command(args: argparse.Namespace) -> int:
 
 def show_command(args: argparse.Namespace) -> int:
     """``show``: closed forms of every segment and the continuity at each knot."""
-    from ..compiler import derive_coefficients, reduce_table
+    from ..compiler import Stages, derive_coefficients, reduce_table
 
     candidates = tables_from([args.file] if args.file else [])
     matches = [t for t in candidates if t.name == args.name]
@@ -66,7 +70,9 @@ def show_command(args: argparse.Namespace) -> int:
         raise TableError(f"no table {args.name!r}; known: {known}",
                          source=str(args.file) if args.file else None)
     table = matches[0]
-    derived = derive_coefficients(table)
+    with Stages(_say, table.name) as stages:  # a large coupled table takes minutes
+        derived = derive_coefficients(table, stages)
+        block = reduce_table(derived, stages).blocks[0] if derived.phase is not None else None
     print(f"table {table.name}  ({table.source})")
     if table.description:
         print(f"  {table.description}")
@@ -78,8 +84,8 @@ def show_command(args: argparse.Namespace) -> int:
         for j, expr in enumerate(solution.coefficients):
             print(f"  a{j} = {expr}")
         print()
-    if derived.phase is not None:
-        _show_phase(table, reduce_table(derived).blocks[0])
+    if block is not None:
+        _show_phase(table, block)
     print("continuity at the knots of one phase (the last is the phase boundary when tiled):")
     for k in knot_continuity(table):
         where = "phase boundary" if k.knot == len(table.segments) else "via point"
@@ -92,6 +98,11 @@ def show_command(args: argparse.Namespace) -> int:
         if k.free:
             print(f"    pinned by neither side: {_names(k.free)}")
     return EXIT_OK
+
+
+def _say(line: str) -> None:
+    sys.stderr.write(f"  {line}\n")  # one write: the workers' lines do not interleave
+    sys.stderr.flush()
 
 
 def _show_phase(table: ConstraintTable, block) -> None:

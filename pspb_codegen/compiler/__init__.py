@@ -51,6 +51,7 @@ _DEFINED_IN = {
     "render_gait_c": "gait_export",
     "ReducedTable": "cse",
     "reduce_table": "cse",
+    "Stages": "progress",
     "Target": "render",
     "render_table": "render",
     "TARGETS": "driver",

@@ -12,6 +12,8 @@ function of
   template (a checkout edited without a version bump must not be served old
   code);
 - the SymPy and Jinja2 versions and the Python implementation;
+- the rebuild command the banners give, for a user table (its TOML and
+  ``--out``);
 
 and the key is the SHA-256 of all of them, so a hit needs neither SymPy nor
 Jinja2: a ``build --check`` with nothing changed never imports the compiler.
@@ -34,7 +36,7 @@ import hashlib
 import json
 import os
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import metadata, resources
 from pathlib import Path
@@ -48,6 +50,13 @@ _OFF = ("off", "0", "no", "false")
 _ON = ("", "on", "1", "yes", "true")
 #: Layout of an entry; part of every key.
 ENTRY_FORMAT = 1
+#: The rebuild command of a table's banners (of the folder's files for ``None``);
+#: ``None``: the default, the built-in tables' ``build``.
+Rebuild = Callable[[ConstraintTable | None], str | None]
+
+
+def _default(table: ConstraintTable | None) -> None:
+    return None
 
 
 def cache_directory(environ: Mapping[str, str] = os.environ) -> Path | None:
@@ -138,10 +147,17 @@ class BuildCache:
         directory = cache_directory(environ)
         return None if directory is None else cls(directory, generator_fingerprint())
 
-    def key(self, target: str, table: ConstraintTable | None = None) -> str:
-        """The key of a table's files for a target (``table=None``: the folder's files)."""
-        return _digest({"format": ENTRY_FORMAT, "target": target, "generator": self.generator,
-                        "table": None if table is None else canonical_table(table)})
+    def key(self, target: str, table: ConstraintTable | None = None,
+            rebuild: str | None = None) -> str:
+        """The key of a table's files for a target (``table=None``: the folder's files).
+
+        ``rebuild``: the command their banner gives, when not the default one.
+        """
+        value = {"format": ENTRY_FORMAT, "target": target, "generator": self.generator,
+                 "table": None if table is None else canonical_table(table)}
+        if rebuild is not None:  # the built-in tables' keys stay as they were
+            value["rebuild"] = rebuild
+        return _digest(value)
 
     def path(self, key: str) -> Path:
         """The entry file of a key."""
@@ -175,14 +191,20 @@ class BuildCache:
             return False
         return True
 
-    def build(self, tables: Iterable[ConstraintTable], target: str) -> dict[str, str] | None:
-        """Every file of a build from the cache, or ``None`` unless every entry is there."""
-        files = self.load(self.key(target))
+    def build(self, tables: Iterable[ConstraintTable], target: str,
+              rebuild: Rebuild | None = None) -> dict[str, str] | None:
+        """Every file of a build from the cache, or ``None`` unless every entry is there.
+
+        ``rebuild(table)`` (``rebuild(None)`` for the folder's files): the
+        command the banners give, or ``None`` for the default.
+        """
+        command = rebuild or _default
+        files = self.load(self.key(target, rebuild=command(None)))
         if files is None:
             return None
         files = dict(files)
         for table in tables:
-            cached = self.load(self.key(target, table))
+            cached = self.load(self.key(target, table, command(table)))
             if cached is None:
                 return None
             files.update(cached)

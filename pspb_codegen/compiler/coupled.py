@@ -29,6 +29,7 @@ from functools import reduce
 import sympy as sp
 
 from ..spec import Constraint, ConstraintTable
+from .progress import QUIET, Stages
 
 
 @dataclass(frozen=True)
@@ -142,8 +143,8 @@ def _primitive(equation: dict, rationals, integers) -> dict:
     return {s: integers.exquo(p, common) for s, p in rows.items()}
 
 
-def _solve(equations: list[dict], forms: list[_Segment], inputs: list[sp.Symbol], ring
-           ) -> tuple[tuple[sp.Expr, ...], ...]:
+def _solve(equations: list[dict], forms: list[_Segment], inputs: list[sp.Symbol], ring,
+           stages: Stages = QUIET) -> tuple[tuple[sp.Expr, ...], ...]:
     """Every coefficient in closed form: ``a_j = (sum_k p_jk y_k) / q_j``.
 
     One fraction-free solve gives the open coefficients ``z = N / det``; each
@@ -161,48 +162,65 @@ def _solve(equations: list[dict], forms: list[_Segment], inputs: list[sp.Symbol]
                           (size, size), ring)
     rhs = DomainMatrix([[-e.get(y, ring.zero) for y in inputs] for e in equations],
                        (size, len(inputs)), ring)
-    numerators, det = matrix.solve_den(rhs)
+    with stages.stage(f"derivation: joint solve of the phase's {size} open coefficients "
+                      f"for {len(inputs)} inputs (fraction-free, over polynomials in "
+                      f"{len(ring.gens)} durations)"):
+        numerators, det = matrix.solve_den(rhs)
     open_rows = dict(zip(solved, numerators.to_list(), strict=True))
-    gens = ring.gens
     phase = []
     for i, form in enumerate(forms):
-        coefficients = []
-        for j in range(form.weights.rows):
-            weights = form.weights.row(j)
-            scale = reduce(sp.ilcm, (sp.Rational(w).q for w in weights), 1)
-            polys = dict.fromkeys(inputs, ring.zero)
-            for w, y, r in zip(weights, form.values, form.orders, strict=False):
-                if w:
-                    polys[y] += ring.from_sympy(w * scale) * gens[i] ** r * det
-            for w, z in zip(weights[len(form.values):], form.free, strict=True):
-                if w:
-                    for y, p in zip(inputs, open_rows[z], strict=True):
-                        polys[y] += ring.from_sympy(w * scale) * p
-            present = [p for p in polys.values() if p]
-            denominator = det * scale * gens[i] ** j
-            common = reduce(ring.gcd, present, denominator)
-            if ring.exquo(denominator, common).LC < 0:
-                common = -common
-            numerator = sp.Add(*(ring.to_sympy(ring.exquo(p, common)) * y
-                                 for y, p in polys.items() if p))
-            coefficients.append(numerator / ring.to_sympy(ring.exquo(denominator, common)))
-        phase.append(tuple(coefficients))
+        with stages.stage(f"derivation: segment {i + 1} of {len(forms)}: {form.weights.rows} "
+                          "coefficients combined per input"):
+            phase.append(_combined(i, form, inputs, open_rows, det, ring))
     return tuple(phase)
 
 
-def derive_phase(table: ConstraintTable,
-                 values: tuple[tuple[sp.Symbol, ...], ...]) -> PhaseSolution:
+def _combined(i: int, form: _Segment, inputs: list[sp.Symbol], open_rows: dict, det, ring
+              ) -> tuple[sp.Expr, ...]:
+    """Segment ``i``'s coefficients ``(sum_k p_jk y_k) / q_j``, from the solved open ones."""
+    gens = ring.gens
+    coefficients = []
+    for j in range(form.weights.rows):
+        weights = form.weights.row(j)
+        scale = reduce(sp.ilcm, (sp.Rational(w).q for w in weights), 1)
+        polys = dict.fromkeys(inputs, ring.zero)
+        for w, y, r in zip(weights, form.values, form.orders, strict=False):
+            if w:
+                polys[y] += ring.from_sympy(w * scale) * gens[i] ** r * det
+        for w, z in zip(weights[len(form.values):], form.free, strict=True):
+            if w:
+                for y, p in zip(inputs, open_rows[z], strict=True):
+                    polys[y] += ring.from_sympy(w * scale) * p
+        present = [p for p in polys.values() if p]
+        denominator = det * scale * gens[i] ** j
+        common = reduce(ring.gcd, present, denominator)
+        if ring.exquo(denominator, common).LC < 0:
+            common = -common
+        numerator = sp.Add(*(ring.to_sympy(ring.exquo(p, common)) * y
+                             for y, p in polys.items() if p))
+        coefficients.append(numerator / ring.to_sympy(ring.exquo(denominator, common)))
+    return tuple(coefficients)
+
+
+def derive_phase(table: ConstraintTable, values: tuple[tuple[sp.Symbol, ...], ...],
+                 stages: Stages = QUIET) -> PhaseSolution:
     """Solve a coupled phase through its structure (see the module docstring).
 
     ``values[i]`` holds the input symbols of segment ``i``, one per given
-    constraint.
+    constraint; ``stages`` is told each step.
     """
     count = len(table.segments)
     durations = sp.symbols(f"T1:{count + 1}", positive=True)
     reciprocals = sp.symbols(f"h1:{count + 1}", positive=True)
-    forms = [_segment_form(i, table, values[i]) for i in range(count)]
+    forms = []
+    for i in range(count):
+        with stages.stage(f"derivation: segment {i + 1} of {count} eliminated on its own"):
+            forms.append(_segment_form(i, table, values[i]))
     rationals, ring = sp.QQ[durations], sp.ZZ[durations]
-    equations = [_primitive(e, rationals, ring) for e in _equations(table, forms, rationals)]
+    with stages.stage(f"derivation: {sum(len(c.orders) for c in table.couplings)} "
+                      "continuity equations"):
+        equations = [_primitive(e, rationals, ring)
+                     for e in _equations(table, forms, rationals)]
     inputs = [v for vs in values for v in vs]
-    coefficients = _solve(equations, forms, inputs, ring)
+    coefficients = _solve(equations, forms, inputs, ring, stages)
     return PhaseSolution(tuple(durations), tuple(reciprocals), values, coefficients)

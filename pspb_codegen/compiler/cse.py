@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .derive import DURATION, RECIPROCAL, DerivedTable, InputBinding
+from .progress import QUIET, Stages
 
 
 @dataclass(frozen=True)
@@ -74,12 +75,12 @@ class ReducedTable:
     blocks: tuple[Block, ...]
 
 
-def reduce_table(derived: DerivedTable) -> ReducedTable:
+def reduce_table(derived: DerivedTable, stages: Stages = QUIET) -> ReducedTable:
     """Run ``sympy.cse`` over each block of a derived table.
 
     ``order="canonical"`` and numbered symbols make the result independent of
     hash seeds; it can still differ between SymPy versions, which is why the
-    generated headers record SymPy's version.
+    generated headers record SymPy's version.  ``stages`` is told each block.
     """
     table = derived.table
     if derived.phase is not None:
@@ -88,13 +89,18 @@ def reduce_table(derived: DerivedTable) -> ReducedTable:
         expressions = tuple((i, j, e) for i, coefficients in enumerate(phase.coefficients)
                             for j, e in enumerate(coefficients))
         durations = tuple(zip(segments, phase.durations, phase.reciprocals, strict=True))
-        blocks = (_block(derived, segments, durations, expressions),)
+        with stages.stage(f"common subexpressions: the coupled phase's {len(expressions)} "
+                          f"coefficients ({len(segments)} segments) at once"):
+            blocks = (_block(derived, segments, durations, expressions),)
     else:
-        blocks = tuple(
-            _block(derived, (i,), ((i, DURATION, RECIPROCAL),),
-                   tuple((i, j, e) for j, e in enumerate(solution.coefficients)))
-            for i, solution in enumerate(derived.segments))
-    return ReducedTable(derived, blocks)
+        blocks = []
+        for i, solution in enumerate(derived.segments):
+            with stages.stage(f"common subexpressions: segment {i + 1} of "
+                              f"{len(derived.segments)}"):
+                blocks.append(_block(derived, (i,), ((i, DURATION, RECIPROCAL),),
+                                     tuple((i, j, e) for j, e in
+                                           enumerate(solution.coefficients))))
+    return ReducedTable(derived, tuple(blocks))
 
 
 def _block(derived: DerivedTable, segments: tuple[int, ...],

@@ -26,6 +26,7 @@ import sympy as sp
 
 from ..spec import Constraint, ConstraintTable, Segment, order_name
 from .coupled import PhaseSolution, derive_phase
+from .progress import QUIET, Stages
 
 #: Symbol of the segment duration and of its reciprocal in the closed forms.
 DURATION = sp.Symbol("T", positive=True)
@@ -192,16 +193,24 @@ def _power(p: int) -> sp.Expr:
     return DURATION**p if p >= 0 else RECIPROCAL ** (-p)
 
 
-def derive_coefficients(table: ConstraintTable) -> DerivedTable:
-    """Derive the IR of a table: closed forms, input bindings and evaluator."""
+def derive_coefficients(table: ConstraintTable, stages: Stages = QUIET) -> DerivedTable:
+    """Derive the IR of a table: closed forms, input bindings and evaluator.
+
+    ``stages`` is told each step (:class:`~.progress.Stages`: a segment, a
+    step of the joint solve of a coupled phase).
+    """
     bindings = input_bindings(table)
     values = tuple(tuple(b.symbol for b in bindings if b.segment == offset)
                    for offset in range(len(table.segments)))
     evaluator = derive_evaluator(table.max_degree)
     if table.coupled:
-        return DerivedTable(table, bindings, (), derive_phase(table, values), evaluator)
-    segments = tuple(derive_segment(s, v) for s, v in zip(table.segments, values, strict=True))
-    return DerivedTable(table, bindings, segments, None, evaluator)
+        return DerivedTable(table, bindings, (), derive_phase(table, values, stages), evaluator)
+    count = len(table.segments)
+    segments = []
+    for number, (segment, symbols) in enumerate(zip(table.segments, values, strict=True), 1):
+        with stages.stage(f"derivation: segment {number} of {count}"):
+            segments.append(derive_segment(segment, symbols))
+    return DerivedTable(table, bindings, tuple(segments), None, evaluator)
 
 
 def coefficient_symbols(max_degree: int) -> tuple[sp.Symbol, ...]:

@@ -56,9 +56,10 @@ from functools import partial
 
 from ..common import SettingError, run_costliest_first
 from ..spec import ConstraintTable
-from .build_cache import BuildCache
+from .build_cache import BuildCache, Rebuild
 from .cse import reduce_table
 from .derive import derive_coefficients
+from .progress import ANNOUNCE_AFTER, Say, Stages
 from .render import Target, render_package_files, render_table
 from .targets.c import C99
 from .targets.numba import NUMBA
@@ -81,20 +82,28 @@ def resolve_target(name: str | Target) -> Target:
     raise SettingError(f"unknown target {name!r}; known: {', '.join(t.name for t in TARGETS)}")
 
 
-def compile_table(table: ConstraintTable,
-                  targets: Sequence[Target] = (NUMBA,)) -> dict[str, dict[str, str]]:
+def compile_table(table: ConstraintTable, targets: Sequence[Target] = (NUMBA,),
+                  rebuild: str | None = None, say: Say | None = None,
+                  announce_after: float = ANNOUNCE_AFTER) -> dict[str, dict[str, str]]:
     """Derive a table once, reduce it once, render it for each target.
 
-    Returns ``{target name: {file name: text}}``.
+    Returns ``{target name: {file name: text}}``.  ``rebuild``: the command
+    the banners give (default: the built-in tables' ``build``).  ``say`` is
+    told the table's steps (:class:`~.progress.Stages`): a step once it has
+    run ``announce_after`` seconds, every later one as it starts (0: all of
+    them as they start).  Neither changes anything but the banners' command.
     """
-    reduced = reduce_table(derive_coefficients(table))
-    return {t.name: render_table(t, reduced) for t in targets}
+    with Stages(say, table.name, announce_after) as stages:
+        reduced = reduce_table(derive_coefficients(table, stages), stages)
+        return {t.name: render_table(t, reduced, rebuild, stages) for t in targets}
 
 
 def plan_build(tables: Iterable[ConstraintTable],
                progress: Callable[[int, int, ConstraintTable, float, bool], None] | None = None,
                target: str | Target = "python",
-               cache: BuildCache | None = None, jobs: int = 1) -> dict[str, str]:
+               cache: BuildCache | None = None, jobs: int = 1, rebuild: Rebuild | None = None,
+               say: Say | None = None,
+               announce_after: float = ANNOUNCE_AFTER) -> dict[str, str]:
     """Render every file of a build in memory: ``{file name: text}``.
 
     ``target`` is ``"python"`` (numba kernel modules and the package's
@@ -106,12 +115,16 @@ def plan_build(tables: Iterable[ConstraintTable],
     > 1 derives the tables the cache lacks in that many forked processes
     (:func:`compile_tables`).  Nothing is written to the output folder; a
     failure here leaves it untouched.  The result does not depend on ``jobs``
-    or on the cache (tested).
+    or on the cache (tested).  ``rebuild(table)`` (``rebuild(None)`` for the
+    folder's files) is the command the banners give, ``None`` for the
+    built-in tables' default.  ``say`` and ``announce_after``: the progress
+    inside a table as it is derived (:func:`compile_table`).
     """
     chosen = resolve_target(target)
     tables = list(tables)
-    files = _cached(cache, cache.key(chosen.name) if cache else "",
-                    lambda: render_package_files(chosen))[0]
+    command = rebuild or _no_command
+    files = _cached(cache, cache.key(chosen.name, rebuild=command(None)) if cache else "",
+                    lambda: render_package_files(chosen, command(None)))[0]
     finished = 0
 
     def done(table: ConstraintTable, seconds: float, hit: bool) -> None:
@@ -124,17 +137,19 @@ def plan_build(tables: Iterable[ConstraintTable],
     missing = []
     for index, table in enumerate(tables):
         started = time.perf_counter()
-        found = cache.load(cache.key(chosen.name, table)) if cache is not None else None
+        found = (cache.load(cache.key(chosen.name, table, command(table)))
+                 if cache is not None else None)
         if found is None:
             missing.append(index)
             continue
         rendered[index] = dict(found)
         done(table, time.perf_counter() - started, True)
-    for index, table_files, seconds in compile_tables([tables[i] for i in missing], chosen,
-                                                      jobs):
+    for index, table_files, seconds in compile_tables(
+            [tables[i] for i in missing], chosen, jobs, command, say, announce_after):
         index = missing[index]
         if cache is not None:
-            cache.store(cache.key(chosen.name, tables[index]), table_files)
+            cache.store(cache.key(chosen.name, tables[index], command(tables[index])),
+                        table_files)
         rendered[index] = table_files
         done(tables[index], seconds, False)
     for index in range(len(tables)):
@@ -142,19 +157,28 @@ def plan_build(tables: Iterable[ConstraintTable],
     return files
 
 
-def compile_tables(tables: Sequence[ConstraintTable], target: Target,
-                   jobs: int = 1) -> Iterator[tuple[int, dict[str, str], float]]:
+def compile_tables(tables: Sequence[ConstraintTable], target: Target, jobs: int = 1,
+                   rebuild: Rebuild | None = None, say: Say | None = None,
+                   announce_after: float = ANNOUNCE_AFTER,
+                   ) -> Iterator[tuple[int, dict[str, str], float]]:
     """Compile tables for one target: ``(index in tables, files, seconds)`` as each finishes.
 
     The most costly tables (coupled, then by total degree) start first; with
     ``jobs`` > 1, in up to ``jobs`` processes forked from this one (they
     inherit its imported SymPy; :func:`~pspb_codegen.common.forking.run_costliest_first`,
-    which falls back to this process where forking is not safe).
+    which falls back to this process where forking is not safe); ``say``
+    then gets the progress lines of each from its process.
     """
-    tasks = [partial(compile_table, table, (target,)) for table in tables]
+    command = rebuild or _no_command
+    tasks = [partial(compile_table, table, (target,), command(table), say, announce_after)
+             for table in tables]
     costs = [table.compile_cost for table in tables]
     for index, files, seconds in run_costliest_first(tasks, costs, jobs):
         yield index, files[target.name], seconds
+
+
+def _no_command(table: ConstraintTable | None) -> None:
+    return None
 
 
 def _cached(cache: BuildCache | None, key: str,

@@ -26,6 +26,7 @@ from ..common import __version__
 from ..spec import order_name
 from .cse import Block, Duration, ReducedTable
 from .derive import LOCAL_TIME, InputBinding, coefficient_symbols
+from .progress import QUIET, Stages
 
 TEMPLATE_PACKAGE = "pspb_codegen.templates"
 #: The SymPy whose CSE and printers produced the code; generated headers record it.
@@ -161,32 +162,42 @@ def table_context(reduced: ReducedTable, printer: CodePrinter) -> dict[str, Any]
     }
 
 
-def render_table(target: Target, reduced: ReducedTable) -> dict[str, str]:
+def render_table(target: Target, reduced: ReducedTable, rebuild: str | None = None,
+                 stages: Stages = QUIET) -> dict[str, str]:
     """``{file name: text}`` of one table for one target: header, then body.
 
     The header names the generator and SymPy versions, the table's source
     and the SHA-256 of the body, so an edited file can be told from a
-    generated one.
+    generated one, and the command that rebuilds the file: ``rebuild``
+    (a user table's ``build FILE --out DIR``), else the header's default,
+    the built-in tables' ``build``.  ``stages`` is told each file.
     """
     env = template_environment(target.filters)
     table = reduced.derived.table
     context = {**table_context(reduced, target.printer()), **dict(target.context)}
     files = {}
     for pattern, template in target.files:
-        body = env.get_template(template).render(context)
-        header = env.get_template(target.header).render(
-            version=__version__,
-            sympy_version=SYMPY_VERSION,
-            table_name=table.name,
-            source=table.source,
-            content_hash=hashlib.sha256(body.encode("utf-8")).hexdigest(),
-        )
-        files[pattern.format(table=table)] = header + body
+        name = pattern.format(table=table)
+        with stages.stage(f"rendering: {name}"):
+            body = env.get_template(template).render(context)
+            header = env.get_template(target.header).render(
+                version=__version__,
+                sympy_version=SYMPY_VERSION,
+                table_name=table.name,
+                source=table.source,
+                content_hash=hashlib.sha256(body.encode("utf-8")).hexdigest(),
+                **({"rebuild": rebuild} if rebuild else {}),
+            )
+        files[name] = header + body
     return files
 
 
-def render_package_files(target: Target) -> dict[str, str]:
-    """``{file name: text}`` of the files a target writes once per output folder."""
+def render_package_files(target: Target, rebuild: str | None = None) -> dict[str, str]:
+    """``{file name: text}`` of the files a target writes once per output folder.
+
+    ``rebuild``: the command their banner gives (default: the built-in tables').
+    """
     env = template_environment(target.filters)
-    return {name: env.get_template(template).render(version=__version__)
+    extra = {"rebuild": rebuild} if rebuild else {}
+    return {name: env.get_template(template).render(version=__version__, **extra)
             for name, template in target.package_files}

@@ -8,13 +8,18 @@ folder gets a module name derived from its resolved path.
 
 Each generated module is self-contained (its kernels call only functions
 defined in the same file), so when ``build`` rewrites the file, numba sees the
-new modification time and recompiles everything that depends on it.
+new modification time and recompiles everything that depends on it.  And
+:func:`load` sees it too: a file rebuilt since this process imported it is
+imported again, under the same name, as a new module (a notebook that runs
+``build`` again gets the new kernels; the old module keeps its own).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
+import importlib.machinery
 import importlib.util
 import sys
 from pathlib import Path
@@ -24,6 +29,8 @@ from ..common import UserError
 from ..spec import ConstraintTable, check_name, module_name
 
 GENERATED_PACKAGE = "pspb_codegen.generated"
+#: Module name -> the (inode, mtime in ns, size) of the file load() imported it from.
+_IMPORTED: dict[str, tuple[int, int, int]] = {}
 
 
 class KernelNotBuiltError(UserError, LookupError):
@@ -84,6 +91,14 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     ------
     KernelNotBuiltError
         If the folder holds no module for that table.
+
+    Notes
+    -----
+    The same module is returned while its file is unchanged.  A file that
+    ``build`` rewrote since (another inode, modification time or size) is
+    imported again, from its source, under the same module name: numba's
+    cache, keyed to that name and the file's time and size, then compiles or
+    loads the new kernels.  A module object you kept keeps its old kernels.
     """
     module_name = module_name_for(name)
     folder = default_directory() if directory is None else Path(directory).resolve()
@@ -95,7 +110,9 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
             f"run `python -m pspb_codegen build{hint}`"
         )
     if directory is None:
-        module = importlib.import_module(f"{GENERATED_PACKAGE}.{module_name}")
+        package = importlib.import_module(GENERATED_PACKAGE)
+        module = _import_file(path, f"{GENERATED_PACKAGE}.{module_name}")
+        setattr(package, module_name, module)  # as the import system does for a submodule
     else:
         module = _import_file(path, _stable_name(folder, module_name))
     if getattr(module, "TABLE_NAME", None) != name:
@@ -144,16 +161,45 @@ def _stable_name(folder: Path, module_name: str) -> str:
 
 
 def _import_file(path: Path, qualified: str) -> ModuleType:
+    """The module of ``path`` under the name ``qualified``: imported once per version of the file.
+
+    A module this function imported from the same file (inode, modification
+    time in ns, size) is returned as it is; any other, or none, is replaced by
+    a new import.  A re-import compiles the current source rather than trust
+    the ``.pyc``, whose check (whole seconds and size) misses a rebuild of the
+    same size within a second, and removes that ``.pyc`` for the next process.
+    """
+    stat = path.stat()
+    stamp = (stat.st_ino, stat.st_mtime_ns, stat.st_size)
     existing = sys.modules.get(qualified)
-    if existing is not None:
+    if existing is not None and _IMPORTED.get(qualified) == stamp:
         return existing
-    spec = importlib.util.spec_from_file_location(qualified, path)
+    again = existing is not None or qualified in _IMPORTED
+    loader = (_SourceLoader if again else importlib.machinery.SourceFileLoader)(
+        qualified, str(path))
+    spec = importlib.util.spec_from_file_location(qualified, path, loader=loader)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     sys.modules[qualified] = module
     try:
         spec.loader.exec_module(module)
     except BaseException:
-        del sys.modules[qualified]
+        if existing is None:
+            del sys.modules[qualified]
+        else:
+            sys.modules[qualified] = existing
         raise
+    _IMPORTED[qualified] = stamp
     return module
+
+
+class _SourceLoader(importlib.machinery.SourceFileLoader):
+    """Compiles the file's current source, never its cached bytecode."""
+
+    def get_code(self, fullname: str):
+        """The code object of the source as it is now (importlib's loader protocol)."""
+        path = self.get_filename(fullname)
+        # A stale .pyc would fool the next process too; it may not be ours to remove.
+        with contextlib.suppress(NotImplementedError, OSError):
+            Path(importlib.util.cache_from_source(path)).unlink(missing_ok=True)
+        return self.source_to_code(self.get_data(path), path)

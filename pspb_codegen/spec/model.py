@@ -19,6 +19,7 @@ from fractions import Fraction
 from math import factorial
 
 from ..common import TableError
+from .bounds import name_length_problem, position_problem, position_text, short
 
 #: Names accepted for derivative orders (P = position ... S = snap).
 ORDER_NAMES: dict[str, int] = {"P": 0, "V": 1, "A": 2, "J": 3, "S": 4}
@@ -47,12 +48,16 @@ def module_name(name: str) -> str:
 
 
 def check_name(name: object, source: str | None = None) -> None:
-    """Raise :class:`TableError` unless ``name`` is a valid table name."""
+    """Raise :class:`TableError` unless ``name`` is a valid table name (letters, digits,
+    ``-`` and ``_``, at most :data:`~.bounds.MAX_NAME_LENGTH` of them)."""
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise TableError(
-            f"table name {name!r} is not allowed: use letters, digits, '-' and '_' only",
+            f"table name {short(name)} is not allowed: use letters, digits, '-' and '_' only",
             source=source,
         )
+    problem = name_length_problem(name)
+    if problem:
+        raise TableError(problem, source=source)
 
 
 def order_name(order: int) -> str:
@@ -256,6 +261,11 @@ def _validate_segment(segment: Segment) -> None:
     for c in segment.constraints:
         if not 0 <= c.at <= 1:
             raise TableError(f"interior position {c.at} of {c.label()} is outside (0, 1)")
+        if c.kind == "interior":
+            problem = position_problem(f"{order_name(c.order)}@{position_text(c.at)}", c.at,
+                                       [other.at for other in segment.constraints])
+            if problem:
+                raise TableError(problem)
         if c in seen:
             raise TableError(f"duplicate constraint {c.label()}")
         seen.add(c)

@@ -48,9 +48,9 @@ def counted(monkeypatch):
     calls = []
     real = compiler.compile_table
 
-    def counting(table, targets):
+    def counting(table, targets, *options):  # options: rebuild command, progress
         calls.append(table.name)
-        return real(table, targets)
+        return real(table, targets, *options)
 
     monkeypatch.setattr(compiler, "compile_table", counting)
     return calls

@@ -91,6 +91,13 @@ def test_the_python_entries_give_what_the_checked_kernel_gives(kernels, table, n
 
     python = outcome(lambda: getattr(kernel, entry)(*inputs))
     checked = outcome(lambda: getattr(kernel.njit_kernels, entry)(*inputs))
+    if kind == "huge but finite" and checked[0] == "ok" and not np.isfinite(checked[1]).all():
+        # The inputs pass, the result overflows: the Python entries refuse it, naming the
+        # first trajectory whose result is not finite; the njit kernels return it.
+        first = int(np.argwhere(~np.isfinite(checked[1]))[0][0])
+        assert python[0] == "refused" and python[1].startswith(
+            f"{entry}: the result is not finite: out[{first}, "), python
+        return
     assert python[0] == checked[0], (kind, python, checked)
     if python[0] == "ok":
         np.testing.assert_array_equal(python[1], checked[1])
@@ -103,7 +110,7 @@ def test_the_python_entries_give_what_the_checked_kernel_gives(kernels, table, n
     else:
         assert python[1] == checked[1]
     if kind in ("none", "state inf in an unused column", "huge but finite"):
-        assert python[0] == "ok", (kind, python)
+        assert python[0] == "ok", (kind, python)  # huge: when the result stays finite
 
 
 @pytest.mark.parametrize("entry, shape", [("evaluate_batch_into", (2, 7, 3)),

@@ -80,7 +80,12 @@ def test_the_screen_refuses_exactly_what_the_checks_refuse(table, name, seed, n_
     refused = checks_refuse(kernel, name, args)
     screened = getattr(kernel, "_" + name + "_screened").compiled()
     out = args[-1].copy()
-    assert screened(*args[:-1], out) == (1.0 if refused else 0.0), (how, refused)
+    screen = screened(*args[:-1], out)
+    if refused:
+        assert screen == 1.0, how
+    else:  # 0.0, or NaN for a result that is not finite (evaluate does not check coeffs)
+        assert (screen == 0.0) == bool(np.isfinite(out).all()), how
+        assert screen == 0.0 or np.isnan(screen), (how, screen)
     if not refused:  # the same result as the checked kernel, bit for bit
         expected = args[-1].copy()
         getattr(kernel.njit_kernels, name + "_into")(*args[:-1], expected)

@@ -9,6 +9,8 @@ through the ``c_comment`` filter.
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
@@ -28,10 +30,20 @@ class PortableC99Printer(C99CodePrinter):
         raise ValueError(f"no libm-free C for {expr}")  # the derivation never produces it
 
 
+#: A ``?`` that could start a trigraph (``??=``, ``??/``, ...).
+_TRIGRAPH_START = re.compile(r"\?(?=\?)")
+
+
 def c_comment_text(text: str) -> str:
-    """User text made inert inside a C block comment: one line, no ``*/``, ASCII only."""
+    """User text made inert inside a C block comment: one line, no ``*/``, ASCII only.
+
+    And no trigraph: C99 reads ``??/`` as a backslash, which at the end of a
+    comment line splices it with the next (``-Wall -Werror`` refuses the
+    file), so a ``?`` followed by another gets a space after it.
+    """
     escaped = text.encode("ascii", "backslashreplace").decode("ascii")
-    return " ".join(escaped.replace("*/", "* /").replace("/*", "/ *").split())
+    one_line = " ".join(escaped.replace("*/", "* /").replace("/*", "/ *").split())
+    return _TRIGRAPH_START.sub("? ", one_line)
 
 
 C99 = Target(

@@ -136,6 +136,12 @@ def shared_block(module_file: str) -> str:
     return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
 
 
+def python_comment_text(text: str) -> str:
+    """User text made inert in a ``#`` comment: one line, control characters escaped."""
+    one_line = " ".join(text.split())  # every line break Python knows is whitespace to split
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in one_line)
+
+
 def operation_count(block: BlockCode) -> int:
     """Arithmetic operations of a printed block: what its closed form compiles to."""
     texts = [rhs for _, rhs in block.subexpressions] + [rhs for _, _, rhs in block.coefficients]
@@ -154,7 +160,8 @@ NUMBA = Target(
     files=(("{table.module_name}.py", "numba_module.py.j2"),),
     header="header.py.j2",
     package_files=(("__init__.py", "package_init.py.j2"),),
-    filters=(("pyrepr", repr), ("operations", operation_count)),
+    filters=(("pyrepr", repr), ("pycomment", python_comment_text),
+             ("operations", operation_count)),
     context=(("public_kernels", PUBLIC_KERNELS),
              ("peak_roots", shared_block("kernels/peak_roots.py")),
              ("straight_line_block", shared_block("compiler/straight_line.py")),
