@@ -6,18 +6,27 @@ their parser and name their handler (``set_defaults(handler=...)``);
 table, stride, setting or path) is printed as one line, e.g.
 ``FILE: table NAME: segment N: problem``, with exit status 2 and no
 traceback; nothing is written when it happens, since every command checks its
-inputs before any work.  Every other exception is a bug and propagates with
-its traceback.
+inputs before any work.  Ctrl-C (SIGINT) prints one line, what was written
+before it if anything (every command's files move into place together, so
+usually nothing), with exit status 130 and no traceback; a forked worker
+interrupted with its parent leaves quietly.  Every other exception is a bug
+and propagates with its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 
 from .commands import COMMANDS
-from .common import EXIT_USAGE, UserError, __version__
+from .common import EXIT_USAGE, UserError, __version__, forget_written, written_files
+
+#: Exit status after Ctrl-C, as a shell reports a process killed by SIGINT (128 + 2).
+EXIT_INTERRUPTED = 130
 
 _DESCRIPTION = """\
 Compile PSPB constraint tables (polynomial segments with polynomial blends)
@@ -78,7 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status.
 
     A :class:`~pspb_codegen.common.errors.UserError` (bad table, stride, setting or
-    path) is printed as one line with exit status 2; any other exception is a
+    path) is printed as one line with exit status 2; Ctrl-C as one line
+    (:func:`interrupted_line`) with exit status 130; any other exception is a
     bug and keeps its traceback.
     """
     top = parser()
@@ -88,8 +98,46 @@ def main(argv: Sequence[str] | None = None) -> int:
         # command's options, not the list of commands.
         command_parsers(top)[args.command].error(
             "unrecognized arguments: " + " ".join(unknown))
+    forget_written()
+    restore = _quiet_workers()
     try:
         return args.handler(args)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(interrupted_line(), file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        restore()
+
+
+def interrupted_line() -> str:
+    """What Ctrl-C prints: nothing written, or the files complete before it."""
+    kept = written_files()
+    if not kept:
+        return "interrupted; nothing written"
+    shown = ", ".join(kept[:3]) + (f" and {len(kept) - 3} more" if len(kept) > 3 else "")
+    return f"interrupted; kept {len(kept)} file(s) written before it: {shown}"
+
+
+def _quiet_workers() -> Callable[[], None]:
+    """Make SIGINT end forked workers silently (their parent reports it); the undo.
+
+    Ctrl-C reaches every process of the terminal's group: the command's
+    process raises ``KeyboardInterrupt`` as usual, while a worker forked by
+    ``common.run_forked`` (which inherits the handler) exits at once with
+    status 130 instead of printing its own traceback.
+    """
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return lambda: None
+    parent = os.getpid()
+
+    def on_interrupt(number, frame):
+        if os.getpid() != parent:
+            os._exit(EXIT_INTERRUPTED)
+        signal.default_int_handler(number, frame)
+
+    signal.signal(signal.SIGINT, on_interrupt)
+    return lambda: signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -24,7 +24,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     bench.add_argument("--quick", action="store_true",
                        help="shorter runs, no process-start timing (a few seconds in all)")
-    bench.add_argument("--json", type=Path, metavar="FILE", help="also write the results here")
+    bench.add_argument("--json", type=Path, metavar="FILE",
+                       help="also write the results here, atomically (- for standard output, "
+                       "the table then on standard error; a folder, a FIFO or a dangling "
+                       "symlink is refused before any timing)")
     bench.set_defaults(handler=run)
 
 
@@ -32,17 +35,16 @@ def run(args: argparse.Namespace) -> int:
     """Time the six presets and print the table (and write --json)."""
     from ..bench import format_table
     from ..bench import run as time_presets
-    from ..common import check_output_file, ensure_dir, write_json
+    from ..common import STDOUT, check_output_file, write_json
 
     if args.json:
         check_output_file(args.json)
     result = time_presets(quick=args.quick,
                           progress=lambda name: print(f"timing {name}", file=sys.stderr))
-    print(format_table(result))
+    to_stdout = args.json is not None and str(args.json) == STDOUT
+    # With --json -, standard output carries the JSON alone.
+    print(format_table(result), file=sys.stderr if to_stdout else sys.stdout)
     if args.json:
-        ensure_dir(args.json.parent)
-        write_json(args.json, result)
-        print(f"{args.json}: written", file=sys.stderr)
+        write_json(args.json, result, make_parents=True)
+        print(f"{'standard output' if to_stdout else args.json}: written", file=sys.stderr)
     return EXIT_OK
-
-

@@ -11,9 +11,14 @@ from .options import (
     STRIDE_HELP,
     add_limit_options,
     add_stride_options,
+    announce_fit_compile,
+    knots_words,
     limit_values,
     stride_settings,
 )
+
+#: The files ``fit`` writes into ``--out``, checked before any work.
+OUTPUTS = ("fit.json", "fit.png", "fit.md")
 
 EPILOG = f"""\
 examples:
@@ -51,7 +56,11 @@ objectives (on the report's 101 samples, against the report's reference model):
   pvaj      the sum over P, V, A, J of (RMSE / RMS of that derivative of the reference)^2
 
 writes DIR/fit.json (inputs before and after, coefficients, errors, candidates scored,
-seconds), DIR/fit.png (P, V, A, J: reference, paper knots, fitted) and DIR/fit.md.
+seconds), DIR/fit.png (P, V, A, J: reference, paper knots, fitted) and DIR/fit.md, all
+three or none (built beside DIR, moved in together; other files of DIR are kept). Then
+`simulate --plan DIR/fit.json` and `limits --plan DIR/fit.json` use the fitted plan.
+The first fit of a table compiles its fit kernels (10-25 s, said on standard error);
+numba caches them, later fits load them in < 0.1 s.
 
 {STRIDE_HELP}"""
 
@@ -97,7 +106,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, fit, write fit.json/.png/.md; return the exit status."""
-    from ..common import check_output_dir
+    from ..common import check_output_set
     from ..design import FitSettings, fit_plan, prepare
     from ..report import plan_errors, write_fit
 
@@ -111,11 +120,12 @@ def run(args: argparse.Namespace) -> int:
                            free=args.free, objective=args.objective,
                            min_segment=args.min_segment, seed=args.seed, limits=limits,
                            periodic=args.periodic, **stride_settings(args))
-    check_output_dir(args.out)
+    check_output_set(args.out, OUTPUTS)
     plan = prepare(settings)
     if plan.table.coupled and settings.free != "knots":
         print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
               file=sys.stderr)
+    announce_fit_compile(plan.name, plan.kernel, periodic=settings.periodic)
     result = fit_plan(plan, free=settings.free, objective=settings.objective,
                       min_segment=settings.min_segment, seed=settings.seed, limits=limits,
                       periodic=settings.periodic)
@@ -123,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{path}: written", file=sys.stderr)
     before = plan_errors(result.initial)["position"]["rmse"]
     after = plan_errors(result.fitted)["position"]["rmse"]
-    print(f"{plan.name}: position RMSE {before:.4g}° at the paper's knots, {after:.4g}° fitted "
+    print(f"{plan.name}: position RMSE {before:.4g}° at {knots_words(settings.timing)}, "
+          f"{after:.4g}° fitted "
           f"(knots {', '.join(f'{k:.4f}' for k in result.fitted.knots)} s); "
           f"{result.evaluations} candidates in {result.seconds:.2f} s")
     if result.limit_check is not None:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..common import EXIT_OK, SettingError
-from .options import TABLES_HELP, add_table_options, table_choices
+from .options import TABLES_HELP, add_table_options, announce_fit_compile, table_choices
 
 JOINTS = ("hip", "knee", "ankle")
 DEFAULT_TABLE = "656-1"
@@ -40,7 +40,9 @@ the plan:
   every joint respects its limits, all joints time-scaled together; the binding joint.
 
 writes DIR/gait.json, DIR/gait.md, DIR/gait.png and DIR/gait_<joint>.png; with --c-out,
-the plan as one C99 source and header (docs/embedded.md).
+the plan as one C99 source and header (docs/embedded.md). All of them or none: they are
+built beside DIR (and the --c-out folder) and moved in together at the end; other files
+there are kept.
 
 {TABLES_HELP}"""
 
@@ -133,7 +135,7 @@ def joint_limits(args: argparse.Namespace, joints) -> dict[str, dict[str, float]
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, read, plan, fit, write; return the exit status."""
-    from ..common import check_output_dir
+    from ..common import check_output_set
     from ..design import gait_limits
     from ..recordings import read_recording
     from ..report import write_gait
@@ -144,15 +146,19 @@ def run(args: argparse.Namespace) -> int:
     names = list(dict.fromkeys(tables.values()))  # a table may serve several joints
     by_name = dict(zip(names, table_choices(args, names), strict=True))
     choices = {joint: by_name[name] for joint, name in tables.items()}
-    check_output_dir(args.out)
+    check_output_set(args.out, ("gait.json", "gait.md", "gait.png",
+                                *(f"gait_{joint}.png" for joint in tables)))
     if args.c_out is not None:
-        check_output_dir(args.c_out, "--c-out")
+        check_output_set(args.c_out, ("gait.c", "gait.h"), "--c-out")
     data = read_recording(args.recording, format=args.format, forces=args.forces,
                           side=args.side, cutoff_hz=args.cutoff, markers=markers or None)
     print(f"{data.source}: {len(data.strides)} complete {args.side} stride(s), mean cycle "
           f"{data.cycle_duration_s:.3f} s, toe-off at {data.toe_off_fraction:.3f}", file=sys.stderr)
     from ..design import JointCurve, plan_gait
 
+    if args.fit:
+        for choice in by_name.values():
+            announce_fit_compile(choice.name, choice.kernel, periodic=True)
     curves = {j: JointCurve(data.mean[j], None if data.sd is None else data.sd[j])
               for j in tables}
     gait = plan_gait(curves, data.cycle_duration_s, data.toe_off_fraction,

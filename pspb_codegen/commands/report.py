@@ -32,6 +32,13 @@ examples:
 {TABLES_HELP}"""
 
 
+#: The files ``report`` writes into ``--out`` (report/figures.py names the figures; with
+#: --fit also fit_position.png), each checked before any work: a folder or a special file
+#: in one's place is refused.
+OUTPUTS = ("position.png", "velocity.png", "acceleration.png", "jerk.png",
+           "via_point_rmse.png", "metrics.json", "report.md")
+
+
 def register(commands: argparse._SubParsersAction) -> None:
     """Add the ``report`` parser."""
     report = commands.add_parser(
@@ -50,7 +57,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     report.add_argument("--fit", action="store_true",
                         help="also fit every table (as `fit --table NAME` with its defaults) "
                         "and add a section with each fitted result beside its paper-knot one "
-                        "(about 0.3 s per table)")
+                        "(measured on 2 shared cores: about 0.5 s per table once numba has "
+                        "cached the fit kernels, 0.3 s of it the search; the first run after a "
+                        "build compiles them, about 15 s per table)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
     add_table_options(report)
@@ -60,7 +69,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, score and write the report; return the exit status."""
-    from ..common import check_output_dir, usable_cpus
+    from ..common import check_output_set, usable_cpus
     from ..design import load_reference
     from ..report import ReportSettings, analyse, write_report
 
@@ -68,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                               files=tuple(str(f) for f in args.file),
                               kernels=None if args.kernels is None else str(args.kernels),
                               **stride_settings(args))
-    check_output_dir(args.out)
+    check_output_set(args.out, OUTPUTS + (("fit_position.png",) if args.fit else ()))
     choices = table_choices(args, settings.tables)
     reference = load_reference(settings)
     jobs = usable_cpus()

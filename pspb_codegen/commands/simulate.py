@@ -9,13 +9,19 @@ from pathlib import Path
 
 from ..common import EXIT_OK, SettingError
 from .options import (
+    PLAN_HELP,
     STRIDE_HELP,
     TABLES_HELP,
+    add_plan_option,
     add_stride_options,
     add_table_options,
+    saved_plan,
     stride_settings,
     table_choices,
 )
+
+#: The files ``simulate`` writes into ``--out``, checked before any work.
+OUTPUTS = ("simulation.json", "simulation.png")
 
 #: Options each mode does not use (refused, never ignored), and why.
 UNUSED = {"motion": (("kp", "kd", "mismatch", "initial_error"),
@@ -49,11 +55,12 @@ def register(commands: argparse._SubParsersAction) -> None:
         "  python -m pspb_codegen simulate --table 656-1\n"
         "  python -m pspb_codegen simulate --table 545-1 --mode pd --initial-error 2\n"
         "  python -m pspb_codegen simulate --table 434-1 --mismatch 0.1 --damping 0.5\n"
-        "  python -m pspb_codegen simulate --table 767-s --file my.toml --kernels k/\n\n"
-        f"{STRIDE_HELP}\n\n{TABLES_HELP}",
+        "  python -m pspb_codegen simulate --table 767-s --file my.toml --kernels k/\n"
+        "  python -m pspb_codegen simulate --plan fit/fit.json     the fitted plan of `fit`\n\n"
+        f"{PLAN_HELP}\n\n{STRIDE_HELP}\n\n{TABLES_HELP}",
     )
-    simulate.add_argument("--table", required=True, metavar="NAME",
-                          help="table: built-in, or from --file")
+    simulate.add_argument("--table", metavar="NAME",
+                          help="table: built-in, or from --file (or the table of --plan)")
     simulate.add_argument("--mode", choices=("computed-torque", "pd", "motion"),
                           default="computed-torque")
     simulate.add_argument("--dt", type=float, default=1e-4, metavar="SECONDS",
@@ -69,6 +76,7 @@ def register(commands: argparse._SubParsersAction) -> None:
                           help="initial angle error in degrees (default 0)")
     simulate.add_argument("--out", type=Path, default=Path("simulation"), metavar="DIR",
                           help="output folder (default: simulation/)")
+    add_plan_option(simulate)
     add_table_options(simulate)
     add_stride_options(simulate)
     simulate.set_defaults(handler=run)
@@ -76,7 +84,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan the table, simulate, write simulation.json/.png; return the exit status."""
-    from ..common import check_output_dir, ensure_dir, write_json
+    from ..common import check_output_set, staged_folders, write_json
     from ..design import PlanSettings, load_reference
     from ..dynamics import Controller, HipModel, check_run, simulate
     from ..kernels import NUMPY_EVALUATOR
@@ -99,22 +107,26 @@ def run(args: argparse.Namespace) -> int:
                             believed=model.scaled(1.0 + mismatch)
                             if args.mode == "computed-torque" else None)
     error = (0.0 if args.initial_error is None else args.initial_error, 0.0)
-    settings = PlanSettings(**stride_settings(args))
-    check_output_dir(args.out)
-    (choice,) = table_choices(args, [args.table])
-    reference = load_reference(settings)
-    check_run(reference.knots, args.dt, args.mode, *controller.gains(model), model.vector(),
+    if args.plan is None and args.table is None:
+        raise SettingError("--table NAME or --plan FIT.json is required")
+    settings = None if args.plan is not None else PlanSettings(**stride_settings(args))
+    check_output_set(args.out, OUTPUTS)
+    if args.plan is not None:
+        plan = saved_plan(args, args.file, args.kernels)
+    else:
+        (choice,) = table_choices(args, [args.table])
+        plan = choice.plan(load_reference(settings))
+    check_run(plan.knots, args.dt, args.mode, *controller.gains(model), model.vector(),
               (controller.believed or model).vector(), error)
-    plan = choice.plan(reference)
     sim = simulate(NUMPY_EVALUATOR, plan.coefficients, plan.knots, model=model,
                    controller=controller, dt=args.dt, initial_error_deg=error)
-    ensure_dir(args.out)
-    write_json(args.out / "simulation.json", simulation_record(sim, plan))
-    figure = draw_simulation(sim, args.table, args.out / "simulation.png")
-    for path in (args.out / "simulation.json", figure):
-        print(f"{path}: written", file=sys.stderr)
+    with staged_folders(args.out) as (stage,):  # both files, or neither
+        write_json(stage / "simulation.json", simulation_record(sim, plan))
+        draw_simulation(sim, plan.name, stage / "simulation.png")
+    for name in OUTPUTS:
+        print(f"{args.out / name}: written", file=sys.stderr)
     summary = sim.summary()
-    print(f"{args.table} ({args.mode}): tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
+    print(f"{plan.name} ({args.mode}): tracking RMSE {summary['tracking_rmse_deg']:.3g}°, "
           f"peak torque {summary['peak_torque_Nm']:.1f} N·m, RMS {summary['rms_torque_Nm']:.1f} "
           f"N·m, peak rate {summary['peak_torque_rate_Nm_per_s']:.0f} N·m/s, positive work "
           f"{summary['positive_work_J']:.2f} J")

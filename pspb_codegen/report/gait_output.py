@@ -19,6 +19,7 @@ from ..design import KINEMATIC, LIMIT_UNITS, GaitLimits, GaitPlan, JointPlan, Pl
 from ..gait import QUANTITIES, error_summary
 from ..recordings import CONVENTIONS
 from .figures import SYMBOLS, pyplot, segment_curves
+from .records import fmt
 
 
 def position_errors(plan: Plan, joint: JointPlan) -> dict[str, float]:
@@ -139,9 +140,7 @@ def _rmse_pair(plan: Plan, joint: JointPlan) -> str:
 
 
 def _number(value: float | None, digits: int = 4) -> str:
-    if value is None:
-        return "—"
-    return f"{value:.{digits}g}" if abs(value) < 1e4 else f"{value:,.0f}"
+    return "—" if value is None else fmt(value, digits)
 
 
 def gait_markdown(data, gait: GaitPlan, limits: GaitLimits | None,
@@ -262,9 +261,11 @@ def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
                c_out: Path | None = None, name: str = "gait") -> list[Path]:
     """Write ``gait.json``, ``gait.md``, the figures and, with ``c_out``, the C; their paths.
 
-    Everything is rendered in memory first, so a failure writes nothing.
+    Everything is built in staging folders beside ``out`` and ``c_out`` and moved
+    into place together (:func:`~pspb_codegen.common.staged_folders`): an interrupt
+    or a failure leaves both folders as they were; their other files are kept.
     """
-    from ..common import ensure_dir, json_text, write_atomically
+    from ..common import json_text, staged_folders, write_atomically
 
     figures = {"gait.png": lambda p: draw_gait(gait, p)}
     for joint_name, joint in gait.joints.items():
@@ -273,14 +274,13 @@ def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
     files = {"gait.json": json_text(gait_record(data, gait, limits)).encode("utf-8"),
              "gait.md": gait_markdown(data, gait, limits, list(figures)).encode("utf-8")}
     sources = gait.c_sources(name, str(data.source)) if c_out is not None else {}
-    ensure_dir(out)
-    written = [draw(out / file) for file, draw in figures.items()]
-    for file, content in files.items():
-        write_atomically(out / file, content)
-        written.append(out / file)
-    if c_out is not None:
-        ensure_dir(c_out)
+    out = Path(out)
+    with staged_folders(out, c_out) as (stage, c_stage):
+        for file, draw in figures.items():
+            draw(stage / file)
+        for file, content in files.items():
+            write_atomically(stage / file, content)
         for file, text in sources.items():
-            write_atomically(c_out / file, text.encode("utf-8"))
-            written.append(c_out / file)
-    return written
+            write_atomically(c_stage / file, text.encode("utf-8"))
+    return [*(out / file for file in (*figures, *files)),
+            *(Path(c_out) / file for file in sources)]

@@ -8,14 +8,14 @@ The report comes in parts, one job each:
 * :mod:`pspb_codegen.report.prose` renders the analysis as ``report.md``,
   :mod:`pspb_codegen.report.figures` draws it, :mod:`pspb_codegen.report.records` turns it into
   ``metrics.json``;
-* :func:`write_report`, here, writes the files.
+* :func:`write_report`, here, writes the files, as one set.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..common import ensure_dir, json_text, write_atomically
+from ..common import json_text, staged_folders, write_atomically
 from .analysis import Analysis
 from .figures import draw_figures
 from .prose import render_markdown
@@ -23,15 +23,20 @@ from .records import metrics_record
 
 
 def write_report(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:
-    """Write ``report.md``, ``metrics.json`` and the PNG figures into ``out``.
+    """Write ``report.md``, ``metrics.json`` and the PNG figures into ``out``; their paths.
 
-    ``jobs`` > 1 draws the figures in that many forked processes.
+    ``jobs`` > 1 draws the figures in that many forked processes.  The files
+    are built in a staging folder beside ``out`` and moved into it together
+    (:func:`~pspb_codegen.common.staged_folders`): an interrupt or a failure
+    leaves an older report in ``out`` as it was, and files of ``out`` that the
+    report does not write are kept.
     """
-    ensure_dir(out)
-    figures = draw_figures(analysis, out, jobs)
-    written = [*figures]
-    for name, text in (("metrics.json", json_text(metrics_record(analysis))),
-                       ("report.md", render_markdown(analysis, [f.name for f in figures]))):
-        write_atomically(out / name, text.encode("utf-8"))
-        written.append(out / name)
-    return written
+    out = Path(out)
+    with staged_folders(out) as (stage,):
+        figures = draw_figures(analysis, stage, jobs)
+        names = [f.name for f in figures]
+        for name, text in (("metrics.json", json_text(metrics_record(analysis))),
+                           ("report.md", render_markdown(analysis, names))):
+            write_atomically(stage / name, text.encode("utf-8"))
+            names.append(name)
+    return [out / name for name in names]
