@@ -23,6 +23,7 @@ import threading
 from collections.abc import Callable, Sequence
 
 from .commands import COMMANDS
+from .commands.build import program
 from .common import EXIT_USAGE, UserError, __version__, forget_written, written_files
 
 #: Exit status after Ctrl-C, as a shell reports a process killed by SIGINT (128 + 2).
@@ -65,7 +66,7 @@ The table format is documented in docs/tables.md, the kernel API in docs/kernels
 def parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m pspb_codegen``, every subcommand registered."""
     top = argparse.ArgumentParser(
-        prog="python -m pspb_codegen",
+        prog=program(),
         description=_DESCRIPTION,
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,

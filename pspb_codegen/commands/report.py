@@ -60,6 +60,9 @@ def register(commands: argparse._SubParsersAction) -> None:
                         "(measured on 2 shared cores: about 0.5 s per table once numba has "
                         "cached the fit kernels, 0.3 s of it the search; the first run after a "
                         "build compiles them, about 15 s per table)")
+    report.add_argument("--time-axis", choices=("seconds", "percent"), default="seconds",
+                        help="the figures' time axis: seconds, or percent of the gait cycle "
+                        "(default: seconds)")
     report.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="output folder (default: report/)")
     add_table_options(report)
@@ -88,6 +91,6 @@ def run(args: argparse.Namespace) -> int:
           "kernels, seconds per table)", file=sys.stderr)
     result = analyse(settings, progress=lambda message: print(message, file=sys.stderr),
                      choices=choices, reference=reference, jobs=jobs)
-    for path in write_report(result, args.out, jobs=jobs):
+    for path in write_report(result, args.out, jobs=jobs, time_axis=args.time_axis):
         print(f"{path}: written", file=sys.stderr)
     return EXIT_OK

@@ -20,6 +20,12 @@ from .figures import SYMBOLS, TIME_AXES, pyplot, segment_curves, time_scale
 from .records import counted, fit_record, fmt, plan_errors
 
 
+def timing_knots(result: FitResult) -> str:
+    """Whose knots a fit started from: the paper's, or the data timing's."""
+    return ("paper's knots" if result.initial.reference.timing == "paper"
+            else "data timing's knots")
+
+
 def phase_fractions(plan: Plan) -> list[tuple[str, float]]:
     """Each knot's phase (``stance``/``swing``) and place in it, 0 at its start, 1 at its end."""
     knots = plan.knots
@@ -68,7 +74,7 @@ def fit_markdown(result: FitResult) -> str:
                      f"{fmt(a['rmse'])} | {ratio} | {fmt(b['max'])} | "
                      f"{fmt(a['max'])} |")
     lines += ["", f"Objective ({result.objective}): {fmt(result.initial_objective)} at the "
-              f"paper's knots, {fmt(result.fitted_objective)} fitted.", "",
+              f"{timing_knots(result)}, {fmt(result.fitted_objective)} fitted.", "",
               *limits_lines(result),
               "## Knots", "",
               "Fractions are of the knot's phase (stance: heel strike to toe-off; swing: toe-off "
@@ -147,8 +153,8 @@ def draw_fit(result: FitResult, path: Path, time_axis: str = "seconds") -> Path:
             for sign in (1, -1):
                 ax.axhline(sign * limit, color="tab:orange", lw=1.1, ls="-.")
         ax.set_ylabel(f"{SYMBOLS[q]} ({UNITS[q]})")
-        ax.set_title(f"{q}: RMSE {fmt(before[q]['rmse'])} {UNITS[q]} at the paper's "
-                     f"knots, {fmt(after[q]['rmse'])} fitted"
+        ax.set_title(f"{q}: RMSE {fmt(before[q]['rmse'])} {UNITS[q]} at the "
+                     f"{timing_knots(result)}, {fmt(after[q]['rmse'])} fitted"
                      + ("" if limit is None else f"; {limit_option(q)} ±{fmt(limit)} "
                         "(orange dash-dot)"), loc="left")
     axes[-1].set_xlabel(TIME_AXES[time_axis])

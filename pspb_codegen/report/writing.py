@@ -22,10 +22,12 @@ from .prose import render_markdown
 from .records import metrics_record
 
 
-def write_report(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:
+def write_report(analysis: Analysis, out: Path, jobs: int = 1,
+                 time_axis: str = "seconds") -> list[Path]:
     """Write ``report.md``, ``metrics.json`` and the PNG figures into ``out``; their paths.
 
-    ``jobs`` > 1 draws the figures in that many forked processes.  The files
+    ``jobs`` > 1 draws the figures in that many forked processes; ``time_axis``
+    (``"seconds"`` or ``"percent"`` of the cycle) is the figures'.  The files
     are built in a staging folder beside ``out`` and moved into it together
     (:func:`~pspb_codegen.common.staged_folders`): an interrupt or a failure
     leaves an older report in ``out`` as it was, and files of ``out`` that the
@@ -33,7 +35,7 @@ def write_report(analysis: Analysis, out: Path, jobs: int = 1) -> list[Path]:
     """
     out = Path(out)
     with staged_folders(out) as (stage,):
-        figures = draw_figures(analysis, stage, jobs)
+        figures = draw_figures(analysis, stage, jobs, time_axis)
         names = [f.name for f in figures]
         for name, text in (("metrics.json", json_text(metrics_record(analysis))),
                            ("report.md", render_markdown(analysis, names))):

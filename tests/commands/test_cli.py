@@ -457,3 +457,22 @@ def test_every_entry_point_is_cached_on_disk(tmp_path):
                  "_unchecked_evaluate_batch_into",
                  "_jit_coefficients", "_jit_coefficients_into", "_jit_evaluate_batch_into"):
         assert name in cached, (name, sorted(cached))
+
+
+def test_report_time_axis_reaches_the_figures(tmp_path, monkeypatch):
+    """``--time-axis percent``: the figures' x axis is the gait cycle in percent."""
+    from pspb_codegen.cli import main
+    from pspb_codegen.report import writing
+
+    seen = []
+    real = writing.draw_figures
+
+    def spy(analysis, out, jobs=1, time_axis="seconds"):
+        seen.append(time_axis)
+        return real(analysis, out, jobs, time_axis)
+
+    monkeypatch.setattr(writing, "draw_figures", spy)
+    assert main(["report", "--tables", "656-1", "--time-axis", "percent",
+                 "--out", str(tmp_path / "r")]) == 0
+    assert seen == ["percent"]
+    assert run_cli("report", "--time-axis", "hours").returncode == 2
