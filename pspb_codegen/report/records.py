@@ -150,6 +150,7 @@ def table_record(result: TableAnalysis) -> dict:
         "dynamics": {"motion": dict(result.motion),
                      "pd": {**result.pd,
                             "position_rmse_vs_reference_deg": result.pd_position_rmse}},
+        "plan": plan_record(result.plan),
     }
 
 
