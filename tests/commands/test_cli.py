@@ -162,16 +162,19 @@ def test_builds_are_byte_identical_across_hash_seeds(tmp_path, user_kernel_dir):
     toml = user_kernel_dir.parent / "user_tables.toml"
     outputs = []
     for seed in ("0", "4242"):
-        out = tmp_path / f"seed{seed}"
+        # The same command in two folders: a user table's banner names its --out as given.
+        folder = tmp_path / f"seed{seed}"
+        folder.mkdir()
         env = {"PYTHONHASHSEED": seed, "PSPB_CODEGEN_CACHE": "off"}  # derive, don't reuse
-        run_cli("build", "--out", str(out), "-q", env=env, check=True)
-        run_cli("build", str(toml), "--out", str(out), "-q", env=env, check=True)
-        outputs.append({p.name: p.read_bytes() for p in out.glob("*.py")})
+        run_cli("build", "--out", "out", "-q", env=env, check=True, cwd=folder)
+        run_cli("build", str(toml), "--out", "out", "-q", env=env, check=True, cwd=folder)
+        outputs.append({p.name: p.read_bytes() for p in (folder / "out").glob("*.py")})
     assert outputs[0] == outputs[1]
     assert len(outputs[0]) == 1 + 10 + 4  # __init__, presets, user tables
-    # The presets built elsewhere equal the repository's generated/ folder.
+    # The presets built elsewhere equal the repository's generated/ folder (its __init__.py
+    # names the last build's command, here the user tables').
     for name, data in outputs[0].items():
-        if (REPO / "generated" / name).exists():
+        if name != "__init__.py" and (REPO / "generated" / name).exists():
             assert (REPO / "generated" / name).read_bytes() == data, name
 
 
