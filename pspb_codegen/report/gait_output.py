@@ -59,13 +59,14 @@ def cycle_closure(plan: Plan) -> list[float]:
 def plan_side(plan: Plan, joint: JointPlan) -> dict:
     """A joint's plan as ``gait.json`` gives it (``states[i][r]``: derivative r at knot i)."""
     errors = position_errors(plan, joint)
+    vs_reference = reference_errors(plan, joint)
     return {"knots_s": plan.knots.tolist(),
             "states": plan.states[:, :plan.table.state_columns].tolist(),
             "interior": plan.interior.tolist(),
             "coefficients": plan.coefficients.tolist(),
             "rmse_deg": errors["rmse"], "position_vs_mean_deg": errors,
-            "rmse_vs_reference_deg": reference_errors(plan, joint)["position"]["rmse"],
-            "vs_reference": reference_errors(plan, joint),
+            "rmse_vs_reference_deg": vs_reference["position"]["rmse"],
+            "vs_reference": vs_reference,
             "within_sd": within_sd(plan, joint),
             "closure_pvaj": cycle_closure(plan)}
 
