@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 
-from ..common import write_atomically
+from ..common import staged_folders, write_atomically
 
 #: ``sympy: 1.14.0`` in the header of a generated file (``#`` or `` *`` comment).
 _RECORDED_SYMPY = re.compile(r"^(?:#| \*) sympy: (\S+)$", re.MULTILINE)
@@ -67,19 +67,28 @@ def _without_sympy_line(text: str) -> str:
 
 
 def write_files(files: Mapping[str, str], directory: Path) -> list[tuple[str, str]]:
-    """Write each file atomically, and only if its bytes change.
+    """Write the files whose bytes change, all together or none of them.
 
-    An unchanged file keeps its mtime, which keeps numba's on-disk cache of
-    its kernels valid.  Returns ``(name, "written" | "unchanged")``.
+    The changed files are written into a staging folder beside ``directory``
+    and moved into place together at the end (:func:`~pspb_codegen.common.staged_folders`):
+    an interrupt or a full disk while they are written leaves the folder as
+    it was, never a mix of new and old kernels.  An unchanged file is not
+    touched and keeps its mtime, which keeps numba's on-disk cache of its
+    kernels valid.  Returns ``(name, "written" | "unchanged")``.
     """
-    directory.mkdir(parents=True, exist_ok=True)
-    results = []
+    nested = sorted(name for name in files if Path(name).name != name)
+    if nested:
+        raise ValueError(f"write_files writes one folder's files, not {nested[0]!r}")
+    results, changed = [], {}
     for name, text in sorted(files.items()):
         data = text.encode("utf-8")
         path = directory / name
-        if path.is_file() and path.read_bytes() == data:
-            results.append((name, "unchanged"))
-            continue
-        write_atomically(path, data)
-        results.append((name, "written"))
+        unchanged = path.is_file() and path.read_bytes() == data
+        results.append((name, "unchanged" if unchanged else "written"))
+        if not unchanged:
+            changed[name] = data
+    if changed or not directory.is_dir():
+        with staged_folders(directory) as (stage,):
+            for name, data in changed.items():
+                write_atomically(stage / name, data)
     return results
