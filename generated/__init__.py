@@ -3,5 +3,6 @@
 
 Import them with ``pspb_codegen.load(name, directory)`` rather than by path:
 it checks that the module exists and gives it a stable name, which numba's
-on-disk cache needs.
+on-disk cache needs.  The built-in build also writes the leg model,
+``leg_model.py``: import it with ``pspb_codegen.kernels.load_leg(directory)``.
 """

@@ -38,6 +38,7 @@ __all__ = [
     "UserError",
     "__version__",
     "fit",
+    "limits",
     "load",
     "parse_tables",
     "read_recording",
@@ -55,6 +56,10 @@ def __getattr__(name: str):
         from .design import fit
 
         return fit
+    if name == "limits":  # the same record as `limits --json`, through the command's path
+        from .commands.limits import limits
+
+        return limits
     if name == "read_recording":  # NumPy, SciPy and ezc3d, on first use too
         from .recordings import read_recording
 

@@ -19,7 +19,7 @@ import pspb_codegen
 
 PACKAGE = REPO / "pspb_codegen"
 #: The stages and concerns, one folder each (docs/architecture.md).
-SUBPACKAGES = ("bench", "commands", "common", "compiler", "design", "dynamics", "gait",
+SUBPACKAGES = ("bench", "commands", "common", "compiler", "design", "dynamics", "gait", "lab",
                "kernels", "recordings", "report", "spec")
 TOP_LEVEL = {"__init__.py", "__main__.py", "cli.py"}
 
@@ -136,7 +136,7 @@ def test_the_public_api_is_unchanged():
     # read_recording (issue 26).
     assert sorted(pspb_codegen.__all__) == [
         "Constraint", "ConstraintTable", "KernelNotBuiltError", "PathError", "Segment",
-        "SettingError", "TableError", "UserError", "__version__", "fit", "load",
+        "SettingError", "TableError", "UserError", "__version__", "fit", "limits", "load",
         "parse_tables", "read_recording", "read_table_file", "table", "tables", "to_ppoly"]
     assert [n for n in pspb_codegen.__all__ if not hasattr(pspb_codegen, n)] == []
 

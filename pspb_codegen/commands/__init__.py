@@ -20,7 +20,7 @@ Where new things go
 
 from __future__ import annotations
 
-from . import bench, build, fit, gait, limits, report, simulate, tables
+from . import bench, build, dynamics, fit, gait, limits, report, simulate, tables
 
 #: Registration order is the order ``--help`` lists the commands in.
-COMMANDS = (build, tables, report, fit, gait, limits, simulate, bench)
+COMMANDS = (build, tables, report, fit, gait, dynamics, limits, simulate, bench)

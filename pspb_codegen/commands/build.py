@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     _check_out(out, args.out is not None, args.check)
     option = "--out" if args.out is not None else "the output folder"
     if not args.check:
-        _check_planned_files(_file_names(tables, args.target), out, option)
+        _check_planned_files(_file_names(tables, args.target, not args.files), out, option)
     rebuild = _rebuild_commands(args) if args.files else None
 
     def progress(index: int, total: int, table: ConstraintTable, seconds: float,
@@ -206,11 +206,13 @@ def _read_only_file_system(path: Path) -> bool:
         return False
 
 
-def _file_names(tables: list[ConstraintTable], target: str) -> list[str]:
+def _file_names(tables: list[ConstraintTable], target: str, leg_model: bool) -> list[str]:
     """The files a build will write, known before anything is derived (the targets' names)."""
+    leg = [] if not leg_model else ["leg_model.h", "leg_model.c"] if target == "c" \
+        else ["leg_model.py"]
     if target == "c":
-        return [f"pspb_{t.identifier}.{suffix}" for t in tables for suffix in ("h", "c")]
-    return ["__init__.py", *(f"{t.module_name}.py" for t in tables)]
+        return [f"pspb_{t.identifier}.{suffix}" for t in tables for suffix in ("h", "c")] + leg
+    return ["__init__.py", *(f"{t.module_name}.py" for t in tables), *leg]
 
 
 def _check_planned_files(files, out: Path, option: str) -> None:

@@ -49,7 +49,13 @@ actuator limits (--max-*, any of them):
   candidate; torque, torque rate and power (the hip model of docs/dynamics.md, motion
   mode) on 256 samples per segment held 1e-4 inside the limit, and the answer with the
   refined peaks. If none does, one line names the closest peak, exit status 2; run
-  `limits` for the shortest cycle the table can follow. See docs/limits.md.
+  `limits` for the shortest cycle the table can follow. Refused before the search: a
+  velocity limit below the mean slope between two knots that do not move, and any limit
+  that a value pinned at such a knot breaks (with --free knots the table's states there
+  are the stride's: 656-1 then needs 70 N·m at toe-off whatever its other knots, so
+  --max-torque 18 is refused at once). A torque limit
+  below the static gravity torque is not refused when the derivatives are free: on the
+  stride's own cycle the swing's inertia can offset gravity. See docs/limits.md.
 
 objectives (on the report's 101 samples, against the report's reference model):
   position  the position RMSE
@@ -121,12 +127,13 @@ def run(args: argparse.Namespace) -> int:
                            min_segment=args.min_segment, seed=args.seed, limits=limits,
                            periodic=args.periodic, **stride_settings(args))
     check_output_set(args.out, OUTPUTS)
-    plan = prepare(settings)
+    problem = prepare(settings)  # every refusal before the search, each made once
+    plan = problem.plan
     if plan.table.coupled and settings.free != "knots":
         print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
               file=sys.stderr)
     announce_fit_compile(plan.name, plan.kernel, periodic=settings.periodic)
-    result = fit_plan(plan, free=settings.free, objective=settings.objective,
+    result = fit_plan(problem, free=settings.free, objective=settings.objective,
                       min_segment=settings.min_segment, seed=settings.seed, limits=limits,
                       periodic=settings.periodic)
     for path in write_fit(result, args.out):

@@ -11,6 +11,10 @@ from .options import TABLES_HELP, add_table_options, announce_fit_compile, table
 
 JOINTS = ("hip", "knee", "ankle")
 DEFAULT_TABLE = "656-1"
+#: The per-joint limits and their units; the last three need the leg model (--mass).
+LIMIT_QUANTITIES = (("velocity", "deg/s"), ("acceleration", "deg/s²"), ("jerk", "deg/s³"),
+                    ("torque", "N·m"), ("torque_rate", "N·m/s"), ("power", "W"))
+LEG_QUANTITIES = ("torque", "torque_rate", "power")
 
 EPILOG = f"""\
 examples:
@@ -20,6 +24,9 @@ examples:
   python -m pspb_codegen gait --recording ik.mot --forces grf.mot --fit
   python -m pspb_codegen gait --recording winter --joints hip=656-1 knee=656-1 ankle=545-2 \\
       --fit --max-velocity hip=200 knee=400 --c-out controller/
+  python -m pspb_codegen gait --recording csu --mass 67.2 --max-torque hip=40 knee=25
+  python -m pspb_codegen gait --recording winter --mass 56.7 --height 1.73 --max-power knee=40
+  python -m pspb_codegen gait --recording csu --mass 67.2 --simulate computed-torque
 
 recordings (--recording FILE or a shipped name: winter, csu):
   .c3d        markers (Helen Hayes names, or --markers for others), force plates if any
@@ -39,7 +46,26 @@ the plan:
   --max-velocity/--max-acceleration/--max-jerk JOINT=VALUE: the shortest cycle at which
   every joint respects its limits, all joints time-scaled together; the binding joint.
 
-writes DIR/gait.json, DIR/gait.md, DIR/gait.png and DIR/gait_<joint>.png; with --c-out,
+the leg's torques (--mass KG; docs/gait.md, "Torques along the plan"):
+  The planned hip, knee and ankle drive the leg model (thigh, shank, foot; segment
+  fractions from Winter's table or --segments FILE) hanging from a FIXED hip joint: the
+  plan has no pelvis path. Segment lengths from the recording's markers where they give
+  them (2-D markers with a force plate, OpenSim with --height), else from --height
+  (Winter's fractions). Swing (toe-off to heel strike): no load. Stance: the recorded
+  force plate's load (the force and its moment about the ankle), each stride on the
+  plate time-normalised to the cycle and averaged, on the plan's foot; pelvis upright.
+  Without a force plate the stance is left out of
+  the peaks, work and limits (a leg in the air is no stance). Torques: hip flexor, knee
+  flexor, ankle dorsiflexor moments positive, N·m; power = torque × joint rate, W.
+  --max-torque/--max-torque-rate/--max-power JOINT=VALUE (N·m, N·m/s, W) join the
+  limits: the torque's motion part scales as 1/s² with the cycle and gravity's not, so
+  a torque limit below a joint's static torque is met by no cycle and is refused.
+  --simulate computed-torque|pd drives the leg along the plan with RK4 (hip fixed, the
+  stance load as above; --dt, --kp, --kd, --initial-error; docs/dynamics.md, "The leg").
+
+writes DIR/gait.json, DIR/gait.md, DIR/gait.png and DIR/gait_<joint>.png (with --mass
+also DIR/gait_torques.png: torque and power per joint over the cycle; with --simulate
+DIR/gait_simulation.png); with --c-out,
 the plan as one C99 source and header (docs/embedded.md). All of them or none: they are
 built beside DIR (and the --c-out folder) and moved in together at the end; other files
 there are kept.
@@ -78,10 +104,36 @@ def register(commands: argparse._SubParsersAction) -> None:
     gait.add_argument("--seed", type=int, default=0, metavar="N",
                       help="seed of the fits' global search (default: 0)")
     group = gait.add_argument_group("per-joint limits (JOINT=VALUE, magnitudes)")
-    for quantity, unit in (("velocity", "deg/s"), ("acceleration", "deg/s²"),
-                           ("jerk", "deg/s³")):
-        group.add_argument(f"--max-{quantity}", nargs="+", default=[], metavar="JOINT=VALUE",
-                           dest=f"max_{quantity}", help=f"peak |{quantity}|, {unit}")
+    for quantity, unit in LIMIT_QUANTITIES:
+        group.add_argument(f"--max-{quantity.replace('_', '-')}", nargs="+", default=[],
+                           metavar="JOINT=VALUE", dest=f"max_{quantity}",
+                           help=f"peak |{quantity.replace('_', ' ')}|, {unit}"
+                           + (" (needs --mass)" if quantity in LEG_QUANTITIES else ""))
+    leg = gait.add_argument_group("the leg's torques")
+    leg.add_argument("--mass", type=float, metavar="KG",
+                     help="body mass: the leg's torques and powers along the plan")
+    leg.add_argument("--height", type=float, metavar="M",
+                     help="body height: segment lengths (Winter's fractions) when the "
+                     "recording's markers do not give them")
+    leg.add_argument("--segments", type=Path, metavar="FILE",
+                     help="segment-parameter CSV with the columns of Winter's table "
+                     "(default: Winter 2009, Table 4.1, shipped)")
+    sim = gait.add_argument_group("the leg simulated along the plan (with --mass)")
+    sim.add_argument("--simulate", choices=("computed-torque", "pd"), metavar="MODE",
+                     help="drive the leg model along the plan with RK4 (hip fixed, the "
+                     "stance load as above): computed-torque or pd; gait.json gets a "
+                     "'simulation' section, DIR/gait_simulation.png")
+    sim.add_argument("--dt", type=float, metavar="S",
+                     help="largest RK4 step, s (default 0.001; each stretch "
+                     "between knots gets equal steps; checked against RK4's stability bound)")
+    sim.add_argument("--kp", type=float, metavar="GAIN",
+                     help="proportional gain of every joint: computed torque 1/s² (default "
+                     "400), pd N·m/rad (default each joint's own inertia M_ii × 400)")
+    sim.add_argument("--kd", type=float, metavar="GAIN",
+                     help="derivative gain of every joint: computed torque 1/s (default 40), "
+                     "pd N·m·s/rad (default M_ii × 40)")
+    sim.add_argument("--initial-error", type=float, metavar="DEG",
+                     help="every joint's angle error at the start, degrees (default 0)")
     gait.add_argument("--c-out", type=Path, metavar="DIR",
                       help="also write the plan as C99 (gait.c, gait.h) into DIR")
     gait.add_argument("--out", type=Path, default=Path("gait"), metavar="DIR",
@@ -116,8 +168,8 @@ def joint_tables(args: argparse.Namespace) -> dict[str, str]:
 def joint_limits(args: argparse.Namespace, joints) -> dict[str, dict[str, float]]:
     """The ``--max-*`` options as joint -> quantity -> value, checked."""
     limits: dict[str, dict[str, float]] = {}
-    for quantity in ("velocity", "acceleration", "jerk"):
-        option = f"--max-{quantity}"
+    for quantity, _ in LIMIT_QUANTITIES:
+        option = f"--max-{quantity.replace('_', '-')}"
         for joint, text in pairs(getattr(args, f"max_{quantity}"), option).items():
             if joint not in joints:
                 raise SettingError(f"{option} {joint}=…: the gait's joints are "
@@ -129,29 +181,131 @@ def joint_limits(args: argparse.Namespace, joints) -> dict[str, dict[str, float]
             if not (value > 0 and value < float("inf")):
                 raise SettingError(f"{option} {joint}={text}: a limit must be a positive "
                                    "finite number")
+            if quantity in LEG_QUANTITIES and args.mass is None:
+                raise SettingError(f"{option} needs the leg model: give the body mass with "
+                                   "--mass KG")
             limits.setdefault(joint, {})[quantity] = value
     return limits
+
+
+def leg_settings(args: argparse.Namespace, joints):
+    """The body's options checked (before any work); the segment table, or None without
+    ``--mass``."""
+    import math
+
+    for option, value in (("--mass", args.mass), ("--height", args.height)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SettingError(f"{option} must be a positive finite number, got {value:g}")
+    if args.mass is None:
+        given = [o for o, v in (("--height", args.height), ("--segments", args.segments))
+                 if v is not None]
+        if given:
+            raise SettingError(f"{' and '.join(given)}: only with --mass KG (the leg's torques)")
+        return None
+    missing = [j for j in JOINTS if j not in joints]
+    if missing:
+        raise SettingError(f"--mass: the leg's torques need the hip, knee and ankle planned; "
+                           f"--joints leaves out {', '.join(missing)}")
+    from ..spec import read_segment_table, winter_segment_table
+
+    return winter_segment_table() if args.segments is None else read_segment_table(args.segments)
+
+
+def simulation_settings(args: argparse.Namespace, segments):
+    """The simulation's options checked before any work: the controller, or None."""
+    import math
+
+    options = {"--dt": args.dt, "--kp": args.kp, "--kd": args.kd,
+               "--initial-error": args.initial_error}
+    if args.simulate is None:
+        given = [o for o, v in options.items() if v is not None]
+        if given:
+            raise SettingError(f"{', '.join(given)}: only with --simulate MODE")
+        return None
+    if segments is None:
+        raise SettingError("--simulate needs the leg model: give the body mass with --mass KG")
+    for option, value in options.items():
+        if value is not None and not math.isfinite(value):
+            raise SettingError(f"{option} must be a finite number, got {value:g}")
+    for option in ("--dt", "--kp", "--kd"):
+        if options[option] is not None and not options[option] > 0:
+            raise SettingError(f"{option} must be positive, got {options[option]:g}")
+    from ..dynamics import LegController
+
+    def every_joint(value):
+        return None if value is None else (value, value, value)
+
+    return LegController(mode=args.simulate, kp=every_joint(args.kp), kd=every_joint(args.kd))
+
+
+def leg_model(args: argparse.Namespace, recording, data, segments):
+    """The leg model and the stance load of the recording; what the lengths came from.
+
+    Lengths from the recording's markers where :func:`~pspb_codegen.recordings.leg_inputs`
+    gives them (a force plate needed), else from ``--height``; the load from its force plate.
+    """
+    from ..design import stance_load
+    from ..dynamics import leg_joint_positions, leg_model_from_segments
+    from ..recordings import RecordingError, leg_inputs
+    from ..spec import WINTER_LENGTH_FRACTIONS
+
+    try:
+        inputs = leg_inputs(recording, side=args.side, cutoff_hz=args.cutoff,
+                            height_m=args.height)
+    except RecordingError as exc:
+        inputs, why = None, str(exc)
+    if inputs is not None:
+        lengths = inputs.lengths_m
+        model = leg_model_from_segments(segments, args.mass, lengths["thigh"],
+                                        lengths["shank"], lengths["foot"],
+                                        foot_axis=inputs.foot_axis)
+        ankle = leg_joint_positions(model, inputs.q, inputs.base[:, 2])["ankle"]
+        load = stance_load(inputs.time_s, inputs.load, ankle, data.strides, data.source)
+        return model, load, inputs.geometry
+    if args.height is None:
+        raise SettingError(f"--mass: {data.source} gives no segment lengths ({why}); give the "
+                           "body height with --height M")
+    fractions = WINTER_LENGTH_FRACTIONS
+    model = leg_model_from_segments(segments, args.mass, fractions["thigh"] * args.height,
+                                    fractions["shank"] * args.height,
+                                    fractions["foot_length"] * args.height)
+    return model, None, (f"lengths from the height {args.height:g} m (Winter's fractions: "
+                         f"thigh {fractions['thigh']} H, shank {fractions['shank']} H, foot "
+                         f"{fractions['foot_length']} H along its forward axis); no force "
+                         f"plate ({why.split(': ', 1)[-1]})")
 
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, read, plan, fit, write; return the exit status."""
     from ..common import check_output_set
-    from ..design import gait_limits
-    from ..recordings import read_recording
+    from ..design import gait_dynamics, gait_limits
+    from ..recordings import read, read_recording
     from ..report import write_gait
 
     tables = joint_tables(args)
     limits = joint_limits(args, tables)
+    segments = leg_settings(args, tables)
+    controller = simulation_settings(args, segments)
     markers = pairs(args.markers, "--markers")
     names = list(dict.fromkeys(tables.values()))  # a table may serve several joints
     by_name = dict(zip(names, table_choices(args, names), strict=True))
     choices = {joint: by_name[name] for joint, name in tables.items()}
     check_output_set(args.out, ("gait.json", "gait.md", "gait.png",
-                                *(f"gait_{joint}.png" for joint in tables)))
+                                *(f"gait_{joint}.png" for joint in tables),
+                                *(("gait_torques.png",) if segments is not None else ()),
+                                *(("gait_simulation.png",) if controller is not None else ())))
     if args.c_out is not None:
         check_output_set(args.c_out, ("gait.c", "gait.h"), "--c-out")
     data = read_recording(args.recording, format=args.format, forces=args.forces,
                           side=args.side, cutoff_hz=args.cutoff, markers=markers or None)
+    leg = None
+    if segments is not None:
+        # Read again for the leg's inputs (force plate, segment lengths): recordings' function
+        # gait_data, which would take the Recording read once, shares its name with its
+        # module, so import-linter sees a reach past the package's public names.
+        recording = read(args.recording, format=args.format, forces=args.forces,
+                         markers=markers or None)
+        leg = leg_model(args, recording, data, segments)
     print(f"{data.source}: {len(data.strides)} complete {args.side} stride(s), mean cycle "
           f"{data.cycle_duration_s:.3f} s, toe-off at {data.toe_off_fraction:.3f}", file=sys.stderr)
     from ..design import JointCurve, plan_gait
@@ -164,13 +318,45 @@ def run(args: argparse.Namespace) -> int:
     gait = plan_gait(curves, data.cycle_duration_s, data.toe_off_fraction,
                      choices, source=data.source, fit=args.fit, seed=args.seed,
                      progress=lambda line: print(line, file=sys.stderr))
-    found = gait_limits(gait, limits) if limits else None
-    for path in write_gait(data, gait, found, args.out, c_out=args.c_out):
+    dynamics = None if leg is None else gait_dynamics(
+        {j: p.plan for j, p in gait.joints.items()}, leg[0], gait.cycle_s,
+        gait.shared_knots[1], load=leg[1])
+    found = gait_limits(gait, limits, dynamics) if limits else None
+    simulation = None if controller is None else simulate_gait(args, gait, leg, controller)
+    body = None if leg is None else {
+        "mass_kg": args.mass, "height_m": args.height,
+        "segments": segments.source, "geometry": leg[2]}
+    for path in write_gait(data, gait, found, args.out, c_out=args.c_out, dynamics=dynamics,
+                           body=body, simulation=simulation):
         print(f"{path}: written", file=sys.stderr)
     for joint, plan in gait.joints.items():
         print(f"{joint}: {plan.plan.name}, {plan.plan.knots.size} knots", file=sys.stderr)
+    if dynamics is not None:
+        phases = "stance, swing" if dynamics.load is not None else "swing only, no force plate"
+        for joint, peaks in dynamics.peaks().items():
+            print(f"{joint}: peak torque {peaks['torque']:.1f} N·m, torque rate "
+                  f"{peaks['torque_rate']:.0f} N·m/s, power {peaks['power']:.1f} W "
+                  f"({phases}; hip fixed)")
+    if simulation is not None:
+        for joint, row in simulation.summary().items():
+            print(f"{joint} ({args.simulate}): tracking RMSE {row['tracking_rmse_deg']:.3g}°, "
+                  f"peak torque {row['peak_torque_Nm']:.1f} N·m, work +{row['positive_J']:.2f}"
+                  f" / {row['negative_J']:.2f} J")
     if found is not None:
         print(f"shortest common cycle {found.shortest_cycle_s:.4g} s (planned "
               f"{found.planned_cycle_s:.4g} s); binding: {found.binding_joint} "
               f"({found.binding[found.binding_joint]})")
     return EXIT_OK
+
+
+def simulate_gait(args: argparse.Namespace, gait, leg, controller):
+    """The leg driven along the gait's plans by RK4 (``dynamics.simulate_leg``)."""
+    from ..dynamics import LEG_DEFAULT_DT, simulate_leg
+
+    model, load, _ = leg
+    plans = [gait.joints[j].plan for j in JOINTS]
+    forces = None if load is None else (lambda t: load.at(t / gait.cycle_s))  # about the ankle
+    error = 0.0 if args.initial_error is None else args.initial_error
+    return simulate_leg(plans, model, controller=controller,
+                        dt=LEG_DEFAULT_DT if args.dt is None else args.dt,
+                        initial_error_deg=(error, error, error), load=forces)

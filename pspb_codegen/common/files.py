@@ -248,18 +248,12 @@ def check_output_dir(path: Path, option: str = "--out") -> Path:
         raise PathError(f"{option} {path}: cannot create a folder below the file {existing}")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise PathError(f"{option} {path}: {existing} is not writable")
-    _probe_folder(existing, path, option)
-    return path
-
-
-def _probe_folder(existing: Path, path: Path, option: str) -> None:
-    """Make and remove an empty folder in ``existing``: ``os.access`` says yes to root
-    everywhere, also where nothing can be made (``/proc``, ``/sys``)."""
-    try:
+    try:  # os.access says yes to root also where nothing can be made (/proc, /sys)
         os.rmdir(tempfile.mkdtemp(dir=existing, prefix=".pspb-probe."))
     except OSError as exc:
         raise PathError(f"{option} {path}: {existing} is not writable "
                         f"({exc.strerror or exc})") from None
+    return path
 
 
 def check_output_file(path: Path | str, option: str = "--json") -> Path:

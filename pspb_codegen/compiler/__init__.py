@@ -17,9 +17,13 @@ Role
                                                          change; or the stale ones
     ===========================  ======================  ===========================
 
-    :mod:`.build_cache` serves a table's rendered files while nothing they
-    depend on changed; :mod:`.straight_line` is the block every numba module
-    copies to compile its closed forms.
+    The leg model (:mod:`.leg_model`: Kane's equations of thigh, shank and
+    foot, reduced to two straight-line blocks; :func:`~.render.render_leg`)
+    goes through the same stages into ``leg_model.py`` / ``leg_model.{h,c}``
+    of the built-in build.  :mod:`.build_cache` serves a table's rendered
+    files, and the leg model's, while nothing they depend on changed;
+    :mod:`.straight_line` is the block every numba module copies to compile
+    its closed forms.
 In
     Validated tables (:mod:`pspb_codegen.spec`).
 Out
@@ -42,6 +46,7 @@ from ..common import lazy_names
 #: Public name -> the module of this package that defines it.
 _DEFINED_IN = {
     "BuildCache": "build_cache",
+    "builds_leg": "build_cache",
     "cache_directory": "build_cache",
     "generator_fingerprint": "build_cache",
     "DURATION": "derive",
@@ -49,12 +54,18 @@ _DEFINED_IN = {
     "DerivedTable": "derive",
     "derive_coefficients": "derive",
     "render_gait_c": "gait_export",
+    "LegEquations": "leg_model",
+    "ReducedLeg": "leg_model",
+    "derive_leg": "leg_model",
+    "reduce_leg": "leg_model",
+    "render_leg": "render",
     "ReducedTable": "cse",
     "reduce_table": "cse",
     "Stages": "progress",
     "Target": "render",
     "render_table": "render",
     "TARGETS": "driver",
+    "compile_leg": "driver",
     "compile_table": "driver",
     "plan_build": "driver",
     "resolve_target": "driver",

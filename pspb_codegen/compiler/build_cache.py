@@ -15,6 +15,9 @@ function of
 - the rebuild command the banners give, for a user table (its TOML and
   ``--out``);
 
+(the leg model's files, an entry per target, depend on the target and the
+generator only: :meth:`BuildCache.leg_key`)
+
 and the key is the SHA-256 of all of them, so a hit needs neither SymPy nor
 Jinja2: a ``build --check`` with nothing changed never imports the compiler.
 Caching the IR instead (a pickled ``ReducedTable``) would still need SymPy's
@@ -42,7 +45,7 @@ from importlib import metadata, resources
 from pathlib import Path
 
 from ..common import SettingError, __version__, write_atomically
-from ..spec import ConstraintTable
+from ..spec import ConstraintTable, presets
 
 #: Environment variable that turns the cache off (``off``) or on (``on``, the default).
 CACHE_SETTING = "PSPB_CODEGEN_CACHE"
@@ -50,6 +53,12 @@ _OFF = ("off", "0", "no", "false")
 _ON = ("", "on", "1", "yes", "true")
 #: Layout of an entry; part of every key.
 ENTRY_FORMAT = 1
+#: The targets that emit the leg model (``Target.leg_files`` not empty).  Listed
+#: here because a cache hit must not import the targets (they import SymPy);
+#: tests/compiler/test_leg_build.py checks it against them.
+LEG_TARGETS = ("python", "c")
+#: Version of the leg model's entry (part of its key, beside the generator's sources).
+LEG_FORMAT = 1
 #: The rebuild command of a table's banners (of the folder's files for ``None``);
 #: ``None``: the default, the built-in tables' ``build``.
 Rebuild = Callable[[ConstraintTable | None], str | None]
@@ -57,6 +66,20 @@ Rebuild = Callable[[ConstraintTable | None], str | None]
 
 def _default(table: ConstraintTable | None) -> None:
     return None
+
+
+def builds_leg(tables: Iterable[ConstraintTable], rebuild: Rebuild | None = None,
+               leg: bool | None = None) -> bool:
+    """Whether a build holds the leg model's files.
+
+    ``leg`` when given; by default the built-in build does (``build`` and
+    ``build --out DIR`` without TOML files: built-in tables only, the
+    default banners' command) and a build of user tables does not.
+    """
+    if leg is not None:
+        return leg
+    builtin = presets()
+    return rebuild is None and all(t in builtin for t in tables)
 
 
 def cache_directory(environ: Mapping[str, str] = os.environ) -> Path | None:
@@ -159,6 +182,11 @@ class BuildCache:
             value["rebuild"] = rebuild
         return _digest(value)
 
+    def leg_key(self, target: str) -> str:
+        """The key of the leg model's files for a target (they depend on nothing else)."""
+        return _digest({"format": ENTRY_FORMAT, "target": target, "generator": self.generator,
+                        "leg": LEG_FORMAT})
+
     def path(self, key: str) -> Path:
         """The entry file of a key."""
         return self.directory / f"{key}.json"
@@ -192,17 +220,25 @@ class BuildCache:
         return True
 
     def build(self, tables: Iterable[ConstraintTable], target: str,
-              rebuild: Rebuild | None = None) -> dict[str, str] | None:
+              rebuild: Rebuild | None = None, leg: bool | None = None) -> dict[str, str] | None:
         """Every file of a build from the cache, or ``None`` unless every entry is there.
 
         ``rebuild(table)`` (``rebuild(None)`` for the folder's files): the
-        command the banners give, or ``None`` for the default.
+        command the banners give, or ``None`` for the default.  ``leg``: the
+        build holds the leg model's entry (by default the built-in build does:
+        :func:`builds_leg`, as in :func:`~pspb_codegen.compiler.driver.plan_build`).
         """
         command = rebuild or _default
         files = self.load(self.key(target, rebuild=command(None)))
         if files is None:
             return None
         files = dict(files)
+        tables = list(tables)
+        if builds_leg(tables, rebuild, leg) and target in LEG_TARGETS:
+            cached = self.load(self.leg_key(target))
+            if cached is None:
+                return None
+            files.update(cached)
         for table in tables:
             cached = self.load(self.key(target, table, command(table)))
             if cached is None:

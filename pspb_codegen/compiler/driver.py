@@ -56,17 +56,18 @@ from functools import partial
 
 from ..common import SettingError, run_costliest_first
 from ..spec import ConstraintTable
-from .build_cache import BuildCache, Rebuild
+from .build_cache import BuildCache, Rebuild, builds_leg
 from .cse import reduce_table
 from .derive import derive_coefficients
+from .leg_model import derive_leg, reduce_leg
 from .progress import ANNOUNCE_AFTER, Say, Stages
-from .render import Target, render_package_files, render_table
+from .render import Target, render_leg, render_package_files, render_table
 from .targets.c import C99
 from .targets.numba import NUMBA
 from .writing import recorded_sympy_version, stale_files, write_files
 
-__all__ = ["TARGETS", "compile_table", "compile_tables", "plan_build", "recorded_sympy_version",
-           "resolve_target", "stale_files", "write_files"]
+__all__ = ["TARGETS", "compile_leg", "compile_table", "compile_tables", "plan_build",
+           "recorded_sympy_version", "resolve_target", "stale_files", "write_files"]
 
 #: Every target the compiler knows, by ``build --target`` name.
 TARGETS: tuple[Target, ...] = (NUMBA, C99)
@@ -98,12 +99,22 @@ def compile_table(table: ConstraintTable, targets: Sequence[Target] = (NUMBA,),
         return {t.name: render_table(t, reduced, rebuild, stages) for t in targets}
 
 
+def compile_leg(target: Target) -> dict[str, str]:
+    """The leg model derived (Kane's method), reduced and rendered for one target.
+
+    ``{file name: text}``: ``leg_model.py`` (numba) or ``leg_model.h`` and
+    ``leg_model.c`` (C99); :mod:`~pspb_codegen.compiler.leg_model`.
+    """
+    return render_leg(target, reduce_leg(derive_leg()))
+
+
 def plan_build(tables: Iterable[ConstraintTable],
                progress: Callable[[int, int, ConstraintTable, float, bool], None] | None = None,
                target: str | Target = "python",
                cache: BuildCache | None = None, jobs: int = 1, rebuild: Rebuild | None = None,
                say: Say | None = None,
-               announce_after: float = ANNOUNCE_AFTER) -> dict[str, str]:
+               announce_after: float = ANNOUNCE_AFTER,
+               leg: bool | None = None) -> dict[str, str]:
     """Render every file of a build in memory: ``{file name: text}``.
 
     ``target`` is ``"python"`` (numba kernel modules and the package's
@@ -118,13 +129,21 @@ def plan_build(tables: Iterable[ConstraintTable],
     or on the cache (tested).  ``rebuild(table)`` (``rebuild(None)`` for the
     folder's files) is the command the banners give, ``None`` for the
     built-in tables' default.  ``say`` and ``announce_after``: the progress
-    inside a table as it is derived (:func:`compile_table`).
+    inside a table as it is derived (:func:`compile_table`).  ``leg``: whether
+    the build holds the leg model's files (:func:`compile_leg`, from the
+    cache like a table's); by default the built-in build does (built-in
+    tables only, default banners: ``build`` and ``build --out DIR`` without
+    TOML files) and a user-table build does not
+    (:func:`~pspb_codegen.compiler.build_cache.builds_leg`).
     """
     chosen = resolve_target(target)
     tables = list(tables)
     command = rebuild or _no_command
     files = _cached(cache, cache.key(chosen.name, rebuild=command(None)) if cache else "",
                     lambda: render_package_files(chosen, command(None)))[0]
+    if builds_leg(tables, rebuild, leg) and chosen.leg_files:
+        files.update(_cached(cache, cache.leg_key(chosen.name) if cache else "",
+                             lambda: compile_leg(chosen))[0])
     finished = 0
 
     def done(table: ConstraintTable, seconds: float, hit: bool) -> None:

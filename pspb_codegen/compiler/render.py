@@ -26,9 +26,13 @@ from ..common import __version__
 from ..spec import order_name
 from .cse import Block, Duration, ReducedTable
 from .derive import LOCAL_TIME, InputBinding, coefficient_symbols
+from .leg_model import BASE_FIELDS, JOINTS, LOAD_FIELDS, PARAMETERS, LegBlock, ReducedLeg
 from .progress import QUIET, Stages
 
 TEMPLATE_PACKAGE = "pspb_codegen.templates"
+#: How the leg model's banners name it, and the module it is derived in.
+LEG_MODEL_NAME = "leg model (thigh, shank, foot)"
+LEG_MODEL_SOURCE = "pspb_codegen/compiler/leg_model.py"
 #: The SymPy whose CSE and printers produced the code; generated headers record it.
 SYMPY_VERSION = sp.__version__
 
@@ -60,6 +64,9 @@ class Target:
     context : tuple of (str, object)
         Template variables of this target only, added to every table's
         context (the numba target's table of public kernels).
+    leg_files : tuple of (str, str)
+        ``(file name, template)`` of the leg model's files, written with
+        the built-in tables (:func:`render_leg`); empty: the target has none.
     """
 
     name: str
@@ -70,6 +77,7 @@ class Target:
     package_files: tuple[tuple[str, str], ...] = ()
     filters: tuple[tuple[str, Callable[[str], str]], ...] = ()
     context: tuple[tuple[str, Any], ...] = ()
+    leg_files: tuple[tuple[str, str], ...] = ()
 
 
 @cache
@@ -201,3 +209,67 @@ def render_package_files(target: Target, rebuild: str | None = None) -> dict[str
     extra = {"rebuild": rebuild} if rebuild else {}
     return {name: env.get_template(template).render(version=__version__, **extra)
             for name, template in target.package_files}
+
+
+@dataclass(frozen=True)
+class LegBlockCode:
+    """A :class:`~pspb_codegen.compiler.leg_model.LegBlock` with its expressions printed.
+
+    ``arguments``: ``(array name, (symbol name, ...))`` in the kernel's
+    argument order, each symbol bound to the array entry of its position.
+    """
+
+    name: str
+    arguments: tuple[tuple[str, tuple[str, ...]], ...]
+    subexpressions: tuple[tuple[str, str], ...]
+    outputs: tuple[str, ...]
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """Every symbol the block reads, in argument order: the core function's parameters."""
+        return tuple(name for _, names in self.arguments for name in names)
+
+
+def leg_block_code(block: LegBlock, printer: CodePrinter) -> LegBlockCode:
+    """Print a leg block's expressions with a target's printer."""
+    return LegBlockCode(
+        name=block.name,
+        arguments=tuple((array, tuple(str(s) for s in symbols))
+                        for array, symbols in block.arguments),
+        subexpressions=tuple((str(lhs), printer.doprint(rhs))
+                             for lhs, rhs in block.subexpressions),
+        outputs=tuple(printer.doprint(e) for e in block.outputs),
+    )
+
+
+def render_leg(target: Target, reduced: ReducedLeg, rebuild: str | None = None) -> dict[str, str]:
+    """``{file name: text}`` of the leg model's files for one target (its ``leg_files``).
+
+    The same banner as a table's, naming the model and the module it is
+    derived in; the body gets the two printed blocks and the argument layout.
+    """
+    env = template_environment(target.filters)
+    printer = target.printer()
+    context = {
+        **dict(target.context),
+        "version": __version__,
+        "inverse": leg_block_code(reduced.inverse, printer),
+        "forward": leg_block_code(reduced.forward, printer),
+        "parameters": PARAMETERS,
+        "base_fields": BASE_FIELDS,
+        "load_fields": LOAD_FIELDS,
+        "joints": JOINTS,
+    }
+    files = {}
+    for name, template in target.leg_files:
+        body = env.get_template(template).render(context)
+        header = env.get_template(target.header).render(
+            version=__version__,
+            sympy_version=SYMPY_VERSION,
+            table_name=LEG_MODEL_NAME,
+            source=LEG_MODEL_SOURCE,
+            content_hash=hashlib.sha256(body.encode("utf-8")).hexdigest(),
+            **({"rebuild": rebuild} if rebuild else {}),
+        )
+        files[name] = header + body
+    return files

@@ -35,6 +35,13 @@ from .joints import (
     joint_reference,
     plan_gait,
 )
+from .leg_plan import (
+    LEG_JOINTS,
+    LEG_LIMITED,
+    LEG_UNITS,
+    GaitDynamics,
+    gait_dynamics,
+)
 from .limits import (
     KINEMATIC,
     LIMIT_UNITS,
@@ -61,17 +68,22 @@ from .planning import (
     plan_builtin,
     resolve_tables,
 )
+from .recorded_load import StanceLoad, stance_load
 
 __all__ = [
     "GAIT_HARMONICS",
     "GRID_SAMPLES",
     "KINEMATIC",
+    "LEG_JOINTS",
+    "LEG_LIMITED",
+    "LEG_UNITS",
     "LIMITED",
     "LIMIT_UNITS",
     "TIMINGS",
     "CyclePeaks",
     "FitResult",
     "FitSettings",
+    "GaitDynamics",
     "GaitLimits",
     "GaitPlan",
     "JointCurve",
@@ -82,12 +94,14 @@ __all__ = [
     "Plan",
     "PlanSettings",
     "Reference",
+    "StanceLoad",
     "TableChoice",
     "check_limits",
     "cycle_peaks",
     "fit",
     "fit_plan",
     "fit_problem",
+    "gait_dynamics",
     "gait_limits",
     "joint_reference",
     "limit_option",
@@ -99,4 +113,5 @@ __all__ = [
     "prepare",
     "resolve_tables",
     "shortest_cycle",
+    "stance_load",
 ]

@@ -20,15 +20,16 @@ candidate's least-squares solution.
 
 :func:`check_reachable` refuses, before any search, a velocity limit that the
 positions the fit must pass through already break (mean value theorem);
-:func:`check_before_search` runs it once per plan, whether ``prepare`` or
-``fit_plan`` asks first.
+:func:`~.fitting.fit_problem` runs it and the problem records the limits it
+passed (:attr:`~.fit_search.FitProblem.checked`), so ``prepare`` then
+``fit_plan`` (the command's route) runs it once, with no state kept elsewhere.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from itertools import pairwise
-from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -89,18 +90,93 @@ class LimitScreen:
         return check_limits(plan, self.limits, self.model)
 
 
-def check_reachable(problem: FitProblem, limits: Limits) -> None:
-    """Refuse a velocity limit no fit can meet, before the search.
+#: The derivative orders each quantity's value at a knot reads (the damping term's order
+#: is added when the model has damping): P, V, A, J are orders 0-3.
+_READS = {"velocity": {1}, "acceleration": {2}, "jerk": {3}, "torque": {0, 2},
+          "torque_rate": {0, 1, 3}, "power": {0, 1, 2}}
+#: A value pinned at a knot refuses a limit only when it exceeds it by more than this
+#: (relative): the candidates read the same reference as the plan, to rounding.
+PINNED_MARGIN = 1e-9
 
-    Every fit passes through the reference at the knots that do not move, so
-    between two of them its velocity reaches at least the mean slope (mean
-    value theorem).
+
+def check_reachable(problem: FitProblem, limits: Limits, model: HipModel | None = None) -> None:
+    """Refuse, before the search, a limit that no fit can meet whatever its knots.
+
+    Two sound bounds (each holds for every candidate the search could try):
+
+    - velocity: every fit passes through the reference at the knots that do
+      not move, so between two of them its velocity reaches at least the mean
+      slope (mean value theorem);
+    - every quantity: at a knot that does not move, the states the table pins
+      there and the fit does not free (all of them with ``--free knots``, P
+      only otherwise) are read off the reference, the same for every
+      candidate; where they give the quantity on one side of the knot
+      (:func:`pinned_values`), its peak is at least that value's magnitude.
+
+    The static gravity torque is **not** such a bound: on the fit's own cycle
+    the swing's inertia can offset gravity (docs/limits.md).
 
     Raises
     ------
     SettingError
-        Naming the option, the two knots and the slope.
+        Naming the option, and the two knots and the slope or the knot and the
+        pinned value.
     """
+    _check_mean_slope(problem, limits)
+    given = limits.given()
+    broken = [(abs(value) / given[q], q, time, value, orders) for q, time, value, orders
+              in pinned_values(problem, model or HipModel(), given)
+              if abs(value) > given[q] * (1.0 + PINNED_MARGIN)]
+    if not broken:
+        return
+    _, quantity, time, value, orders = max(broken, key=lambda b: b[0])  # the worst one
+    plan, names = problem.plan, ", ".join("PVAJ"[r] for r in sorted(orders))
+    raise SettingError(
+        f"{limit_option(quantity)} {given[quantity]:g} {LIMIT_UNITS[quantity]} cannot be met "
+        f"by any fit of table {plan.name} on its {plan.cycle_duration:.4g} s cycle: at "
+        f"{time:.4g} s, a knot that does not move, every fit reads {names} off the stride "
+        "(the table pins them there and the fit does not free them), so its "
+        f"{quantity.replace('_', ' ')} there is {abs(value):.4g} {LIMIT_UNITS[quantity]} "
+        "whatever the other knots do")
+
+
+def pinned_values(problem: FitProblem, model: HipModel, quantities) -> list[tuple]:
+    """``(quantity, time, value, orders)`` of each of ``quantities`` that every candidate has
+    at a knot that does not move, on one side of it: the segment on that side pins every
+    order the quantity reads there (``orders``) and none is free."""
+    from ..dynamics import inverse_dynamics
+
+    plan = problem.plan
+    segments = plan.table.segments
+    free = {(int(k), int(r)) for k, r in problem.free_states}
+    moving = set(problem.moving)
+    found = []
+    for i in (i for i in range(len(plan.knots)) if i not in moving):
+        sides = ([segments[(i - 1) % len(segments)].end] if i > 0 else []) + (
+            [segments[i % len(segments)].start] if i < len(plan.knots) - 1 else [])
+        for constraints in sides:
+            pinned = {c.order for c in constraints} - {r for k, r in free if k == i}
+            pvaj = np.zeros(4)
+            pvaj[:min(4, plan.states.shape[1])] = plan.states[i, :4]
+            torque, rate = (v[0] for v in inverse_dynamics(np.radians(pvaj)[None, :], model))
+            values = {"velocity": pvaj[1], "acceleration": pvaj[2], "jerk": pvaj[3],
+                      "torque": torque, "torque_rate": rate,
+                      "power": torque * math.radians(pvaj[1])}
+            for quantity in quantities:
+                reads = _READS[quantity] | ({DAMPED[quantity]} if model.damping
+                                            and quantity in DAMPED else set())
+                if reads <= pinned:
+                    found.append((quantity, float(plan.knots[i]), float(values[quantity]),
+                                  reads))
+    return found
+
+
+#: The order the damping term adds to each dynamic quantity (b·V in τ, b·A in τ').
+DAMPED = {"torque": 1, "torque_rate": 2, "power": 1}
+
+
+def _check_mean_slope(problem: FitProblem, limits: Limits) -> None:
+    """The velocity's mean-slope bound between the knots that do not move."""
     if limits.velocity is None:
         return
     plan = problem.plan
@@ -117,28 +193,6 @@ def check_reachable(problem: FitProblem, limits: Limits) -> None:
             f"at {knots[a]:.4g} s ({positions[a]:.4g}°) and {knots[b]:.4g} s "
             f"({positions[b]:.4g}°), so its velocity reaches at least {slope:.4g} "
             f"{LIMIT_UNITS['velocity']} between them")
-
-
-#: The (moving knots, limits) each plan has passed :func:`check_before_search` with, so
-#: that ``fit_plan`` on a plan from ``prepare`` (the command's route) does not check it
-#: again.  Weak: an entry goes with its plan.
-_PASSED: WeakKeyDictionary[Plan, tuple[tuple[int, ...], Limits]] = WeakKeyDictionary()
-
-
-def check_before_search(problem: FitProblem, limits: Limits) -> None:
-    """The limits' refusals before any search (:func:`check_reachable`), once per plan,
-    moving knots and limits.
-
-    Raises
-    ------
-    SettingError
-        As :func:`check_reachable`.
-    """
-    key = (problem.moving, limits)
-    if _PASSED.get(problem.plan) == key:
-        return
-    check_reachable(problem, limits)
-    _PASSED[problem.plan] = key
 
 
 def unmet_message(plan: Plan, limits: Limits, model: HipModel, evaluations: int,

@@ -29,7 +29,8 @@ from ..gait import FourierReference
 from .planning import Plan
 
 if TYPE_CHECKING:  # limits imports the hip model (numba): only for a fit with limits
-    from .limits import LimitCheck
+    from ..dynamics import HipModel
+    from .limits import LimitCheck, Limits
 
 #: Differential evolution: strategy, population per dimension, generations, relative
 #: tolerance.  ``rand1bin`` explores more than SciPy's default ``best1bin``, which on these
@@ -73,6 +74,14 @@ class FitProblem:
         ``(4,)``: the objective is ``Σ_r weights[r] Σ_s (x − target)[s, r]²``.
     interior_spec : tuple of (int, float, int)
         Per interior value: its segment, its place in it (0..1), its order.
+    settings : tuple or None
+        ``(free, objective, min_segment)`` as asked of
+        :func:`~.fitting.fit_problem` (a coupled table's ``free`` as given, not
+        its effective ``"knots"``).
+    checked : (Limits, HipModel) or None
+        The limits (and hip model) whose refusals before the search
+        (:func:`~.fit_limits.check_reachable`) this problem has passed;
+        :func:`~.fitting.fit_plan` makes them again only for others.
     """
 
     plan: Plan
@@ -85,6 +94,8 @@ class FitProblem:
     target: np.ndarray
     weights: np.ndarray
     interior_spec: tuple[tuple[int, float, int], ...]
+    settings: tuple[str, str, float] | None = None
+    checked: tuple[Limits, HipModel] | None = None
 
     @property
     def n_free(self) -> int:

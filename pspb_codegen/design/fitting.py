@@ -155,7 +155,8 @@ def effective_free(table: ConstraintTable, free: str) -> str:
 
 
 def fit_problem(plan: Plan, free: str = "both", objective: str = "position",
-                min_segment: float = DEFAULT_MIN_SEGMENT) -> FitProblem:
+                min_segment: float = DEFAULT_MIN_SEGMENT, limits: Limits | None = None,
+                model: HipModel | None = None) -> FitProblem:
     """The fit of ``plan``'s table on its reference, checked before any work.
 
     Parameters
@@ -164,12 +165,16 @@ def fit_problem(plan: Plan, free: str = "both", objective: str = "position",
         The starting plan (the timing's knots, inputs read off the reference).
     free, objective, min_segment
         As in :class:`FitSettings`; a coupled table fits its knots only.
+    limits, model : Limits, HipModel, optional
+        Their refusals before any search (:func:`~.fit_limits.check_reachable`)
+        are made here, once; the problem records them (``.checked``).
 
     Raises
     ------
     SettingError
-        If ``min_segment`` cannot fit the knots, or nothing is free.
+        If ``min_segment`` cannot fit the knots, nothing is free, or no fit can meet a limit.
     """
+    asked = (free, objective, min_segment)
     free = effective_free(plan.table, free)
     knots = plan.knots
     cycle = plan.cycle_duration
@@ -202,10 +207,17 @@ def fit_problem(plan: Plan, free: str = "both", objective: str = "position",
     segments = plan.table.segments
     interior_spec = tuple((i, float(c.at), c.order) for i in range(len(knots) - 1)
                           for c in segments[i % len(segments)].interior)
-    return FitProblem(plan, moving, tuple(stretches), shortest,
-                      np.array(free_states, dtype=np.int64).reshape(-1, 2),
-                      np.array(free_interior, dtype=np.int64), grid, target, weights,
-                      interior_spec)
+    problem = FitProblem(plan, moving, tuple(stretches), shortest,
+                         np.array(free_states, dtype=np.int64).reshape(-1, 2),
+                         np.array(free_interior, dtype=np.int64), grid, target, weights,
+                         interior_spec, asked)
+    if limits is None:
+        return problem
+    from ..dynamics import HipModel
+    from .fit_limits import check_reachable  # SciPy: only for a fit with limits
+
+    check_reachable(problem, limits, model := model or HipModel())
+    return replace(problem, checked=(limits, model))
 
 
 def free_inputs(plan: Plan) -> tuple[tuple[tuple[int, int], ...], tuple[int, ...]]:
@@ -268,17 +280,18 @@ class FitResult:
     model: HipModel | None = None
 
 
-def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
+def fit_plan(plan: Plan | FitProblem, *, free: str = "both", objective: str = "position",
              min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
              limits: Limits | None = None, model: HipModel | None = None,
              periodic: bool = False) -> FitResult:
     """Fit ``plan``'s table on its reference, starting from ``plan`` (see :func:`fit_problem`).
 
-    With ``limits``, the best fit that respects them on the plan's cycle
+    ``plan`` may be :func:`prepare`'s problem (used as made and checked, for the same
+    arguments).  With ``limits``, the best fit that respects them on the plan's cycle
     (``model``: the hip model of torque, torque rate and power; default
-    :class:`~.dynamics.HipModel`).  ``periodic``: the free states at the
-    cycle's end are those at its start (:func:`~.periodic.periodic_fit`); the
-    plan's reference must be periodic (``PlanSettings(periodic=True)``).
+    :class:`~.dynamics.HipModel`).  ``periodic``: the free states at the cycle's end are
+    those at its start (:func:`~.periodic.periodic_fit`); the plan's reference must be
+    periodic (``PlanSettings(periodic=True)``).
 
     Raises
     ------
@@ -286,19 +299,18 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
         As :func:`fit_problem`; with limits, one no fit can meet (before the
         search when it is provable, else after it, naming the closest peak).
     """
+    if limits is not None:
+        from ..dynamics import HipModel
+        from .fit_limits import LimitScreen, unmet_message
+
+        model = model or HipModel()
+    problem = _problem_for(plan, free, objective, min_segment, limits, model)
+    plan = problem.plan  # the checks above run once, here or in prepare
     if periodic and plan.reference.model.drift != 0.0:
         raise SettingError(f"a periodic fit of table {plan.name} needs a periodic reference "
                            "(PlanSettings(periodic=True)): this one drifts by "
                            f"{plan.reference.model.drift:.3g}° over the cycle")
-    problem = fit_problem(plan, free, objective, min_segment)
-    screen = None
-    if limits is not None:
-        from ..dynamics import HipModel
-        from .fit_limits import LimitScreen, check_before_search, unmet_message
-
-        model = model or HipModel()
-        check_before_search(problem, limits)  # once: done already for a prepared plan
-        screen = LimitScreen(problem, limits, model)
+    screen = None if limits is None else LimitScreen(problem, limits, model)
     found = search(problem, seed, screen)
     fitted = problem.plan_at(found.knots)
     if not found.feasible:
@@ -317,6 +329,17 @@ def fit_plan(plan: Plan, *, free: str = "both", objective: str = "position",
                      found.seconds, periodic, limits, check, model)
 
 
+def _problem_for(start: Plan | FitProblem, free: str, objective: str, min_segment: float,
+                 limits: Limits | None, model: HipModel | None) -> FitProblem:
+    """``start`` if it is the (checked) problem of these arguments, else its plan's, made now."""
+    if isinstance(start, FitProblem):
+        checked = limits is None or start.checked == (limits, model)
+        if start.settings == (free, objective, min_segment) and checked:
+            return start
+        start = start.plan
+    return fit_problem(start, free, objective, min_segment, limits, model)
+
+
 def _tied(problem: FitProblem, found: SearchResult, *, polish: bool) -> tuple[SearchResult, Plan]:
     """The search's answer with the cycle's end tied to its start (and polished so)."""
     from .periodic import periodic_fit
@@ -329,17 +352,13 @@ def _tied(problem: FitProblem, found: SearchResult, *, polish: bool) -> tuple[Se
                    seconds=found.seconds + time.perf_counter() - start), fitted
 
 
-def prepare(settings: FitSettings) -> Plan:
-    """Load the stride and the table and check them: the starting plan.  No search yet."""
+def prepare(settings: FitSettings) -> FitProblem:
+    """The fit's problem (starting plan ``.plan``), every refusal made; no search yet."""
     table, kernel = resolve_table(settings.table, settings.file, settings.kernels)
     reference = load_reference(settings)  # a FitSettings is a PlanSettings
     plan = make_plan(reference, table, kernel)
-    problem = fit_problem(plan, settings.free, settings.objective, settings.min_segment)
-    if settings.limits is not None:
-        from .fit_limits import check_before_search
-
-        check_before_search(problem, settings.limits)  # fit_plan will not repeat it
-    return plan
+    return fit_problem(plan, settings.free, settings.objective, settings.min_segment,
+                       settings.limits)
 
 
 def fit_result(settings: FitSettings) -> FitResult:

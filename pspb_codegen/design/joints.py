@@ -12,7 +12,10 @@ Limits are per joint (``--max-velocity hip=… knee=…``) and the gait is
 time-scaled as a whole, so it stays in sync: the shortest common cycle is the
 longest of the joints' shortest ones, read off the exact peaks
 (a peak of derivative ``r`` scales as ``1/sʳ``), and the joint that sets it
-is the binding one.
+is the binding one.  With the leg model (:mod:`.leg_plan`) the joints'
+torque, torque rate and power join the limits: they do not scale as powers of
+``s`` (gravity does not scale), and their shortest cycle comes from the time
+scaling of the torque's motion and static parts, sample by sample.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from ..common import SettingError
 from ..gait import FourierReference, Stride, gait_plan
 from .fitting import DEFAULT_MIN_SEGMENT, FitResult, fit_plan
+from .leg_plan import LEG_LIMITED, LEG_UNITS, GaitDynamics, dynamic_need
 from .limits import KINEMATIC, LIMIT_UNITS, kinematic_peaks, limit_option
 from .planning import Plan, Reference, TableChoice, make_plan
 
@@ -162,14 +166,15 @@ def plan_gait(curves: Mapping[str, JointCurve], cycle_s: float, toe_off: float,
 
 @dataclass(frozen=True)
 class GaitLimits:
-    """The shortest common cycle of a gait under per-joint kinematic limits.
+    """The shortest common cycle of a gait under per-joint limits.
 
     Attributes
     ----------
     limits : mapping of joint to mapping of quantity to float
-        As given: ``{"hip": {"velocity": 250.0}, ...}`` (deg/s, deg/s², deg/s³).
+        As given: ``{"hip": {"velocity": 250.0, "torque": 60.0}, ...}`` (deg/s,
+        deg/s², deg/s³, N·m, N·m/s, W).
     planned_peaks : mapping of joint to mapping of quantity to float
-        Peak magnitudes of V, A, J on the planned cycle.
+        Peak magnitudes of V, A, J on the planned cycle (exact).
     factors : mapping of joint to float
         Each joint's own shortest cycle ÷ the planned cycle.
     binding : mapping of joint to str
@@ -178,6 +183,9 @@ class GaitLimits:
         The gait's: the largest of ``factors`` (all joints scaled together).
     binding_joint : str
     planned_cycle_s : float
+    dynamics : GaitDynamics or None
+        The leg's torques along the plan, when the limits hold torque, torque
+        rate or power (or the gait was given a leg model).
     """
 
     limits: Mapping[str, Mapping[str, float]]
@@ -187,53 +195,88 @@ class GaitLimits:
     factor: float
     binding_joint: str
     planned_cycle_s: float
+    dynamics: GaitDynamics | None = None
 
     @property
     def shortest_cycle_s(self) -> float:
         return self.factor * self.planned_cycle_s
 
     def peaks_at(self, factor: float) -> dict[str, dict[str, float]]:
-        """Each joint's peaks on the cycle ``factor`` × the planned one (``1/sʳ`` scaling)."""
-        return {joint: {q: value / factor ** KINEMATIC[q] for q, value in peaks.items()}
+        """Each joint's peaks on the cycle ``factor`` × the planned one: V, A, J by their
+        ``1/sʳ`` scaling, and with the leg model torque, torque rate and power."""
+        dynamic = self.dynamics.peaks(factor) if self.dynamics is not None else {}
+        return {joint: {**{q: value / factor ** KINEMATIC[q] for q, value in peaks.items()},
+                        **dynamic.get(joint, {})}
                 for joint, peaks in self.planned_peaks.items()}
 
 
-def gait_limits(gait: GaitPlan, limits: Mapping[str, Mapping[str, float]]) -> GaitLimits:
-    """The shortest common cycle under per-joint velocity, acceleration and jerk limits.
+def gait_limits(gait: GaitPlan, limits: Mapping[str, Mapping[str, float]],
+                dynamics: GaitDynamics | None = None) -> GaitLimits:
+    """The shortest common cycle under per-joint limits.
+
+    Parameters
+    ----------
+    gait : GaitPlan
+    limits : mapping of joint to mapping of quantity to float
+        Velocity, acceleration, jerk (deg/s, deg/s², deg/s³) and, with
+        ``dynamics``, torque, torque rate, power (N·m, N·m/s, W).
+    dynamics : GaitDynamics, optional
+        The leg's torques along ``gait`` (:func:`~.leg_plan.gait_dynamics`).
 
     Raises
     ------
     SettingError
-        A limit for a joint the gait does not have, an unknown quantity, or a
-        value that is not a positive finite number.
+        A limit for a joint the gait does not have, an unknown quantity, a
+        value that is not a positive finite number, a torque, torque-rate or
+        power limit without ``dynamics``, a torque limit below the joint's
+        static torque, a limit whose shortest cycle is absurd.
     """
-    for joint, given in limits.items():
-        if joint not in gait.joints:
-            raise SettingError(f"limit for joint {joint!r}, which the gait does not have "
-                               f"(joints: {', '.join(gait.joints)})")
-        for quantity, value in given.items():
-            if quantity not in KINEMATIC:
-                raise SettingError(f"a gait's limits are {', '.join(KINEMATIC)}; got {quantity}")
-            if not (np.isfinite(value) and value > 0):
-                raise SettingError(f"{limit_option(quantity)} {joint}={value}: a limit must be a "
-                                   f"positive finite number ({LIMIT_UNITS[quantity]})")
-    if not any(limits.values()):
-        raise SettingError("no limit given")
+    _check_given(gait, limits, dynamics)
     peaks, factors, binding = {}, {}, {}
     for joint, plan in ((j, p.plan) for j, p in gait.joints.items()):
         exact = np.abs(kinematic_peaks(plan)).max(axis=1)
         peaks[joint] = {q: float(exact[r]) for q, r in KINEMATIC.items()}
         given = limits.get(joint, {})
         if given:
-            need = {q: (peaks[joint][q] / value) ** (1.0 / KINEMATIC[q])
-                    for q, value in given.items()}
+            need = {}
+            for q, value in given.items():
+                if q in KINEMATIC:
+                    need[q] = (peaks[joint][q] / value) ** (1.0 / KINEMATIC[q])
+                    _check_range(joint, q, value, need[q], peaks[joint][q], gait.cycle_s)
+                else:
+                    need[q] = dynamic_need(dynamics, joint, q, value)
+                    _check_dynamic_range(joint, q, value, need[q], gait.cycle_s)
             binding[joint] = max(need, key=need.get)
             factors[joint] = need[binding[joint]]
-            for q, factor in need.items():
-                _check_range(joint, q, given[q], factor, peaks[joint][q], gait.cycle_s)
     joint = max(factors, key=factors.get)
     return GaitLimits({j: dict(g) for j, g in limits.items() if g}, peaks, factors, binding,
-                      factors[joint], joint, gait.cycle_s)
+                      factors[joint], joint, gait.cycle_s, dynamics)
+
+
+def _check_given(gait: GaitPlan, limits: Mapping[str, Mapping[str, float]],
+                 dynamics: GaitDynamics | None) -> None:
+    """Refuse, in one line, a limit the gait cannot take (before any search)."""
+    for joint, given in limits.items():
+        if joint not in gait.joints:
+            raise SettingError(f"limit for joint {joint!r}, which the gait does not have "
+                               f"(joints: {', '.join(gait.joints)})")
+        for quantity, value in given.items():
+            if quantity not in (*KINEMATIC, *LEG_LIMITED):
+                raise SettingError(f"a gait's limits are {', '.join((*KINEMATIC, *LEG_LIMITED))}; "
+                                   f"got {quantity}")
+            if not (np.isfinite(value) and value > 0):
+                raise SettingError(f"{limit_option(quantity)} {joint}={value}: a limit must be a "
+                                   f"positive finite number ({_unit(quantity)})")
+            if quantity in LEG_LIMITED and dynamics is None:
+                raise SettingError(f"a gait's limits are {', '.join(KINEMATIC)}; "
+                                   f"{limit_option(quantity)} {joint}=… needs the leg's "
+                                   "model (the body mass: --mass KG)")
+    if not any(limits.values()):
+        raise SettingError("no limit given")
+
+
+def _unit(quantity: str) -> str:
+    return LIMIT_UNITS[quantity] if quantity in KINEMATIC else LEG_UNITS[quantity]
 
 
 #: A limit is taken when its shortest cycle is this many times the planned one, or more …
@@ -255,3 +298,15 @@ def _check_range(joint: str, quantity: str, value: float, factor: float, peak: f
         f"{cycle_s:.4g} s); limits are taken when their shortest cycle is "
         f"{SHORTEST_FACTOR:g}–{LONGEST_FACTOR:g} × the planned one (for the {joint}, "
         f"{limit_option(quantity)} {low:.4g} to {high:.4g} {LIMIT_UNITS[quantity]})")
+
+
+def _check_dynamic_range(joint: str, quantity: str, value: float, factor: float,
+                         cycle_s: float) -> None:
+    """Refuse a torque, torque-rate or power limit whose shortest cycle is absurd."""
+    if SHORTEST_FACTOR <= factor <= LONGEST_FACTOR:
+        return
+    raise SettingError(
+        f"{limit_option(quantity)} {joint}={value:g} {LEG_UNITS[quantity]} is out of "
+        f"range: the shortest cycle it allows is {factor * cycle_s:.4g} s (the planned cycle "
+        f"is {cycle_s:.4g} s); limits are taken when their shortest cycle is "
+        f"{SHORTEST_FACTOR:g}–{LONGEST_FACTOR:g} × the planned one")

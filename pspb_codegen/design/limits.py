@@ -11,13 +11,17 @@ holds, for that cycle and for every slower one:
   not polynomials and not powers of ``s`` (gravity does not scale), so a
   1-D search on ``s``: an upper end proven from the exact kinematic peaks
   (above it the limit holds at every slower cycle), a downward scan in
-  steps of :data:`SCAN_RATIO` to the first violation, then Brent's method to
-  :data:`RELATIVE_TOLERANCE`.
+  steps of :data:`~.limit_search.SCAN_RATIO` to the first violation, then Brent's method to
+  :data:`~.limit_search.RELATIVE_TOLERANCE`.
 
 Each limit's own shortest cycle must lie within :data:`FACTOR_RANGE` of the
 planned one, else it is refused (in logs, before any search when the closed
 form or the proven end says so).  :func:`check_limits` answers "does this plan
-respect these limits at its planned cycle" (what a fit needs).  Typed results
+respect these limits at its planned cycle" (what a fit needs).
+
+The dynamic peaks cost a dense inverse-dynamics pass (~7 ms a cycle, the
+kinematic ones 0.01 ms): :func:`shortest_cycle` computes them only for a
+dynamic limit or ``dynamics=True``, else they are ``None``.  Typed results
 only; :mod:`pspb_codegen.report` prints them and makes their JSON.  Degrees,
 seconds, N·m, W.
 """
@@ -25,14 +29,17 @@ seconds, N·m, W.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from functools import cached_property
+from numbers import Real
 
 import numpy as np
 
 from ..common import SettingError
 from ..dynamics import HipModel
 from ..kernels import piecewise_peaks
+from .limit_search import LimitSolution, search
 from .motion_peaks import DYNAMIC, MotionPeaks, acceleration_jump, log_crossing, peak_bound
 from .planning import Plan
 
@@ -41,14 +48,6 @@ KINEMATIC = {"velocity": 1, "acceleration": 2, "jerk": 3}
 LIMITED = (*KINEMATIC, *DYNAMIC)
 LIMIT_UNITS = {"velocity": "deg/s", "acceleration": "deg/s²", "jerk": "deg/s³", "torque": "N·m",
          "torque_rate": "N·m/s", "power": "W"}
-#: The search for a dynamic limit steps down from its proven upper end by this
-#: factor until the limit is violated (2**(1/16) ≈ 4.4 % of the cycle per step).
-SCAN_RATIO = 2.0 ** (1.0 / 16.0)
-#: Relative tolerance of the cycle found by the search (Brent's method).
-RELATIVE_TOLERANCE = 1e-10
-#: A scan that finds no violation this far below its upper end stops: the
-#: limit does not bound the cycle.
-SCAN_FLOOR = 1e-9
 #: Each limit's shortest cycle must lie within these factors of the planned cycle:
 #: outside, it is a slip (a 1e100 deg/s actuator; a 1e-300 deg/s one needs a 2e302 s
 #: cycle), and the time-scaled plan would overflow.
@@ -80,13 +79,19 @@ class Limits:
     power: float | None = None  # W
 
     def __post_init__(self) -> None:
-        if not self.given():
+        given = {f.name: getattr(self, f.name) for f in fields(self)
+                 if getattr(self, f.name) is not None}
+        if not given:
             raise SettingError("no limit given: pass at least one of "
                                + ", ".join(limit_option(q) for q in LIMITED))
-        for name, value in self.given().items():
-            if not (math.isfinite(value) and value > 0):
+        for name, value in given.items():
+            if not (isinstance(value, Real) and not isinstance(value, bool)
+                    and math.isfinite(value) and value > 0):
+                shown = value if isinstance(value, Real) else repr(value)
                 raise SettingError(f"{limit_option(name)} must be a positive finite number "
-                                   f"({LIMIT_UNITS[name]}), got {value}")
+                                   f"({LIMIT_UNITS[name]}), got {shown}")
+            # Stored as float, so that a limit given as 150 is recorded as the command's 150.0.
+            object.__setattr__(self, name, float(value))
 
     def given(self) -> dict[str, float]:
         """The limits that are set, in :data:`LIMITED` order."""
@@ -98,19 +103,23 @@ class Limits:
 class CyclePeaks:
     """Peak magnitudes over one cycle: kinematic ones exact, dynamic ones to ~1e-11.
 
-    ``cycle`` in s; then deg/s, deg/s², deg/s³, N·m, N·m/s, W.
+    ``cycle`` in s; then deg/s, deg/s², deg/s³, N·m, N·m/s, W.  The dynamic
+    ones are ``None`` when they were not computed (:func:`cycle_peaks` with
+    ``dynamics=False``).
     """
 
     cycle: float
     velocity: float
     acceleration: float
     jerk: float
-    torque: float
-    torque_rate: float
-    power: float
+    torque: float | None
+    torque_rate: float | None
+    power: float | None
 
-    def of(self, quantity: str) -> float:
-        return float(getattr(self, quantity))
+    def of(self, quantity: str) -> float | None:
+        """The peak of ``quantity`` (``None``: a dynamic peak not computed)."""
+        value = getattr(self, quantity)
+        return None if value is None else float(value)
 
 
 @dataclass(frozen=True)
@@ -131,34 +140,6 @@ class LimitCheck:
         return all(m >= 0 for m in self.margins.values())
 
 
-@dataclass(frozen=True)
-class LimitSolution:
-    """The shortest cycle one limit allows.
-
-    Attributes
-    ----------
-    quantity, limit : str, float
-    factor : float
-        Its time-scaling factor ``s`` (shortest cycle / planned cycle).
-    method : str
-        ``"closed form"`` or ``"search"``.
-    bracket, upper : tuple of float, float
-        Search: the factors ``(a, b)`` the root was solved in (violated at ``a``,
-        met at ``b``) and the proven upper end (the limit holds at every
-        ``s ≥ upper``); closed form: ``(s, s)`` and ``s``.
-    evaluations : int
-        Peak evaluations the search made (0 for a closed form).
-    """
-
-    quantity: str
-    limit: float
-    factor: float
-    method: str
-    bracket: tuple[float, float]
-    upper: float
-    evaluations: int
-
-
 @dataclass(frozen=True, eq=False)
 class LimitsResult:
     """The shortest cycle of a plan under its limits, and the peaks on either side.
@@ -176,10 +157,6 @@ class LimitsResult:
     at_shortest, at_planned : LimitCheck
         The plan time-scaled to the shortest cycle (re-planned through the
         kernel), and as planned.
-    largest_acceleration_jump : float
-        Largest jump of the planned acceleration at a knot, deg/s²: the torque
-        jumps by ``I`` times it (÷ s²), and the torque rate is taken between
-        the jumps.
     """
 
     plan: Plan
@@ -190,7 +167,12 @@ class LimitsResult:
     factor: float
     at_shortest: LimitCheck
     at_planned: LimitCheck
-    largest_acceleration_jump: float
+
+    @cached_property
+    def largest_acceleration_jump(self) -> float:
+        """Largest jump of the planned acceleration at a knot, deg/s² (the torque steps by
+        ``I`` times it ÷ s²); on demand: 0.7 ms on 656-1, read by a torque-rate note only."""
+        return acceleration_jump(self.plan)
 
     @property
     def shortest_cycle(self) -> float:
@@ -203,16 +185,25 @@ def kinematic_peaks(plan: Plan) -> np.ndarray:
     return piecewise_peaks(plan.coefficients, plan.knots)
 
 
-def cycle_peaks(plan: Plan, model: HipModel | None = None) -> CyclePeaks:
-    """Every peak magnitude of one planned cycle."""
+def cycle_peaks(plan: Plan, model: HipModel | None = None, *,
+                dynamics: bool = True) -> CyclePeaks:
+    """Every peak magnitude of one planned cycle; without ``dynamics``, the kinematic ones
+    only (the torque, torque rate and power ``None``: no inverse-dynamics pass)."""
     exact = np.abs(kinematic_peaks(plan)).max(axis=1)
-    torque, rate, power = MotionPeaks.of(plan, model or HipModel()).peaks()
-    return CyclePeaks(plan.cycle_duration, *map(float, exact[1:]), torque, rate, power)
+    dynamic = (MotionPeaks.of(plan, model or HipModel()).peaks() if dynamics
+               else (None, None, None))
+    return CyclePeaks(plan.cycle_duration, *map(float, exact[1:]), *dynamic)
 
 
-def check_limits(plan: Plan, limits: Limits, model: HipModel | None = None) -> LimitCheck:
-    """Whether ``plan`` respects ``limits`` at its planned cycle (``.feasible``), with peaks."""
-    return LimitCheck(cycle_peaks(plan, model), limits)
+def check_limits(plan: Plan, limits: Limits, model: HipModel | None = None, *,
+                 dynamics: bool = True) -> LimitCheck:
+    """Whether ``plan`` respects ``limits`` at its planned cycle (``.feasible``), with peaks.
+
+    ``dynamics=False``: the torque, torque rate and power peaks only if one of
+    them is limited (a fit's check needs them all: ``fit.json`` records them).
+    """
+    needed = dynamics or any(q in DYNAMIC for q in limits.given())
+    return LimitCheck(cycle_peaks(plan, model, dynamics=needed), limits)
 
 
 def gravity_torque_range(plan: Plan, model: HipModel) -> tuple[float, float, float]:
@@ -258,40 +249,6 @@ def check_achievable(plan: Plan, limits: Limits, model: HipModel) -> None:
             f"{plan.name} approaches as the cycle slows; the limit must exceed {gravity:.4f} N·m")
 
 
-def search(peak: Callable[[float], float], limit: float, upper: float,
-           quantity: str = "", floor: float | None = None) -> LimitSolution:
-    """The smallest ``s`` with ``peak(s') ≤ limit`` for every ``s' ≥ s`` (as far as a scan
-    in steps of :data:`SCAN_RATIO` below the proven ``upper`` end can tell).
-
-    ``peak(s) ≤ limit`` must hold for every ``s ≥ upper``.  Steps down from
-    ``upper`` to the first violation ``a``, then solves ``peak(s) = limit`` on
-    ``[a, a·SCAN_RATIO]`` by Brent's method.  Once the limit has held down to
-    below ``floor`` (default :data:`SCAN_FLOOR` × ``upper``) the scan stops:
-    factor 0, bracket ``(0, lowest s that held)``.
-    """
-    count = 0
-    floor = SCAN_FLOOR * upper if floor is None else floor
-
-    def excess(s: float) -> float:
-        nonlocal count
-        count += 1
-        return peak(s) - limit
-
-    from scipy.optimize import brentq
-
-    met = upper
-    while True:
-        if met < floor:
-            return LimitSolution(quantity, limit, 0.0, "search", (0.0, met), upper, count)
-        below = met / SCAN_RATIO
-        if excess(below) > 0:
-            break
-        met = below
-    factor = brentq(excess, below, met, xtol=RELATIVE_TOLERANCE * below,
-                    rtol=RELATIVE_TOLERANCE)
-    return LimitSolution(quantity, limit, float(factor), "search", (below, met), upper, count)
-
-
 def _seconds(log_seconds: float) -> str:
     """``exp(log_seconds)`` s to 4 significant digits, however large or small."""
     exponent = math.floor(log_seconds / math.log(10))
@@ -314,7 +271,7 @@ def _out_of_range(plan: Plan, quantity: str, limit: float, cycle: str,
 
 
 def _start(plan: Plan, model: HipModel, quantity: str, limit: float,
-           motion: MotionPeaks) -> LimitSolution | float:
+           motion: MotionPeaks | None) -> LimitSolution | float:
     """A kinematic limit's closed form, or a dynamic one's proven upper end (0: it does not
     bound the cycle); refused when its factor is provably outside :data:`FACTOR_RANGE`
     (decided in logs: ``(peak / limit) ** (1 / r)`` overflows for absurd limits)."""
@@ -354,7 +311,7 @@ def _start(plan: Plan, model: HipModel, quantity: str, limit: float,
 
 
 def _finish(plan: Plan, quantity: str, limit: float, start: LimitSolution | float,
-            motion: MotionPeaks) -> LimitSolution:
+            motion: MotionPeaks | None) -> LimitSolution:
     """One limit's solution: ``start`` (from :func:`_start`) itself, or the search from its
     proven upper end, held to :data:`FACTOR_RANGE`."""
     if isinstance(start, LimitSolution):
@@ -370,8 +327,14 @@ def _finish(plan: Plan, quantity: str, limit: float, start: LimitSolution | floa
     return found
 
 
-def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) -> LimitsResult:
+def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None, *,
+                   dynamics: bool = False) -> LimitsResult:
     """The shortest uniformly time-scaled cycle of ``plan`` that meets every limit.
+
+    The torque, torque rate and power (the hip model's inverse dynamics) are
+    computed only when one of them is limited or ``dynamics`` is true;
+    otherwise their peaks at the shortest and the planned cycle are ``None``
+    and the answer costs the exact kinematic peaks alone.
 
     Raises
     ------
@@ -383,8 +346,9 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) ->
     """
     model = model or HipModel()
     check_achievable(plan, limits, model)
-    motion = MotionPeaks.of(plan, model)
     given = limits.given()
+    # The dense inverse-dynamics pass only for a dynamic limit: a kinematic one never reads it.
+    motion = MotionPeaks.of(plan, model) if any(q in DYNAMIC for q in given) else None
     started = {q: _start(plan, model, q, value, motion) for q, value in given.items()}
     solutions = {q: _finish(plan, q, given[q], start, motion) for q, start in started.items()}
     binding = max(solutions, key=lambda q: solutions[q].factor)
@@ -393,5 +357,5 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None) ->
         raise SettingError(f"the limits do not bound the cycle of table {plan.name}: the "
                            "limited quantities stay within them at every duration")
     return LimitsResult(plan, limits, model, solutions, binding, factor,
-                        check_limits(plan.time_scaled(factor), limits, model),
-                        check_limits(plan, limits, model), acceleration_jump(plan))
+                        check_limits(plan.time_scaled(factor), limits, model, dynamics=dynamics),
+                        check_limits(plan, limits, model, dynamics=dynamics))

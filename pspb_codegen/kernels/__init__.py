@@ -1,8 +1,9 @@
 """The runtime: generated kernel modules loaded, and what the package evaluates beside them.
 
 Role
-    :func:`load` imports a table's generated module (numba's cache needs one
-    stable module name per file; a stale or foreign module is refused);
+    :func:`load` imports a table's generated module, :func:`load_leg` the
+    leg model's (numba's cache needs one stable module name per file; a
+    stale or foreign module is refused);
     :func:`evaluate` samples P, V, A, J of a piecewise polynomial in NumPy, with
     nothing to compile (the analyses use it); :func:`piecewise_peaks` finds the
     exact peaks with the root finding every generated module copies;
@@ -28,6 +29,7 @@ _DEFINED_IN = {
     "default_directory": "loading",
     "installed_directory": "loading",
     "load": "loading",
+    "load_leg": "loading",
     "load_table": "loading",
     "module_name_for": "loading",
     "NUMPY_EVALUATOR": "evaluation",

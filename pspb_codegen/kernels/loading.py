@@ -122,6 +122,61 @@ def load(name: str, directory: str | Path | None = None) -> ModuleType:
     return module
 
 
+#: The leg model's module in a kernel folder (``build`` writes it with the built-in tables).
+LEG_MODULE = "leg_model"
+
+
+def load_leg(directory: str | Path | None = None) -> ModuleType:
+    """Return the leg model's kernel module (``leg_model.py``, docs/leg_model.md).
+
+    Parameters
+    ----------
+    directory : str or Path, optional
+        A folder built with ``build --out DIR`` (without TOML files: only the
+        built-in build writes the leg model).  By default, the package
+        ``pspb_codegen.generated``.
+
+    Returns
+    -------
+    module
+        With ``leg_inverse_dynamics``, ``leg_forward_dynamics`` and their
+        ``*_batch`` twins, ``njit_kernels`` and the constants ``PARAMETERS``,
+        ``BASE_FIELDS``, ``LOAD_FIELDS``.
+
+    Raises
+    ------
+    KernelNotBuiltError
+        If the folder holds no leg model, or a file that is not one.
+
+    Notes
+    -----
+    The same stale-file rule as :func:`load`: a file rebuilt since this
+    process imported it is imported again, under the same name.
+    """
+    if directory is None:
+        # The package's folder without find_spec once it is imported: the
+        # dynamics call this per batch, and find_spec costs tens of microseconds.
+        package = sys.modules.get(GENERATED_PACKAGE)
+        folder = (Path(next(iter(package.__path__))) if package is not None
+                  else default_directory())
+    else:
+        folder = Path(directory).resolve()
+    path = folder / f"{LEG_MODULE}.py"
+    if not path.is_file():
+        hint = "" if directory is None else f" --out {folder}"
+        raise KernelNotBuiltError(f"no leg model in {folder} (expected {path.name}); run "
+                                  f"`python -m pspb_codegen build{hint}` (without TOML files)")
+    if directory is None:
+        package = importlib.import_module(GENERATED_PACKAGE)
+        module = _import_file(path, f"{GENERATED_PACKAGE}.{LEG_MODULE}")
+        setattr(package, LEG_MODULE, module)
+    else:
+        module = _import_file(path, _stable_name(folder, LEG_MODULE))
+    if getattr(module, "MODEL_NAME", None) != "leg":
+        raise KernelNotBuiltError(f"{path} is not a leg model kernel module")
+    return module
+
+
 def load_table(table: ConstraintTable, directory: str | Path | None = None) -> ModuleType:
     """:func:`load` the kernel of a user table, checked against the table.
 

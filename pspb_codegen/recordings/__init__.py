@@ -11,7 +11,9 @@ In
     A file (``.c3d``, ``.mot``/``.sto``, ``.csv``) or a shipped recording's name.
 Out
     :class:`Recording`; then the strides of a side, each time-normalised to
-    101 points, their mean ± SD per joint.
+    101 points, their mean ± SD per joint; and, for a recording with a force
+    plate, the leg model's inputs (:func:`leg_inputs`: angles, their rates and
+    accelerations, the hip's motion, the ground's load).
 Where new things go
     A new format: a reader module returning a :class:`Recording`; a new marker
     set: its labels and angle definitions beside the others.  Nothing here
@@ -20,6 +22,9 @@ Where new things go
 
 from .filtering import DEFAULT_CUTOFF_HZ, TWO_PASS_CORRECTION, design_frequency_hz, lowpass
 from .gait_data import GaitData, gait_data, read_recording
+from .leg_input import leg_inputs
+from .leg_input_angles import GAIT2392_HEIGHT_M, GAIT2392_HIP_IN_PELVIS_M, height_geometry
+from .leg_loads import BASE_COLUMNS, LOAD_COLUMNS, LegInputs, central_derivatives
 from .reading import KNOWN_RECORDINGS, read
 from .trial import (
     CONVENTIONS,
@@ -33,20 +38,28 @@ from .trial import (
 )
 
 __all__ = [
+    "BASE_COLUMNS",
     "CONVENTIONS",
     "DEFAULT_CUTOFF_HZ",
+    "GAIT2392_HEIGHT_M",
+    "GAIT2392_HIP_IN_PELVIS_M",
     "JOINTS",
     "KNOWN_RECORDINGS",
+    "LOAD_COLUMNS",
     "SIDES",
     "TWO_PASS_CORRECTION",
     "ForcePlate",
     "GaitData",
     "JointAngles",
+    "LegInputs",
     "MarkerSet",
     "Recording",
     "RecordingError",
+    "central_derivatives",
     "design_frequency_hz",
     "gait_data",
+    "height_geometry",
+    "leg_inputs",
     "lowpass",
     "read",
     "read_recording",

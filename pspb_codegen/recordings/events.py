@@ -26,7 +26,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from .angles import SIDE_PREFIX, check_side, find_marker, pelvis_centre, sagittal_plane
 from .trial import SIDES, ForcePlate, Recording
@@ -182,6 +181,8 @@ def force_plate_events(recording: Recording, side: str, *,
 
 def _extrema(t: np.ndarray, signal: np.ndarray, rate_hz: float) -> list[float]:
     """Maxima of a signal, seen run by seen run, refined to sub-sample time by a parabola."""
+    from scipy.signal import find_peaks  # SciPy on first use: importing the package stays cheap
+
     found: list[float] = []
     seen = np.isfinite(signal)
     edges = np.diff(np.concatenate(([0], seen.astype(np.int8), [0])))

@@ -21,8 +21,6 @@ import itertools
 import math
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import butter, filtfilt
 
 from .trial import JointAngles, MarkerSet, Recording, RecordingError
 
@@ -72,6 +70,9 @@ def _seen_runs(seen: np.ndarray) -> list[tuple[int, int]]:
 
 def _filter_column(y: np.ndarray, b: np.ndarray, a: np.ndarray, max_gap: int) -> np.ndarray:
     """Filter one series run by run, then bridge the short interior gaps."""
+    from scipy.interpolate import CubicSpline
+    from scipy.signal import filtfilt  # SciPy on first use: importing the package stays cheap
+
     out = np.full(y.shape, np.nan)
     runs = _seen_runs(np.isfinite(y))
     default_pad = 3 * max(len(a), len(b))
@@ -129,6 +130,8 @@ def lowpass(values: np.ndarray, rate_hz: float, cutoff_hz: float = DEFAULT_CUTOF
     RecordingError
         ``cutoff_hz`` not in (0, rate_hz / 2).
     """
+    from scipy.signal import butter  # SciPy on first use: importing the package stays cheap
+
     _check_cutoff(rate_hz, cutoff_hz, source)
     y = np.asarray(values, dtype=float)
     b, a = butter(_ORDER, design_frequency_hz(rate_hz, cutoff_hz), fs=rate_hz)

@@ -21,6 +21,7 @@ Where new things go
 """
 
 from .analysis import Analysis, ReportSettings, TableAnalysis, analyse
+from .dynamics_output import DYNAMICS_FILES, dynamics_record, write_dynamics
 from .figures import draw_figures, draw_simulation
 from .fit_output import write_fit
 from .gait_output import gait_record, write_gait
@@ -38,12 +39,14 @@ from .records import (
 from .writing import write_report
 
 __all__ = [
+    "DYNAMICS_FILES",
     "Analysis",
     "ReportSettings",
     "TableAnalysis",
     "analyse",
     "draw_figures",
     "draw_simulation",
+    "dynamics_record",
     "fit_record",
     "gait_record",
     "limits_record",
@@ -54,6 +57,7 @@ __all__ = [
     "render_limits",
     "render_markdown",
     "simulation_record",
+    "write_dynamics",
     "write_fit",
     "write_gait",
     "write_report",

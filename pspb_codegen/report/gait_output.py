@@ -1,8 +1,11 @@
 """What ``gait`` writes: ``gait.json``, ``gait.md``, the figures, and the controller's C.
 
 Every number comes from the recording's strides (:mod:`pspb_codegen.recordings`),
-the gait's plans (:class:`~pspb_codegen.design.GaitPlan`) and its limits
-(:class:`~pspb_codegen.design.GaitLimits`); nothing is read back from a record.
+the gait's plans (:class:`~pspb_codegen.design.GaitPlan`), its limits
+(:class:`~pspb_codegen.design.GaitLimits`), with ``--mass`` the leg's torques along
+the plan (:class:`~pspb_codegen.design.GaitDynamics`) and with ``--simulate`` the
+leg's RK4 run (:class:`~pspb_codegen.dynamics.LegSimulation`); nothing is read back
+from a record.
 Angles in degrees in the one convention of docs/gait.md (hip and knee flexion,
 ankle dorsiflexion positive).
 """
@@ -15,10 +18,27 @@ from pathlib import Path
 import numpy as np
 
 from ..common import __version__
-from ..design import KINEMATIC, LIMIT_UNITS, GaitLimits, GaitPlan, JointPlan, Plan
+from ..design import (
+    GaitDynamics,
+    GaitLimits,
+    GaitPlan,
+    JointPlan,
+    Plan,
+)
 from ..gait import QUANTITIES, error_summary
 from ..recordings import CONVENTIONS
 from .figures import SYMBOLS, pyplot, segment_curves
+from .gait_leg_output import (
+    draw_leg_simulation,
+    draw_torques,
+    dynamics_record,
+    leg_markdown,
+    peaks_record,
+    quantity_units,
+    simulation_markdown,
+    simulation_section,
+    unit_key,
+)
 from .records import fmt
 
 
@@ -75,7 +95,7 @@ def gait_limits_record(limits: GaitLimits) -> dict:
     """``gait.json["limits"]``: the shortest common cycle, the binding joint, every joint's."""
     at_shortest = limits.peaks_at(limits.factor)
     return {
-        "limits": {j: {f"{q}_{_unit_key(q)}": v for q, v in given.items()}
+        "limits": {j: {f"{q}_{unit_key(q)}": v for q, v in given.items()}
                    for j, given in limits.limits.items()},
         "shortest_cycle_s": limits.shortest_cycle_s,
         "planned_cycle_s": limits.planned_cycle_s,
@@ -85,22 +105,16 @@ def gait_limits_record(limits: GaitLimits) -> dict:
         "joints": {j: {"shortest_cycle_s": limits.factors[j] * limits.planned_cycle_s
                        if j in limits.factors else None,
                        "binding": limits.binding.get(j),
-                       "at_planned": _peaks_record(limits.planned_peaks[j]),
-                       "at_shortest": _peaks_record(at_shortest[j])}
+                       "at_planned": peaks_record(limits.peaks_at(1.0)[j]),
+                       "at_shortest": peaks_record(at_shortest[j])}
                    for j in limits.planned_peaks},
     }
 
 
-def _unit_key(quantity: str) -> str:
-    return {"velocity": "deg_s", "acceleration": "deg_s2", "jerk": "deg_s3"}[quantity]
-
-
-def _peaks_record(peaks: Mapping[str, float]) -> dict:
-    return {f"{q}_{_unit_key(q)}": peaks[q] for q in KINEMATIC}
-
-
-def gait_record(data, gait: GaitPlan, limits: GaitLimits | None) -> dict:
-    """The content of ``gait.json``."""
+def gait_record(data, gait: GaitPlan, limits: GaitLimits | None,
+                dynamics: GaitDynamics | None = None, body: Mapping | None = None,
+                simulation=None) -> dict:
+    """The content of ``gait.json`` (``dynamics`` and ``simulation`` only when computed)."""
     joints = {}
     for name, joint in gait.joints.items():
         joints[name] = {
@@ -131,6 +145,8 @@ def gait_record(data, gait: GaitPlan, limits: GaitLimits | None) -> dict:
                      "events": s.events} for s in data.strides],
         "joints": joints,
         "limits": None if limits is None else gait_limits_record(limits),
+        **({"dynamics": dynamics_record(dynamics, body or {})} if dynamics is not None else {}),
+        **({"simulation": simulation_section(simulation)} if simulation is not None else {}),
     }
 
 
@@ -145,7 +161,8 @@ def _number(value: float | None, digits: int = 4) -> str:
 
 
 def gait_markdown(data, gait: GaitPlan, limits: GaitLimits | None,
-                  figures: list[str]) -> str:
+                  figures: list[str], dynamics: GaitDynamics | None = None,
+                  simulation=None) -> str:
     """``gait.md``: the strides, each joint's plan and fit, the limits, the figures."""
     n = len(data.strides)
     lines = [
@@ -191,9 +208,14 @@ def gait_markdown(data, gait: GaitPlan, limits: GaitLimits | None,
                   f"**{limits.binding_joint}** ({limits.binding[limits.binding_joint]}).", "",
                   "| joint | limits | its own shortest cycle (s) |", "| --- | --- | ---: |"]
         for name, given in limits.limits.items():
-            text = ", ".join(f"{q} {v:g} {LIMIT_UNITS[q]}" for q, v in given.items())
+            text = ", ".join(f"{q.replace('_', ' ')} {v:g} {quantity_units(q)}"
+                             for q, v in given.items())
             own = limits.factors[name] * limits.planned_cycle_s
             lines.append(f"| {name} | {text} | {own:.4g} |")
+    if dynamics is not None:
+        lines += ["", *leg_markdown(dynamics)]
+    if simulation is not None:
+        lines += ["", *simulation_markdown(simulation)]
     lines += ["", "## Figures", "", *(f"![{f}]({f})" for f in figures), ""]
     return "\n".join(lines)
 
@@ -259,8 +281,15 @@ def draw_gait(gait: GaitPlan, path: Path) -> Path:
 
 
 def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
-               c_out: Path | None = None, name: str = "gait") -> list[Path]:
+               c_out: Path | None = None, name: str = "gait",
+               dynamics: GaitDynamics | None = None, body: Mapping | None = None,
+               simulation=None) -> list[Path]:
     """Write ``gait.json``, ``gait.md``, the figures and, with ``c_out``, the C; their paths.
+
+    ``dynamics`` (the leg's torques) adds ``gait_torques.png`` and a ``dynamics``
+    section, ``body`` the settings it records (mass, height, segment table, where
+    the lengths came from); ``simulation`` (a leg RK4 run) adds
+    ``gait_simulation.png`` and a ``simulation`` section.
 
     Everything is built in staging folders beside ``out`` and ``c_out`` and moved
     into place together (:func:`~pspb_codegen.common.staged_folders`): an interrupt
@@ -272,8 +301,14 @@ def write_gait(data, gait: GaitPlan, limits: GaitLimits | None, out: Path, *,
     for joint_name, joint in gait.joints.items():
         figures[f"gait_{joint_name}.png"] = (
             lambda p, j=joint, n=joint_name: draw_joint(data, j, n, p))
-    files = {"gait.json": json_text(gait_record(data, gait, limits)).encode("utf-8"),
-             "gait.md": gait_markdown(data, gait, limits, list(figures)).encode("utf-8")}
+    if dynamics is not None:
+        figures["gait_torques.png"] = lambda p: draw_torques(dynamics, p)
+    if simulation is not None:
+        figures["gait_simulation.png"] = lambda p: draw_leg_simulation(simulation, p)
+    record = gait_record(data, gait, limits, dynamics, body, simulation)
+    files = {"gait.json": json_text(record).encode("utf-8"),
+             "gait.md": gait_markdown(data, gait, limits, list(figures), dynamics,
+                                      simulation).encode("utf-8")}
     sources = gait.c_sources(name, str(data.source)) if c_out is not None else {}
     out = Path(out)
     with staged_folders(out, c_out) as (stage, c_stage):

@@ -1,7 +1,9 @@
 """What ``limits`` prints: a :class:`~.limits.LimitsResult` as a few lines of text.
 
 Numbers are written by :func:`~.records.fmt` (six significant digits here: a
-limit's margin can be a small part of it), as in every other text.
+limit's margin can be a small part of it), as in every other text; a dynamic
+peak that was not computed (``shortest_cycle(..., dynamics=False)`` without a
+dynamic limit) is ``—``.
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from ..design import LIMIT_UNITS, LIMITED, LimitsResult, limit_option
 from .records import fmt
 
 
-def _number(value: float) -> str:
-    return fmt(value, 6)
+def _number(value: float | None) -> str:
+    """Six significant digits; ``—`` for a peak not computed (a dynamic one nobody asked for)."""
+    return "—" if value is None else fmt(value, 6)
 
 
 def render_limits(result: LimitsResult) -> str:

@@ -15,7 +15,9 @@ Out
 Where new things go
     A new kind of constraint or table property: :mod:`.model` (and its TOML
     spelling in :mod:`.toml_tables`, its documentation in docs/tables.md); a new
-    built-in table: a TOML file in ``presets/``.  Nothing here imports SymPy,
+    built-in table: a TOML file in ``presets/``.  Body-segment parameter tables
+    (:mod:`.segments`, Winter's shipped in ``segment_tables/``) are spec too:
+    validated data the leg model is built from.  Nothing here imports SymPy,
     NumPy or any other layer of the package.
 """
 
@@ -30,6 +32,16 @@ from .model import (
     module_name,
     order_name,
 )
+from .segments import (
+    LEG_SEGMENTS,
+    WINTER_LENGTH_FRACTIONS,
+    SegmentError,
+    SegmentParameters,
+    SegmentTable,
+    parse_segment_table,
+    read_segment_table,
+    winter_segment_table,
+)
 from .toml_tables import (
     check_unique,
     parse_order,
@@ -42,11 +54,16 @@ from .toml_tables import (
 )
 
 __all__ = [
+    "LEG_SEGMENTS",
+    "WINTER_LENGTH_FRACTIONS",
     "Constraint",
     "ConstraintTable",
     "Coupling",
     "KnotContinuity",
     "Segment",
+    "SegmentError",
+    "SegmentParameters",
+    "SegmentTable",
     "check_name",
     "check_unique",
     "coupled_matrix",
@@ -54,10 +71,13 @@ __all__ = [
     "module_name",
     "order_name",
     "parse_order",
+    "parse_segment_table",
     "parse_tables",
     "presets",
+    "read_segment_table",
     "read_table_file",
     "table",
     "tables",
     "tables_from",
+    "winter_segment_table",
 ]

@@ -81,3 +81,19 @@ def test_a_missing_folder_is_made(tmp_path):
     folder = tmp_path / "new" / "generated"
     write_files(NEW, folder)
     assert _contents(folder) == NEW
+
+
+def test_a_folder_where_the_leg_model_goes_is_refused_first(tmp_path, monkeypatch, capsys):
+    from pspb_codegen import cli
+
+    def derive(*args, **kwargs):
+        raise AssertionError("derived before refusing")
+
+    import pspb_codegen.compiler as compiler
+
+    monkeypatch.setattr(compiler, "plan_build", derive, raising=False)
+    out = tmp_path / "kernels"
+    (out / "leg_model.py").mkdir(parents=True)
+    assert cli.main(["build", "--no-cache", "--out", str(out)]) == 2
+    assert "leg_model.py exists and is not a file" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["leg_model.py"]

@@ -30,7 +30,7 @@ def c_library(tmp_path_factory):
     out = folder / "src"
     run_cli("build", "--target", "c", "--out", str(out), "-q", check=True)
     run_cli("build", str(toml), "--target", "c", "--out", str(out), "-q", check=True)
-    sources = sorted(out.glob("*.c"))
+    sources = sorted(out.glob("pspb_*.c"))  # the tables; the leg (libm) is tested apart
     assert len(sources) == len(TABLES)
     objects = []
     for source in sources:  # each file on its own, with warnings as errors

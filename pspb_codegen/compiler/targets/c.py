@@ -53,5 +53,6 @@ C99 = Target(
            ("pspb_{table.identifier}.c", "c_source.c.j2")),
     header="c_banner.j2",
     folder="c",
+    leg_files=(("leg_model.h", "c_leg.h.j2"), ("leg_model.c", "c_leg.c.j2")),
     filters=(("c_comment", c_comment_text),),
 )

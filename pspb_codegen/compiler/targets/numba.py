@@ -160,6 +160,7 @@ NUMBA = Target(
     files=(("{table.module_name}.py", "numba_module.py.j2"),),
     header="header.py.j2",
     package_files=(("__init__.py", "package_init.py.j2"),),
+    leg_files=(("leg_model.py", "numba_leg.py.j2"),),
     filters=(("pyrepr", repr), ("pycomment", python_comment_text),
              ("operations", operation_count)),
     context=(("public_kernels", PUBLIC_KERNELS),

@@ -1,0 +1,1 @@
+"""Shipped body-segment parameter tables (data only; see PROVENANCE.md)."""
