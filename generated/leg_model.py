@@ -2,7 +2,7 @@
 # table: 'leg model (thigh, shank, foot)'
 # source: 'pspb_codegen/compiler/leg_model.py'
 # sympy: 1.14.0
-# content-sha256: 4ccf57d2986ebc82a2178624d67fceb776bbfd51d4788dc42ee2486aa0214c6c
+# content-sha256: a6f8244e5054d1cb636b8c3cbcfe13f4e32a066405439f0abd072ab811173c7e
 """numba kernels of the planar leg model: thigh, shank and foot (docs/leg_model.md).
 
 Derived by SymPy (Kane's method, compiler/leg_model.py): M(q) q'' = tau + f,
@@ -31,8 +31,8 @@ out: writeable C-contiguous float64, (3,) or (n, 3): tau (inverse) or qdd
 Inputs are converted to C-contiguous float64 when they are not already;
 bad input raises LegArgumentError (a ValueError), one line naming the
 argument, before anything is written.  For njit callers the kernels are in
-``njit_kernels`` (same arguments, returning 0 or a status code instead of
-raising).
+``njit_kernels`` (same arguments, C-contiguous: the batched loops read flat
+views; returning 0 or a status code instead of raising).
 """
 
 from math import floor
@@ -310,7 +310,7 @@ def _finite(x):
     flat = x.reshape(x.size)
     bad = False
     for k in range(min(flat.size, 1 << 40)):
-        bad |= not flat[k] - flat[k] == 0.0
+        bad |= flat[k] - flat[k] != 0.0  # True for NaN: NaN != 0
     return not bad
 
 
