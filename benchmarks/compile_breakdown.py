@@ -1,7 +1,10 @@
 """Where a first call's compile time goes: numba's compile events and LLVM's share.
 
-Run: ``python benchmarks/compile_breakdown.py [TABLE] [ENTRY]`` (default 656-1
-trajectory; ENTRY one of those of ``first_use.py``).  A new process with
+Run: ``python benchmarks/compile_breakdown.py [TABLE] [ENTRY] [--kernels DIR]``
+(default 656-1 trajectory; ENTRY one of those of ``first_use.py``, the fit
+kernels ``fit_batch_error`` and ``fit_response`` included; ``--kernels``: a
+folder built with ``build --out DIR``, to compare a template change with the
+package's kernels).  A new process with
 ``NUMBA_CACHE_DIR`` pointed at an empty folder loads the table's module and
 makes that entry point's first call, as ``first_use.py`` does, and reports:
 
@@ -11,7 +14,10 @@ makes that entry point's first call, as ``first_use.py`` does, and reports:
   compiles of the callees it triggered (each is compiled once, into its own
   library, and linked into its callers' libraries);
 - LLVM: the optimisation and machine code of every library
-  (``CPUCodeLibrary.finalize``), included in the self times above.
+  (``CPUCodeLibrary.finalize``), included in the self times above, and the
+  largest libraries' share: numba links every callee's library into its
+  caller's and optimises the whole again, so a deep call tree pays LLVM at
+  each level.
 
 Wall seconds.  A script, not a pytest benchmark: it needs a fresh process.
 """
@@ -33,7 +39,7 @@ from numba.core import codegen, event
 from numba.core.registry import cpu_target
 
 start = time.perf_counter()
-k = pspb_codegen.load(sys.argv[1])
+k = pspb_codegen.load(sys.argv[1], *sys.argv[3:4])
 loaded = time.perf_counter()
 cpu_target.target_context.refresh()
 ready = time.perf_counter()
@@ -56,6 +62,7 @@ class SelfTimes(event.Listener):
 
 
 llvm = [0.0, 0]
+llvm_of = {}  # library name -> seconds
 finalize = codegen.CPUCodeLibrary.finalize
 
 
@@ -64,8 +71,10 @@ def timed_finalize(library):
     try:
         return finalize(library)
     finally:
-        llvm[0] += time.perf_counter() - began
+        seconds = time.perf_counter() - began
+        llvm[0] += seconds
         llvm[1] += 1
+        llvm_of[library.name] = llvm_of.get(library.name, 0.0) + seconds
 
 
 codegen.CPUCodeLibrary.finalize = timed_finalize
@@ -80,6 +89,9 @@ print(f"LLVM (optimisation and machine code of {llvm[1]} libraries): {llvm[0]:.2
 print("compile self time of each function:")
 for seconds, name in sorted(listener.rows, reverse=True):
     print(f"  {seconds:6.3f} s  {name}")
+print("LLVM of the largest libraries (each with the callees linked into it):")
+for name, seconds in sorted(llvm_of.items(), key=lambda item: -item[1])[:8]:
+    print(f"  {seconds:6.3f} s  {name[:100]}")
 """
 
 
@@ -87,10 +99,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("table", nargs="?", default="656-1")
     parser.add_argument("entry", nargs="?", default="trajectory", choices=ENTRIES)
+    parser.add_argument("--kernels", metavar="DIR",
+                        help="the kernel folder (default: the package's)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        subprocess.run([sys.executable, "-c", CHILD, args.table, args.entry], env=env,
+        folder = [args.kernels] if args.kernels else []
+        subprocess.run([sys.executable, "-c", CHILD, args.table, args.entry, *folder], env=env,
                        check=True)
 
 

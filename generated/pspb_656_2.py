@@ -2,7 +2,7 @@
 # table: '656-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 573f2eece5f192729d901f3c7caa6920e9291687f125099c46d311b5cbfd2271
+# content-sha256: 3942b484135cc36bf3b5e353b955f802dd099e4c5d969bb66fbed99c36ee0a67
 """numba kernels of the PSPB constraint table 656-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1476,11 +1476,18 @@ FIT_RIDGE = 1e-10
 # The fit kernels' numba options, every flag set (see _KERNEL): Python's error model, so a
 # division by zero that the checks missed raises instead of spreading.
 _FIT = {"cache": True, "error_model": "python", "fastmath": False, "_nrt": True}
-_FIT_CONTRACT = {**_FIT, "fastmath": {"contract"}}
-_FIT_FAST = {**_FIT, "fastmath": {"contract", "reassoc"}}
+# Helpers only compiled code calls: no CPython or cfunc wrapper to compile (each one's
+# unboxing code went through LLVM again in every caller), and inlined where their flags are
+# the caller's (a separately compiled function is optimised again inside every caller's
+# module: numba links its callees in and runs LLVM over the whole).  Those with their own
+# fastmath flags stay apart: inlining would give their arithmetic the caller's flags.
+_FIT_HELPER = {**_FIT, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+_FIT_INLINE = {**_FIT_HELPER, "inline": "always"}
+_FIT_CONTRACT = {**_FIT_HELPER, "fastmath": {"contract"}}
+_FIT_FAST = {**_FIT_HELPER, "fastmath": {"contract", "reassoc"}}
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weights):
     # The free inputs must name entries the kernels read; t sorted; target and weights sane.
     if free_states.shape[1] != 2:
@@ -1509,7 +1516,7 @@ def _check_fit(n_knots, n_interior, free_states, free_interior, t, target, weigh
             raise KernelArgumentError("weights: entry ", r, " is negative or not finite")
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _sample_ranges(knots, t, first, last):
     # first[i], last[i]: the samples of segment i are t[first[i]:last[i]] (t sorted; the end
     # segments also take the times outside the knots, as the evaluator does).
@@ -1525,7 +1532,7 @@ def _sample_ranges(knots, t, first, last):
         last[i] = s
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _unit_input(states, interior, free_states, free_interior, j, value):
     # Set free input j (states entries first, then interior ones) to value.
     n_fs = free_states.shape[0]
@@ -1559,7 +1566,7 @@ def _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, out):
                 out[3, s] = 6*c3 + tau*(24*c4 + tau*(60*c5 + 120*c6*tau))
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _responses(knots, states, interior, free_states, free_interior, n_phases, t, first, last,
                orders, coeffs, base, response, lo, hi):
     # base[r]: the samples with every free input zero.  response[j, r]: the samples of free
@@ -1569,28 +1576,41 @@ def _responses(knots, states, interior, free_states, free_interior, n_phases, t,
     n_seg = knots.shape[0] - 1
     for j in range(n_free):
         _unit_input(states, interior, free_states, free_interior, j, 0.0)
-    _solve(knots, states, interior, n_phases, coeffs)
-    _fit_evaluate(coeffs, knots, t, first, last, 0, n_seg - 1, orders, base)
-    unit_states = np.zeros_like(states)
-    unit_interior = np.zeros_like(interior)
-    for j in range(n_free):
-        _unit_input(unit_states, unit_interior, free_states, free_interior, j, 1.0)
-        _solve(knots, unit_states, unit_interior, n_phases, coeffs)
-        _unit_input(unit_states, unit_interior, free_states, free_interior, j, 0.0)
-        a = n_seg
-        b = -1
-        for i in range(n_seg):
-            for c in range(MAX_DEGREE + 1):
-                if coeffs[i, c] != 0.0:
-                    a = min(a, i)
-                    b = max(b, i)
-        if b < a:  # an input no segment reads
-            lo[j] = 0
-            hi[j] = 0
+    unit_states = np.zeros((states.shape[0], states.shape[1]))
+    unit_interior = np.zeros(interior.shape[0])
+    # j = -1 is the base, j >= 0 free input j alone.  One call site of _solve (a coupled
+    # table's is inlined into every caller: each call site compiled it again) and of
+    # _fit_evaluate, whose segment bounds are never literals: one compiled copy of each.
+    for j in range(-1, n_free):
+        if j < 0:
+            given_states = states
+            given_interior = interior
         else:
+            _unit_input(unit_states, unit_interior, free_states, free_interior, j, 1.0)
+            given_states = unit_states
+            given_interior = unit_interior
+        _solve(knots, given_states, given_interior, n_phases, coeffs)
+        if j < 0:
+            a = 0
+            b = n_seg - 1
+            out = base
+        else:
+            _unit_input(unit_states, unit_interior, free_states, free_interior, j, 0.0)
+            a = n_seg
+            b = -1
+            for i in range(n_seg):
+                for c in range(MAX_DEGREE + 1):
+                    if coeffs[i, c] != 0.0:
+                        a = min(a, i)
+                        b = max(b, i)
+            out = response[j]
+            if b < a:  # an input no segment reads
+                lo[j] = 0
+                hi[j] = 0
+                continue
             lo[j] = first[a]
             hi[j] = last[b]
-            _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, response[j])
+        _fit_evaluate(coeffs, knots, t, first, last, a, b, orders, out)
 
 
 @njit(**_FIT_FAST)
@@ -1668,9 +1688,10 @@ def _project(base, response, lo, hi, target, weights, orders, gram, rhs, scale, 
     return total
 
 
-@njit(**_FIT)
+@njit(**_FIT_HELPER)
 def _weighted_orders(weights):
-    # 1 + the highest order with a non-zero weight (P only: 1).
+    # 1 + the highest order with a non-zero weight (P only: 1).  Not inlined: inlined, its
+    # result was typed as the literal 1 as well, and every kernel taking it compiled twice.
     orders = 1
     for r in range(4):
         if weights[r] != 0.0:
@@ -1714,7 +1735,7 @@ def fit_response(knots, states, interior, free_states, free_interior, t):
     return base_out, response_out
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, n_phases, t,
                      target_rs, weights, orders, solution_b, error, begin, end):
     # Trajectories begin..end - 1 of a checked batch, with their own scratch buffers.
@@ -1735,8 +1756,13 @@ def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, 
     rhs = np.empty(n_free)
     scale = np.empty(n_free)
     for b in range(begin, end):
-        states[:, :] = states_b[b]
-        interior[:] = interior_b[b]
+        # Loops, not slice assignments: those compile numba's broadcast and its error
+        # message (string formatting), seconds of the first call.
+        for i in range(states.shape[0]):
+            for r in range(states.shape[1]):
+                states[i, r] = states_b[b, i, r]
+        for i in range(interior.shape[0]):
+            interior[i] = interior_b[b, i]
         _sample_ranges(knots_b[b], t, first, last)
         _responses(knots_b[b], states, interior, free_states, free_interior, n_phases, t,
                    first, last, orders, coeffs, base, response, lo, hi)
@@ -1744,7 +1770,7 @@ def _fit_batch_range(knots_b, states_b, interior_b, free_states, free_interior, 
                             scale, solution_b[b], residual)
 
 
-@njit(**_FIT)
+@njit(**_FIT_INLINE)
 def _fit_batch_setup(knots_b, states_b, interior_b, free_states, free_interior, t, target,
                      weights, solution_b):
     # Check everything before any work; the target in the fit's layout (samples contiguous

@@ -65,7 +65,7 @@ writes DIR/fit.json (inputs before and after, coefficients, errors, candidates s
 seconds), DIR/fit.png (P, V, A, J: reference, paper knots, fitted) and DIR/fit.md, all
 three or none (built beside DIR, moved in together; other files of DIR are kept). Then
 `simulate --plan DIR/fit.json` and `limits --plan DIR/fit.json` use the fitted plan.
-The first fit of a table compiles its fit kernels (10-25 s, said on standard error);
+The first fit of a table compiles its fit kernels (about 5-15 s, said on standard error);
 numba caches them, later fits load them in < 0.1 s.
 
 {STRIDE_HELP}"""

@@ -275,7 +275,8 @@ _ANNOUNCED: set[str] = set()
 
 
 def announce_fit_compile(name: str, kernel, periodic: bool = False) -> None:
-    """Say, before the first call, that a table's fit kernels will compile (10–25 s).
+    """Say, before the first call, that a table's fit kernels will compile (about 5–15 s:
+    measured 5.2–6.1 s on an idle 2-core machine, 10–11 s on a loaded one).
 
     Only when numba has no compiled code for them, on disk (its index file,
     beside the module or under ``NUMBA_CACHE_DIR``, still matching the
@@ -286,7 +287,7 @@ def announce_fit_compile(name: str, kernel, periodic: bool = False) -> None:
     if all(_numba_cached(getattr(kernel, f, None)) for f in functions) or name in _ANNOUNCED:
         return
     _ANNOUNCED.add(name)
-    print(f"compiling the fit kernels of {name} (first use: numba caches them; 10–25 s)",
+    print(f"compiling the fit kernels of {name} (first use: numba caches them; about 5–15 s)",
           file=sys.stderr)
 
 

@@ -12,6 +12,7 @@ from .options import (
     TABLES_HELP,
     add_stride_options,
     add_table_options,
+    announce_fit_compile,
     stride_settings,
     table_choices,
 )
@@ -55,11 +56,11 @@ def register(commands: argparse._SubParsersAction) -> None:
                         help="tables to score, built-in or from --file (default: all built-in "
                         "ones, the paper's six and the four coupled, and every --file table)")
     report.add_argument("--fit", action="store_true",
-                        help="also fit every table (as `fit --table NAME` with its defaults) "
-                        "and add a section with each fitted result beside its paper-knot one "
-                        "(measured on 2 shared cores: about 0.5 s per table once numba has "
-                        "cached the fit kernels, 0.3 s of it the search; the first run after a "
-                        "build compiles them, about 15 s per table)")
+                        help="also fit every table (as `fit --table NAME` with its defaults, "
+                        "each in the worker process that scored it) and add a section with "
+                        "each fitted result beside its result at the timing's knots (the first "
+                        "run after a build compiles each table's fit kernels, named on standard "
+                        "error before the work starts; numba caches them for later runs)")
     report.add_argument("--time-axis", choices=("seconds", "percent"), default="seconds",
                         help="the figures' time axis: seconds, or percent of the gait cycle "
                         "(default: seconds)")
@@ -87,8 +88,11 @@ def run(args: argparse.Namespace) -> int:
     workers = min(jobs, len(choices))
     tables = f"{len(choices)} table" + ("s" if len(choices) > 1 else "")
     place = f" in {workers} worker processes" if workers > 1 else ""
-    print(f"scoring {tables}{place} (the first report after a build compiles each table's "
+    doing = "scoring and fitting" if args.fit else "scoring"
+    print(f"{doing} {tables}{place} (the first report after a build compiles each table's "
           "kernels, seconds per table)", file=sys.stderr)
+    for choice in choices if args.fit else ():  # a line per table whose fit kernels compile
+        announce_fit_compile(choice.name, choice.kernel)
     result = analyse(settings, progress=lambda message: print(message, file=sys.stderr),
                      choices=choices, reference=reference, jobs=jobs)
     for path in write_report(result, args.out, jobs=jobs, time_axis=args.time_axis):

@@ -222,27 +222,36 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
     ``choices`` and ``reference`` are :func:`~.planning.resolve_tables` and
     :func:`~.planning.load_reference` of the settings, when the caller has
     already made them (the CLI does, to check everything before any work).
-    ``progress(message)`` is called as each table is scored.  ``jobs`` > 1
+    ``progress(message)`` is called as each table is scored (with a fit, also as
+    each starts fitting, in the worker that fits it).  ``jobs`` > 1
     scores the tables in that many forked processes
     (:func:`~pspb_codegen.common.forking.run_forked`): the first report after a
     build compiles each table's kernels there, in parallel, and this process
-    takes their plans as they computed them.  The scores do not depend on
-    ``jobs`` (tested).
+    takes their plans as they computed them.  With ``settings.fit`` each
+    worker fits its tables too (:func:`~.fit.fit_plan` with its defaults)
+    right after scoring them, so the fits, and the first compile of each
+    table's fit kernels, run in parallel as well.  The scores and the fits do
+    not depend on ``jobs`` (tested).
     """
     if choices is None:
         choices = resolve_tables(settings.tables, settings.files, settings.kernels)
     reference = reference or load_reference(settings)
     grid = reference.grid()
-    tasks = [partial(_portable_scores, choice, reference, grid) for choice in choices]
+    fitting = (progress or _silent) if settings.fit else None
+    tasks = [partial(_portable_scores, choice, reference, grid, fitting) for choice in choices]
     costs = [choice.table.compile_cost for choice in choices]
-    scored = {}
-    for index, result, _ in run_costliest_first(tasks, costs, jobs):
-        scored[index] = result
+    scored, fitted = {}, {}
+    done = "scored and fitted" if settings.fit else "scored"
+    for index, (result, fit), _ in run_costliest_first(tasks, costs, jobs):
+        scored[index], fitted[index] = result, fit
         if progress:
-            progress(f"scored {choices[index].name} ({len(scored)}/{len(choices)})")
+            progress(f"{done} {choices[index].name} ({len(scored)}/{len(choices)})")
     # The workers' plans, with their kernels again (a module does not pickle).
-    tables = {choice.name: replace(scored[i], plan=replace(scored[i].plan, kernel=choice.kernel))
+    tables = {choice.name: replace(scored[i], plan=_with_kernel(scored[i].plan, choice))
               for i, choice in enumerate(choices)}
+    fits = {choice.name: replace(fitted[i], initial=tables[choice.name].plan,
+                                 fitted=_with_kernel(fitted[i].fitted, choice))
+            for i, choice in enumerate(choices) if fitted[i] is not None}
     samples = {name: t.plan.evaluate(grid) for name, t in tables.items()}
     rmses = {name: {q: t.errors[q]["rmse"] for q in ("position", "velocity")}
              for name, t in tables.items()}
@@ -252,22 +261,39 @@ def analyse(settings: ReportSettings, progress: Callable[[str], None] | None = N
         own = paper_checks_record(t.plan.knots, reference.model.pvaj(grid),
                                   {name: samples[name]}, {name: rmses[name]}, {})
         checks["ours"][name] = own["ours"][name]
-    fits = {}
-    for name, result in tables.items() if settings.fit else ():
-        if progress:
-            progress(f"fitting {name}")
-        fits[name] = fit_plan(result.plan)
     return Analysis(f"pspb_codegen {__version__}", reference, len(grid), tables, checks, fits)
 
 
-def _portable_scores(choice: TableChoice, reference: Reference,
-                     grid: np.ndarray) -> TableAnalysis:
-    """:func:`analyse_table` of one table, its plan without the kernel (a module, which
-    cannot be pickled back from a worker process); :func:`analyse` puts the kernel back.
-    So the parent computes no plan again: a warm report loaded every table's kernels
-    twice, and forking cost it 0.4 s instead of saving time."""
+def _portable_scores(choice: TableChoice, reference: Reference, grid: np.ndarray,
+                     fit: Callable[[str], None] | None = None
+                     ) -> tuple[TableAnalysis, FitResult | None]:
+    """:func:`analyse_table` of one table and, with ``fit`` (a progress callback, called
+    with ``"fitting NAME"`` in the process that fits: a forked worker prints to the
+    parent's standard error), its :func:`~.fit.fit_plan`,
+    their plans without the kernel (a module, which cannot be pickled back from a worker
+    process); :func:`analyse` puts the kernel back.  So the parent computes no plan again
+    (a warm report loaded every table's kernels twice, and forking cost it 0.4 s instead of
+    saving time), and fits nothing itself (the fits ran one after the other in the parent,
+    after the scoring: a warm ``report --fit`` took 1.46× a warm ``report``)."""
     scores = analyse_table(choice.plan(reference), grid)
-    return replace(scores, plan=replace(scores.plan, kernel=None))
+    if fit is not None:
+        fit(f"fitting {choice.name}")
+    result = fit_plan(scores.plan) if fit is not None else None
+    scores = replace(scores, plan=replace(scores.plan, kernel=None))
+    if result is None:
+        return scores, None
+    # The starting plan is the scored one: analyse hands the fit that one again.
+    return scores, replace(result, initial=scores.plan,
+                           fitted=replace(result.fitted, kernel=None))
+
+
+def _silent(message: str) -> None:
+    """A progress callback that says nothing."""
+
+
+def _with_kernel(plan: Plan, choice: TableChoice) -> Plan:
+    """A worker's plan with its table's kernel again."""
+    return replace(plan, kernel=choice.kernel)
 
 
 def analyse_table(plan: Plan, grid: np.ndarray) -> TableAnalysis:

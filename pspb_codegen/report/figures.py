@@ -26,7 +26,7 @@ from ..design import Plan
 from ..dynamics import Simulation
 from ..gait import QUANTITIES, UNITS, WINDOW
 from .analysis import Analysis
-from .records import fmt, plan_errors
+from .records import fmt, plan_errors, start_label
 
 SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
 #: Samples per segment for the smooth curves of the figures.
@@ -183,7 +183,8 @@ def _fit_figure(plt, analysis: Analysis, time_axis: str) -> tuple[str, bytes]:
     for ax, (name, result) in zip(axes.flat, fits.items(), strict=False):
         ax.plot(x(t), ref.model.derivative(t, 0), color="black", lw=1.2, ls="--",
                 label="reference")
-        for plan, colour, marker, label in ((result.initial, "tab:blue", "s", "paper knots"),
+        start = start_label(result)
+        for plan, colour, marker, label in ((result.initial, "tab:blue", "s", start),
                                             (result.fitted, "tab:red", "o", "fitted knots")):
             for i, (ts, values) in enumerate(segment_curves(plan)):
                 ax.plot(x(ts), values[:, 0], color=colour, lw=1.3,
@@ -195,13 +196,14 @@ def _fit_figure(plt, analysis: Analysis, time_axis: str) -> tuple[str, bytes]:
                     label=f"{label} (dotted lines)")
         before, after = (plan_errors(p)["position"]["rmse"] for p in (result.initial,
                                                                        result.fitted))
-        ax.set_title(f"{name}: position RMSE {fmt(before)} deg at the paper's knots, "
+        ax.set_title(f"{name}: position RMSE {fmt(before)} deg at the {start}, "
                      f"{fmt(after)} fitted")
         ax.set_ylabel("P (deg)")
     png = _finish_panels(
         fig, axes, len(fits), rows, columns, TIME_AXES[time_axis],
         f"Hip position fitted to the {ref.stride.name} stride ({ref.timing} timing): "
-        "each table at the paper's knots and fitted", legend_columns=5)
+        f"each table at the {'paper' if ref.timing == 'paper' else 'data-timing'} knots and "
+        "fitted", legend_columns=5)
     plt.close(fig)
     return "fit_position.png", png
 

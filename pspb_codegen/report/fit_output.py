@@ -17,7 +17,7 @@ from ..common import __version__, json_text, save_figure, staged_folders, write_
 from ..design import LIMIT_UNITS, FitResult, Plan, check_limits, limit_option
 from ..gait import QUANTITIES, UNITS
 from .figures import SYMBOLS, TIME_AXES, pyplot, segment_curves, time_scale
-from .records import counted, fit_record, fmt, plan_errors
+from .records import counted, fit_record, fmt, plan_errors, start_label, start_word
 
 
 def timing_knots(result: FitResult) -> str:
@@ -44,6 +44,7 @@ def fit_markdown(result: FitResult) -> str:
     initial, fitted = result.initial, result.fitted
     ref = initial.reference
     before, after = plan_errors(initial), plan_errors(fitted)
+    word, label = start_word(result), start_label(result)
     lines = [
         f"# Fit of {fitted.name} to {ref.stride.name}",
         "",
@@ -63,7 +64,7 @@ def fit_markdown(result: FitResult) -> str:
         "",
         "## Errors against the reference",
         "",
-        "| quantity | RMSE, paper knots | RMSE, fitted | fitted ÷ paper | max, paper knots | "
+        f"| quantity | RMSE, {label} | RMSE, fitted | fitted ÷ {word} | max, {label} | "
         "max, fitted |",
         "| --- | ---: | ---: | ---: | ---: | ---: |",
     ]
@@ -79,7 +80,7 @@ def fit_markdown(result: FitResult) -> str:
               "## Knots", "",
               "Fractions are of the knot's phase (stance: heel strike to toe-off; swing: toe-off "
               "to heel strike).", "",
-              "| knot | phase | paper (s) | fitted (s) | paper, fraction | fitted, fraction |",
+              f"| knot | phase | {word} (s) | fitted (s) | {word}, fraction | fitted, fraction |",
               "| ---: | --- | ---: | ---: | ---: | ---: |"]
     for i, ((phase, f0), (_, f1)) in enumerate(zip(phase_fractions(initial),
                                                    phase_fractions(fitted), strict=True)):
@@ -102,7 +103,8 @@ def fit_markdown(result: FitResult) -> str:
 
 
 def limits_lines(result: FitResult) -> list[str]:
-    """fit.md's limits section: each limit, the fitted and the paper-knot peaks (none: ``[]``)."""
+    """fit.md's limits section: each limit, the fitted and the starting plan's peaks (none:
+    ``[]``)."""
     if result.limit_check is None:
         return []
     fitted = result.limit_check.peaks
@@ -112,7 +114,7 @@ def limits_lines(result: FitResult) -> list[str]:
              f"the fit is the best candidate whose trajectory respects them on the "
              f"{result.fitted.cycle_duration:.4g} s cycle (exact peaks; torque, torque rate "
              "and power of the hip model in motion mode, docs/dynamics.md).", "",
-             "| quantity | limit | peak, fitted | margin, fitted | peak, paper knots |",
+             f"| quantity | limit | peak, fitted | margin, fitted | peak, {start_label(result)} |",
              "| --- | ---: | ---: | ---: | ---: |"]
     for q, value in result.limits.given().items():
         lines.append(f"| {q.replace('_', ' ')} ({LIMIT_UNITS[q]}) | {fmt(value)} | "
@@ -122,7 +124,8 @@ def limits_lines(result: FitResult) -> list[str]:
 
 
 def draw_fit(result: FitResult, path: Path, time_axis: str = "seconds") -> Path:
-    """``fit.png``: P, V, A, J of the reference, the paper-knot plan and the fitted one.
+    """``fit.png``: P, V, A, J of the reference, the starting plan (the timing's knots) and
+    the fitted one.
 
     ``time_axis``: ``"seconds"`` or ``"percent"`` of the gait cycle
     (:func:`~.figures.time_scale`).
@@ -137,7 +140,7 @@ def draw_fit(result: FitResult, path: Path, time_axis: str = "seconds") -> Path:
     fig, axes = plt.subplots(4, 1, figsize=(10, 10.5), sharex=True)
     for r, (ax, q) in enumerate(zip(axes, QUANTITIES, strict=True)):
         ax.plot(x(t), reference[:, r], color="black", ls="--", lw=1.2, label="reference")
-        for plan, colour, label in ((initial, "tab:blue", "paper knots"),
+        for plan, colour, label in ((initial, "tab:blue", start_label(result)),
                                     (fitted, "tab:red", "fitted knots")):
             for i, (ts, values) in enumerate(segment_curves(plan)):
                 ax.plot(x(ts), values[:, r], color=colour, lw=1.3,
@@ -187,7 +190,11 @@ def write_fit(result: FitResult, out: Path) -> list[Path]:
 
 
 def report_section(fits: Mapping[str, FitResult]) -> list[str]:
-    """The report's ``--fit`` section: every table fitted beside its paper-knot result."""
+    """The report's ``--fit`` section: every table fitted beside its result at the timing's
+    knots (the paper's, or with ``--timing data`` the stride's own: the headers say which)."""
+    first = next(iter(fits.values()), None)
+    word = "paper" if first is None else start_word(first)  # one reference, one timing
+    label = "paper knots" if first is None else start_label(first)
     settings = sorted({(f"{r.objective} objective, segments ≥ {r.min_segment:g} of the cycle, "
                         f"seed {r.seed}") for r in fits.values()})
     lines = ["## Fitted via points and derivatives (`report --fit`)", "",
@@ -195,8 +202,8 @@ def report_section(fits: Mapping[str, FitResult]) -> list[str]:
              f"defaults ({'; '.join(settings)}; what is free: the table's column) on this "
              "report's stride and timing (*Fitting a table to a stride*, docs/fitting.md in the "
              "source repository).",
-             "", "| table | free | position RMSE, paper knots (°) | fitted (°) | fitted ÷ paper "
-             "| velocity RMSE, paper (deg/s) | fitted (deg/s) | fitted knots (s) | "
+             "", f"| table | free | position RMSE, {label} (°) | fitted (°) | fitted ÷ {word} "
+             f"| velocity RMSE, {word} (deg/s) | fitted (deg/s) | fitted knots (s) | "
              "candidates | search (s) |",
              "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"]
     for name, result in fits.items():

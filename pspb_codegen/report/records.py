@@ -257,3 +257,14 @@ def limits_record(result: LimitsResult) -> dict:
         "at_planned": {**cycle_peaks_record(result.at_planned.peaks, planned=True),
                        "feasible": result.at_planned.feasible},
     }
+
+
+def start_word(result) -> str:
+    """The fit's starting knots in one word or two, for column headers: ``paper`` or
+    ``data timing`` (``--timing data``: the knots are the stride's own, not the paper's)."""
+    return "paper" if result.initial.reference.timing == "paper" else "data timing"
+
+
+def start_label(result) -> str:
+    """The starting plan in headers and legends: ``paper knots`` or ``data-timing knots``."""
+    return "paper knots" if result.initial.reference.timing == "paper" else "data-timing knots"

@@ -178,7 +178,7 @@ def test_the_first_fit_says_that_it_compiles(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(options, "_ANNOUNCED", set())
     assert cli.main(["fit", "--table", "434-1", "--out", str(tmp_path / "f")]) == 0
     err = capsys.readouterr().err.splitlines()
-    line = "compiling the fit kernels of 434-1 (first use: numba caches them; 10–25 s)"
+    line = "compiling the fit kernels of 434-1 (first use: numba caches them; about 5–15 s)"
     assert line in err
     assert err.index(line) < next(i for i, e in enumerate(err) if e.endswith(": written"))
     monkeypatch.undo()
