@@ -87,8 +87,9 @@ def test_build_presets(benchmark, which):
     """The paper's six presets (target <= 3 s), and the four coupled ones."""
     tables = [t for t in presets() if t.coupled == (which == "coupled")]
     assert len(tables) == (6 if which == "paper" else 4)
-    files = benchmark.pedantic(plan_build, args=(tables,), rounds=3, iterations=1,
-                               warmup_rounds=1)
+    # The tables alone (the leg model's build is timed in test_leg_benchmarks.py).
+    files = benchmark.pedantic(plan_build, args=(tables,), kwargs={"leg": False}, rounds=3,
+                               iterations=1, warmup_rounds=1)
     assert len(files) == 1 + len(tables)
 
 

@@ -91,7 +91,7 @@ def run_forked(tasks: Sequence[Callable[[], T]],
                 ours.send(following)
                 if following is None:
                     del workers[ours]
-                    process.join()
+                    _reap(process)
                     ours.close()
                 else:
                     workers[ours] = (process, following)
@@ -99,8 +99,20 @@ def run_forked(tasks: Sequence[Callable[[], T]],
     finally:
         for ours, (process, _) in workers.items():
             process.terminate()
-            process.join()
+            _reap(process)
             ours.close()
+
+
+def _reap(process) -> None:
+    """Join a finished worker and release it now.
+
+    ``close()`` runs the process object's finaliser here; left to the garbage
+    collector, it runs wherever a collection happens, and a Ctrl-C that lands
+    inside it is printed as "Exception ignored" and lost: the command went on
+    and wrote its files.
+    """
+    process.join()
+    process.close()
 
 
 def _worker(tasks: Sequence[Callable[[], T]], pipe) -> None:

@@ -170,7 +170,7 @@ def test_builds_are_byte_identical_across_hash_seeds(tmp_path, user_kernel_dir):
         run_cli("build", str(toml), "--out", "out", "-q", env=env, check=True, cwd=folder)
         outputs.append({p.name: p.read_bytes() for p in (folder / "out").glob("*.py")})
     assert outputs[0] == outputs[1]
-    assert len(outputs[0]) == 1 + 10 + 4  # __init__, presets, user tables
+    assert len(outputs[0]) == 1 + 10 + 1 + 4  # __init__, presets, leg model, user tables
     # The presets built elsewhere equal the repository's generated/ folder (its __init__.py
     # names the last build's command, here the user tables').
     for name, data in outputs[0].items():

@@ -135,9 +135,13 @@ def test_c_evaluate_error_codes_and_null(c_library):
 
 
 def test_c_sources_use_no_libm_and_no_allocation():
-    for source in (REPO / "generated" / "c").glob("*.[ch]"):
+    sources = sorted((REPO / "generated" / "c").glob("*.[ch]"))
+    assert {s.name for s in sources} >= {"leg_model.c", "leg_model.h", "pspb_656_1.c"}
+    for source in sources:
         text = source.read_text()
-        for forbidden in ("#include <math.h>", "malloc", "free(", "pow(", "static double"):
+        # The tables need no libm; the leg model needs sin and cos (docs/leg_model.md).
+        libm = () if source.name.startswith("leg_model.") else ("#include <math.h>", "pow(")
+        for forbidden in (*libm, "malloc", "free(", "static double"):
             assert forbidden not in text, (source.name, forbidden)
     # The fixture checks the compiled objects: no undefined symbols at all.
 

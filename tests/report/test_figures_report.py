@@ -123,7 +123,7 @@ def test_the_fit_figure(analysis, drawn, paper_plan):
     fitted_p = [np.polynomial.Polynomial(fitted.coefficients[s])(t - fitted.knots[s])
                 for s, t in zip(segment, grid, strict=True)]
     rmse = [np.sqrt(np.mean((p - reference(grid)) ** 2)) for p in (trajectory(grid), fitted_p)]
-    printed = re.search(r"656-1: position RMSE ([\d.e+-]+) deg at the paper's knots, "
+    printed = re.search(r"656-1: position RMSE ([\d.e+-]+) deg at the paper knots, "
                         r"([\d.e+-]+) fitted", ax.get_title())
     assert printed
     assert float(printed.group(1)) == pytest.approx(rmse[0], rel=1e-3)
