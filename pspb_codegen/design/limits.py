@@ -95,8 +95,9 @@ class Limits:
 
     def given(self) -> dict[str, float]:
         """The limits that are set, in :data:`LIMITED` order."""
-        return {f.name: float(getattr(self, f.name)) for f in fields(self)
-                if getattr(self, f.name) is not None}
+        # LIMITED, not dataclasses.fields(): the same names in the same order, without the
+        # introspection (a few µs a call, and an answer asks several times).
+        return {q: float(value) for q in LIMITED if (value := getattr(self, q)) is not None}
 
 
 @dataclass(frozen=True)
@@ -186,35 +187,43 @@ def kinematic_peaks(plan: Plan) -> np.ndarray:
 
 
 def cycle_peaks(plan: Plan, model: HipModel | None = None, *,
-                dynamics: bool = True) -> CyclePeaks:
+                dynamics: bool = True, kinematic: np.ndarray | None = None) -> CyclePeaks:
     """Every peak magnitude of one planned cycle; without ``dynamics``, the kinematic ones
-    only (the torque, torque rate and power ``None``: no inverse-dynamics pass)."""
-    exact = np.abs(kinematic_peaks(plan)).max(axis=1)
+    only (the torque, torque rate and power ``None``: no inverse-dynamics pass).
+
+    ``kinematic``: the plan's :func:`kinematic_peaks`, when the caller has them
+    (the same numbers, one pass of ~20 µs fewer).
+    """
+    kinematic = kinematic_peaks(plan) if kinematic is None else kinematic
+    exact = np.abs(kinematic).max(axis=1)
     dynamic = (MotionPeaks.of(plan, model or HipModel()).peaks() if dynamics
                else (None, None, None))
     return CyclePeaks(plan.cycle_duration, *map(float, exact[1:]), *dynamic)
 
 
 def check_limits(plan: Plan, limits: Limits, model: HipModel | None = None, *,
-                 dynamics: bool = True) -> LimitCheck:
+                 dynamics: bool = True, kinematic: np.ndarray | None = None) -> LimitCheck:
     """Whether ``plan`` respects ``limits`` at its planned cycle (``.feasible``), with peaks.
 
     ``dynamics=False``: the torque, torque rate and power peaks only if one of
     them is limited (a fit's check needs them all: ``fit.json`` records them).
+    ``kinematic``: the plan's :func:`kinematic_peaks`, if already computed.
     """
     needed = dynamics or any(q in DYNAMIC for q in limits.given())
-    return LimitCheck(cycle_peaks(plan, model, dynamics=needed), limits)
+    return LimitCheck(cycle_peaks(plan, model, dynamics=needed, kinematic=kinematic), limits)
 
 
-def gravity_torque_range(plan: Plan, model: HipModel) -> tuple[float, float, float]:
+def gravity_torque_range(plan: Plan, model: HipModel,
+                         kinematic: np.ndarray | None = None) -> tuple[float, float, float]:
     """``(G, angle, C)``: the largest static gravity torque ``m g c |sin(θ + φ)|`` over the
     angles the plan passes through (N·m), the angle where it is reached (deg), and the
     largest ``m g c |cos(θ + φ)|`` (N·m).
 
     Exact: the angle is continuous, so it sweeps the whole interval between
-    its exact extremes.
+    its exact extremes.  ``kinematic``: the plan's :func:`kinematic_peaks`, if already
+    computed.
     """
-    low, high = kinematic_peaks(plan)[0] * _RAD
+    low, high = (kinematic_peaks(plan) if kinematic is None else kinematic)[0] * _RAD
     phi = math.radians(model.trunk_pitch_deg)
     quarter = math.pi / 2
     # The interval's ends and every multiple of 90° inside it (shifted by the pitch).
@@ -226,12 +235,15 @@ def gravity_torque_range(plan: Plan, model: HipModel) -> tuple[float, float, flo
             model.gravity_moment * float(cosines.max()))
 
 
-def check_achievable(plan: Plan, limits: Limits, model: HipModel) -> None:
+def check_achievable(plan: Plan, limits: Limits, model: HipModel,
+                     kinematic: np.ndarray | None = None) -> None:
     """Refuse a limit no cycle can meet (with every slower one), before any search.
 
     Only torque can be out of reach: as the cycle slows, the torque tends to
     the static gravity torque along the stride, which no duration removes.
     (Torque rate, power and the kinematic peaks tend to zero.)
+
+    ``kinematic``: the plan's :func:`kinematic_peaks`, if already computed.
 
     Raises
     ------
@@ -240,7 +252,7 @@ def check_achievable(plan: Plan, limits: Limits, model: HipModel) -> None:
     """
     if limits.torque is None:
         return
-    gravity, angle, _ = gravity_torque_range(plan, model)
+    gravity, angle, _ = gravity_torque_range(plan, model, kinematic)
     if limits.torque <= gravity:
         raise SettingError(
             f"--max-torque {limits.torque:g} N·m cannot be met by any cycle duration (and "
@@ -271,15 +283,16 @@ def _out_of_range(plan: Plan, quantity: str, limit: float, cycle: str,
 
 
 def _start(plan: Plan, model: HipModel, quantity: str, limit: float,
-           motion: MotionPeaks | None) -> LimitSolution | float:
+           motion: MotionPeaks | None, kinematic: np.ndarray) -> LimitSolution | float:
     """A kinematic limit's closed form, or a dynamic one's proven upper end (0: it does not
     bound the cycle); refused when its factor is provably outside :data:`FACTOR_RANGE`
-    (decided in logs: ``(peak / limit) ** (1 / r)`` overflows for absurd limits)."""
+    (decided in logs: ``(peak / limit) ** (1 / r)`` overflows for absurd limits).
+    ``kinematic``: the plan's :func:`kinematic_peaks`."""
     low, high = FACTOR_RANGE
     log_cycle = math.log(plan.cycle_duration)
     if quantity in KINEMATIC:
         order = KINEMATIC[quantity]
-        peak = float(np.abs(kinematic_peaks(plan)[order]).max())
+        peak = float(np.abs(kinematic[order]).max())
         if peak > 0:
             log_factor = (math.log(peak) - math.log(limit)) / order
             if not math.log(low) <= log_factor <= math.log(high):
@@ -289,8 +302,8 @@ def _start(plan: Plan, model: HipModel, quantity: str, limit: float,
                                     f"{LIMIT_UNITS[quantity]})")
         factor = (peak / limit) ** (1.0 / order)
         return LimitSolution(quantity, limit, factor, "closed form", (factor, factor), factor, 0)
-    velocity, acceleration, jerk = np.abs(kinematic_peaks(plan)[1:]).max(axis=1) * _RAD
-    gravity, _, cosine = gravity_torque_range(plan, model)
+    velocity, acceleration, jerk = np.abs(kinematic[1:]).max(axis=1) * _RAD
+    gravity, _, cosine = gravity_torque_range(plan, model, kinematic)
     bound = peak_bound(quantity, model, velocity, acceleration, jerk, gravity, cosine)
     # A hair above the bound's crossing, so rounding cannot put the proven end on the
     # wrong side.
@@ -345,11 +358,14 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None, *,
         limit bounds the cycle (every limited quantity is zero: any duration does).
     """
     model = model or HipModel()
-    check_achievable(plan, limits, model)
+    # The planned cycle's exact peaks once: every closed form, the gravity bound and the
+    # check at the planned cycle read them (each pass ~20 µs, a kinematic call's tenth).
+    kinematic = kinematic_peaks(plan)
+    check_achievable(plan, limits, model, kinematic)
     given = limits.given()
     # The dense inverse-dynamics pass only for a dynamic limit: a kinematic one never reads it.
     motion = MotionPeaks.of(plan, model) if any(q in DYNAMIC for q in given) else None
-    started = {q: _start(plan, model, q, value, motion) for q, value in given.items()}
+    started = {q: _start(plan, model, q, value, motion, kinematic) for q, value in given.items()}
     solutions = {q: _finish(plan, q, given[q], start, motion) for q, start in started.items()}
     binding = max(solutions, key=lambda q: solutions[q].factor)
     factor = solutions[binding].factor
@@ -358,4 +374,5 @@ def shortest_cycle(plan: Plan, limits: Limits, model: HipModel | None = None, *,
                            "limited quantities stay within them at every duration")
     return LimitsResult(plan, limits, model, solutions, binding, factor,
                         check_limits(plan.time_scaled(factor), limits, model, dynamics=dynamics),
-                        check_limits(plan, limits, model, dynamics=dynamics))
+                        check_limits(plan, limits, model, dynamics=dynamics,
+                                     kinematic=kinematic))

@@ -31,6 +31,7 @@ Units: degrees and seconds.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -205,9 +206,7 @@ class Plan:
     @property
     def interior_orders(self) -> tuple[int, ...]:
         """Derivative order of each entry of ``interior``."""
-        segments = self.table.segments
-        return tuple(c.order for i in range(len(self.knots) - 1)
-                     for c in segments[i % len(segments)].interior)
+        return _interior_orders(self.table, len(self.knots) - 1)
 
     def evaluate(self, t) -> np.ndarray:
         """``(len(t), 4)``: P, V, A, J of the trajectory at times ``t``."""
@@ -237,7 +236,9 @@ class Plan:
         if not (math.isfinite(factor) and factor > 0):
             raise SettingError(f"a time-scaling factor must be positive, got {factor}")
         orders = np.arange(self.states.shape[1])
-        interior_orders = np.array(self.interior_orders, dtype=float)
+        # No interior values, no orders to look up (their cache hashes the table, ~8 µs).
+        interior_orders = np.array(self.interior_orders if self.interior.size else (),
+                                   dtype=float)
         scaled = replace(self, reference=self.reference.scaled(factor))
         return scaled.with_inputs(knots=self.knots * factor,
                                   states=self.states / factor**orders,
@@ -343,6 +344,18 @@ def resolve_tables(names: Sequence[str] = (), files: Sequence[str | Path] = (),
         raise SettingError(f"table(s) named twice: {', '.join(repeated)}")
     return tuple(TableChoice(builtin[n], load(n)) if n in builtin
                  else TableChoice(user[n], load_table(user[n], kernels)) for n in names)
+
+
+@functools.lru_cache(maxsize=64)
+def _interior_orders(table: ConstraintTable, intervals: int) -> tuple[int, ...]:
+    """:attr:`Plan.interior_orders` of ``table`` over ``intervals`` knot intervals.
+
+    Cached by the table (frozen: the orders cannot change), since the spec filters each
+    segment's interior constraints anew on every access (Fraction comparisons, ~20 µs for
+    656-1, per time-scaled plan) and the key's hash costs ~8 µs.
+    """
+    per_segment = [tuple(c.order for c in s.interior) for s in table.segments]
+    return tuple(order for i in range(intervals) for order in per_segment[i % len(per_segment)])
 
 
 def _float_array(values) -> np.ndarray:

@@ -9,7 +9,10 @@ Role
     ``n`` segments per phase (:func:`via_fractions`).  A stride file holds one
     stride (:func:`strides_in` counts the strides a file repeats) and may be
     comma-, tab- or semicolon-separated, with a byte-order mark and header
-    names in any case (``stride_csv.py``).  The metrics (RMSE, the paper's
+    names in any case (``stride_csv.py``).  A built-in stride is read, parsed,
+    checked and fitted once while its files are unchanged (small bounded caches
+    of immutable values, keyed by the files' time, size and inode and by
+    content; every call gets fresh arrays).  The metrics (RMSE, the paper's
     ADE, via-point windows, knot jumps, ∫J²) take plain arrays; :data:`PAPER_RESULTS` are the
     paper's published figures, printed beside ours and never computed with,
     and :func:`paper_checks_record` says what they can be.
@@ -23,6 +26,7 @@ Where new things go
     :mod:`pspb_codegen.design`.
 """
 
+from .fourier import DEFAULT_HARMONICS, REFERENCE_MODEL, FourierReference
 from .metrics import (
     QUANTITIES,
     UNITS,
@@ -40,13 +44,10 @@ from .paper import PAPER_RESULTS, PAPER_TABLE_XIV
 from .paper_checks import paper_checks_record, paper_checks_section
 from .strides import (
     ANGLE_UNITS,
-    DEFAULT_HARMONICS,
     DEFAULT_TOE_OFF,
     PAPER_CYCLE,
     PAPER_TOE_OFF,
-    REFERENCE_MODEL,
     STRIDE_DURATION,
-    FourierReference,
     GaitDataError,
     Stride,
     builtin_stride,

@@ -10,21 +10,37 @@ two phases, stance then swing, with any number of segments per phase
 (:func:`via_fractions`), and :func:`plan_inputs` reads the knot states
 and interior values of a table off the reference.
 
+What is read or fitted once is kept, never state that can go stale: a
+shipped file's text is read again when its time, size or inode change, and
+the parsed, checked stride and the Fourier fit are cached by their input's
+content, in small bounded caches whose values are immutable (read-only
+arrays, tuples; callers get fresh, writable copies).  A planned call by
+table name then costs the plan, not the stride (docs/limits.md).
+
 Units: degrees and seconds throughout.
 """
 
 from __future__ import annotations
 
+import functools
+import os
 import tomllib
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass
 from importlib import resources
+from importlib.resources.abc import Traversable
 from numbers import Integral
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from ..common import SettingError
-from ..spec import ConstraintTable
+from ..spec import Constraint, ConstraintTable
+from .fourier import (
+    FourierReference,
+    _fourier_design,
+)
 from .stride_csv import GaitDataError, read_columns
 
 #: Durations of one walking stride, heel strike to heel strike, s: 6 s admits slow
@@ -46,7 +62,6 @@ ANGLE_UNITS = ("deg", "rad")
 #: stance); with other than 3 segments per phase, evenly between them (:func:`via_fractions`).
 VIA_FRACTIONS = (0.2, 0.8)
 DEFAULT_TOE_OFF = 0.6
-DEFAULT_HARMONICS = 8
 PAPER_CYCLE = 1.0
 PAPER_TOE_OFF = 0.6
 
@@ -78,15 +93,65 @@ class Stride:
         return float(self.time[-1] - self.time[0])
 
 
+@dataclass(frozen=True)
+class _ShippedStride:
+    """One entry of ``reference/strides.toml``."""
+
+    file: str
+    toe_off: float
+    description: str
+
+
 def builtin_strides() -> dict[str, str]:
     """Names (lower case; :func:`builtin_stride` takes any case) and descriptions."""
-    meta = _builtin_metadata()
-    return {name: entry["description"] for name, entry in meta.items()}
+    return {name: entry.description for name, entry in _builtin_metadata().items()}
 
 
-def _builtin_metadata() -> dict:
-    folder = resources.files("pspb_codegen.gait.reference")
-    return tomllib.loads(folder.joinpath("strides.toml").read_text("utf-8"))
+@functools.cache
+def _reference_folder() -> Traversable:
+    """The folder of the shipped strides.
+
+    Cached for the process: where an imported package lies does not change
+    (only the ~10 µs lookup is saved, not the files' contents).
+    """
+    return resources.files("pspb_codegen.gait.reference")
+
+
+def _shipped_text(file: str) -> str:
+    """The text of a file of ``reference/``, read again only when the file changes."""
+    entry = _shipped_path(file)
+    if not isinstance(entry, Path):  # a zipped package has no stat: read it every time
+        return entry.read_text("utf-8")
+    status = os.stat(entry)
+    return _file_text(str(entry), status.st_mtime_ns, status.st_size, status.st_ino)
+
+
+@functools.lru_cache(maxsize=8)
+def _shipped_path(file: str) -> Traversable:
+    """Where a file of ``reference/`` lies (a path, not its contents: fixed, like the
+    folder)."""
+    return _reference_folder().joinpath(file)
+
+
+@functools.lru_cache(maxsize=8)
+def _file_text(path: str, mtime_ns: int, size: int, inode: int) -> str:
+    """``path``'s text, cached under its time, size and inode (an edit or a replacement
+    changes the key, so the cache cannot go stale; a read costs ~13 µs, a stat ~3 µs)."""
+    return Path(path).read_text("utf-8")
+
+
+def _builtin_metadata() -> Mapping[str, _ShippedStride]:
+    """The shipped strides by name, as ``strides.toml`` says."""
+    return _parse_metadata(_shipped_text("strides.toml"))
+
+
+@functools.lru_cache(maxsize=4)
+def _parse_metadata(text: str) -> Mapping[str, _ShippedStride]:
+    """``strides.toml`` parsed: cached by its text, read-only (a mapping proxy of frozen
+    entries), since each plan asks for it several times."""
+    return MappingProxyType({name: _ShippedStride(entry["file"], entry["toe_off"],
+                                                  entry["description"])
+                             for name, entry in tomllib.loads(text).items()})
 
 
 def builtin_stride(name: str) -> Stride:
@@ -96,10 +161,9 @@ def builtin_stride(name: str) -> Stride:
         raise GaitDataError(f"no built-in stride {name!r}; known: {', '.join(meta)}")
     name = name.lower()
     entry = meta[name]
-    folder = resources.files("pspb_codegen.gait.reference")
-    text = folder.joinpath(entry["file"]).read_text("utf-8")
-    stride = parse_stride_csv(text, f"pspb_codegen/gait/reference/{entry['file']}", name=name)
-    return Stride(stride.name, stride.time, stride.angle, entry["toe_off"], stride.source)
+    stride = parse_stride_csv(_shipped_text(entry.file),
+                              f"pspb_codegen/gait/reference/{entry.file}", name=name)
+    return Stride(stride.name, stride.time, stride.angle, entry.toe_off, stride.source)
 
 
 def read_stride_csv(path: str | Path, *, column: str | None = None,
@@ -135,9 +199,24 @@ def read_stride_csv(path: str | Path, *, column: str | None = None,
 def parse_stride_csv(text: str, source: str, *, column: str | None = None,
                      cycle_duration: float | None = None, name: str = "stride",
                      units: str = "deg") -> Stride:
-    """Parse the text of a stride CSV (see :func:`read_stride_csv`)."""
+    """Parse the text of a stride CSV (see :func:`read_stride_csv`).
+
+    Each call returns a stride of its own (writable arrays); the parse and
+    :func:`check_stride` run once per distinct text and arguments.
+    """
     if units not in ANGLE_UNITS:
         raise SettingError(f"--units must be 'deg' or 'rad', got {units!r}")
+    checked = _checked_stride(text, source, column, cycle_duration, name, units)
+    return Stride(checked.name, checked.time.copy(), checked.angle.copy(), checked.toe_off,
+                  checked.source)
+
+
+@functools.lru_cache(maxsize=16)
+def _checked_stride(text: str, source: str, column: str | None, cycle_duration: float | None,
+                    name: str, units: str) -> Stride:
+    """:func:`parse_stride_csv`'s work, cached by its inputs (the text itself, so nothing
+    can go stale; a refusal is not cached and is raised again).  The arrays are made
+    read-only: the cached stride is shared, the callers get copies."""
     time, angle, angle_name = read_columns(text, source, column=column,
                                            cycle_duration=cycle_duration)
 
@@ -147,6 +226,8 @@ def parse_stride_csv(text: str, source: str, *, column: str | None = None,
     angle = _degrees(angle, units, angle_name, fail)
     stride = Stride(name, time - time[0], angle, None, source)
     check_stride(stride)
+    for values in (stride.time, stride.angle):
+        values.flags.writeable = False
     return stride
 
 
@@ -218,108 +299,6 @@ def strides_in(stride: Stride) -> int:
     return k if k > 1 and power[k - 1::k].sum() >= REPEAT_POWER_SHARE * power.sum() else 1
 
 
-def _fourier_design(x: np.ndarray, harmonics: int, drift: bool = True) -> np.ndarray:
-    """Columns 1, (x - 1/2) with ``drift``, then cos and sin of each harmonic of x in [0, 1]."""
-    columns = [np.ones_like(x)] + ([x - 0.5] if drift else [])
-    for h in range(1, harmonics + 1):
-        columns += [np.cos(2 * np.pi * h * x), np.sin(2 * np.pi * h * x)]
-    return np.stack(columns, axis=1)
-
-
-#: What :class:`FourierReference` is, as the report and its records name it.
-REFERENCE_MODEL = "least-squares Fourier series plus linear drift"
-#: The same without the drift term (``periodic=True``): a gait that repeats.
-PERIODIC_REFERENCE_MODEL = "least-squares Fourier series (periodic: no drift term)"
-
-
-@dataclass(frozen=True, eq=False)
-class FourierReference:
-    """Least-squares Fourier series plus a linear drift, over one cycle.
-
-    ``angle(t) = a0 + d (t/T - 1/2) + sum_h [a_h cos(2 pi h t/T) + b_h sin(2 pi h t/T)]``
-
-    The drift ``d`` absorbs the difference between the end and the start of
-    the stride (no stride is exactly periodic), so V, A and J are periodic and
-    the fit is not forced to wiggle to close the loop.
-
-    Attributes
-    ----------
-    duration : float
-        Cycle duration ``T`` in seconds.
-    mean, drift : float
-    cosines, sines : ndarray
-        ``a_h``, ``b_h`` for ``h = 1 .. harmonics``.
-    residual_rms, residual_max : float
-        Fit residual against the samples, in degrees.
-    """
-
-    duration: float
-    mean: float
-    drift: float
-    cosines: np.ndarray
-    sines: np.ndarray
-    residual_rms: float
-    residual_max: float
-    stride: Stride
-    periodic: bool = False
-
-    @property
-    def harmonics(self) -> int:
-        return len(self.cosines)
-
-    @classmethod
-    def fit(cls, stride: Stride, harmonics: int = DEFAULT_HARMONICS, *,
-            periodic: bool = False) -> FourierReference:
-        """Fit a stride by linear least squares.
-
-        ``periodic``: no drift term (``drift = 0``), so P, V, A, J and every
-        higher derivative are equal at the cycle's end and its start: what a
-        gait that repeats needs (the stride's open-loop drift goes into the
-        residual instead of becoming a step at every heel strike).
-        """
-        if harmonics < 1:
-            raise SettingError("harmonics must be at least 1")
-        if 2 * harmonics + 2 > len(stride.time):
-            raise GaitDataError(f"{stride.source}: {harmonics} harmonics need at least "
-                                f"{2 * harmonics + 2} samples, the stride has {len(stride.time)}")
-        design = _fourier_design(stride.time / stride.duration, harmonics, not periodic)
-        coef, *_ = np.linalg.lstsq(design, stride.angle, rcond=None)
-        residual = stride.angle - design @ coef
-        if periodic:  # the same layout as with a drift, the drift zero
-            coef = np.concatenate([coef[:1], [0.0], coef[1:]])
-        return cls(stride.duration, float(coef[0]), float(coef[1]), coef[2::2].copy(),
-                   coef[3::2].copy(), float(np.sqrt(np.mean(residual**2))),
-                   float(np.abs(residual).max()), stride, periodic)
-
-    def scaled(self, duration: float) -> FourierReference:
-        """The same motion time-scaled to another cycle duration."""
-        return replace(self, duration=duration)
-
-    @property
-    def description(self) -> str:
-        """What the model is, as the report and the records say it."""
-        return PERIODIC_REFERENCE_MODEL if self.periodic else REFERENCE_MODEL
-
-    def derivative(self, t, order: int = 0) -> np.ndarray:
-        """``d^order angle / dt^order`` at times ``t`` (degrees, seconds)."""
-        t = np.asarray(t, dtype=float)
-        x = t / self.duration
-        h = np.arange(1, self.harmonics + 1)
-        w = 2 * np.pi * h / self.duration  # rad/s
-        phase = np.multiply.outer(x, 2 * np.pi * h) + order * np.pi / 2
-        periodic = (np.cos(phase) * self.cosines * w**order).sum(-1) \
-            + (np.sin(phase) * self.sines * w**order).sum(-1)
-        if order == 0:
-            return self.mean + self.drift * (x - 0.5) + periodic
-        if order == 1:
-            return self.drift / self.duration + periodic
-        return periodic
-
-    def pvaj(self, t) -> np.ndarray:
-        """``(len(t), 4)``: P, V, A, J at times ``t``."""
-        return np.stack([self.derivative(t, r) for r in range(4)], axis=-1)
-
-
 def via_fractions(segments: int) -> tuple[float, ...]:
     """Where the ``segments - 1`` via points of a phase sit, as fractions of it.
 
@@ -329,6 +308,13 @@ def via_fractions(segments: int) -> tuple[float, ...]:
     if isinstance(segments, bool) or not isinstance(segments, Integral) or segments < 1:
         raise SettingError(f"segments per phase must be a whole number, at least 1, "
                            f"got {segments!r}")
+    return _via_fractions(int(segments))
+
+
+@functools.lru_cache(maxsize=16)
+def _via_fractions(segments: int) -> tuple[float, ...]:
+    """:func:`via_fractions` of a valid count, cached (a tuple: immutable): every plan
+    places its knots with it, and ``linspace`` costs ~10 µs."""
     if segments == 2:
         return (0.5,)
     return tuple(float(f) for f in np.linspace(*VIA_FRACTIONS, segments - 1)) \
@@ -368,12 +354,22 @@ def plan_inputs(table: ConstraintTable, reference: FourierReference,
         raise SettingError(f"{len(knots)} knots do not tile table {table.name}: its "
                            f"{n_segments} segments per phase need a multiple of {n_segments} "
                            f"segments ({2 * n_segments + 1} knots for stance and swing)")
-    columns = max(table.state_columns, 4)
-    states = np.stack([reference.derivative(knots, r) for r in range(columns)], axis=1)
+    columns, interiors = _layout(table)
+    states = np.stack(reference.derivatives(knots, range(columns)), axis=1)
     interior = []
     for i in range(len(knots) - 1):
-        segment = table.segments[i % n_segments]
-        for c in segment.interior:
+        for c in interiors[i % n_segments]:
             at = knots[i] + float(c.at) * (knots[i + 1] - knots[i])
             interior.append(float(reference.derivative(at, c.order)))
     return states, np.array(interior, dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(table: ConstraintTable) -> tuple[int, tuple[tuple[Constraint, ...], ...]]:
+    """The state columns :func:`plan_inputs` fills (at least P, V, A, J) and each segment's
+    interior constraints.
+
+    Cached by the table (frozen: its layout cannot change): the spec derives both anew on
+    every access, by Fraction comparisons (~60 µs a 656-1 plan), the key's hash costs ~8 µs.
+    """
+    return max(table.state_columns, 4), tuple(segment.interior for segment in table.segments)
