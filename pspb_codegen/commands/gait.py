@@ -279,7 +279,7 @@ def run(args: argparse.Namespace) -> int:
     """Check everything, read, plan, fit, write; return the exit status."""
     from ..common import check_output_set
     from ..design import gait_dynamics, gait_limits
-    from ..recordings import read, read_recording
+    from ..recordings import gait_data, read
     from ..report import write_gait
 
     tables = joint_tables(args)
@@ -296,16 +296,11 @@ def run(args: argparse.Namespace) -> int:
                                 *(("gait_simulation.png",) if controller is not None else ())))
     if args.c_out is not None:
         check_output_set(args.c_out, ("gait.c", "gait.h"), "--c-out")
-    data = read_recording(args.recording, format=args.format, forces=args.forces,
-                          side=args.side, cutoff_hz=args.cutoff, markers=markers or None)
-    leg = None
-    if segments is not None:
-        # Read again for the leg's inputs (force plate, segment lengths): recordings' function
-        # gait_data, which would take the Recording read once, shares its name with its
-        # module, so import-linter sees a reach past the package's public names.
-        recording = read(args.recording, format=args.format, forces=args.forces,
-                         markers=markers or None)
-        leg = leg_model(args, recording, data, segments)
+    # Read once: the strides, and with --mass the leg's inputs (force plate, lengths).
+    recording = read(args.recording, format=args.format, forces=args.forces,
+                     markers=markers or None)
+    data = gait_data(recording, side=args.side, cutoff_hz=args.cutoff)
+    leg = None if segments is None else leg_model(args, recording, data, segments)
     print(f"{data.source}: {len(data.strides)} complete {args.side} stride(s), mean cycle "
           f"{data.cycle_duration_s:.3f} s, toe-off at {data.toe_off_fraction:.3f}", file=sys.stderr)
     from ..design import JointCurve, plan_gait

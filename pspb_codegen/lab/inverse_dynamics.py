@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import recordings  # `recordings.gait_data`: a function named like its module
+from .. import recordings
 from ..common import SettingError
 from ..dynamics import LegModel, leg_inverse_dynamics, leg_model_from_segments
 from ..recordings import LegInputs, Recording, RecordingError, leg_inputs

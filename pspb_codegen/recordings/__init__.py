@@ -21,7 +21,7 @@ Where new things go
 """
 
 from .filtering import DEFAULT_CUTOFF_HZ, TWO_PASS_CORRECTION, design_frequency_hz, lowpass
-from .gait_data import GaitData, gait_data, read_recording
+from .joint_strides import GaitData, gait_data, read_recording
 from .leg_input import leg_inputs
 from .leg_input_angles import GAIT2392_HEIGHT_M, GAIT2392_HIP_IN_PELVIS_M, height_geometry
 from .leg_loads import BASE_COLUMNS, LOAD_COLUMNS, LegInputs, central_derivatives

@@ -359,3 +359,24 @@ def test_bad_leg_input_is_refused_in_one_line_and_writes_nothing(case, tmp_path)
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert message in lines[0], lines[0]
     assert not out.exists()
+
+
+def test_gait_with_mass_reads_the_recording_once(tmp_path, monkeypatch):
+    # The strides and the leg's inputs (force plate, segment lengths) come from one read.
+    import pspb_codegen.recordings as recordings
+    from pspb_codegen.cli import main
+
+    real, calls = recordings.read, []
+
+    def read(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(recordings, "read", read)
+    # read_recording's own binding too, so that reading through it would count.
+    monkeypatch.setattr("pspb_codegen.recordings.joint_strides.read", read)
+    assert main(["gait", "--recording", "csu", "--mass", "67.2",
+                 "--out", str(tmp_path / "g")]) == 0
+    assert len(calls) == 1, calls
+    record = json.loads((tmp_path / "g" / "gait.json").read_text(encoding="utf-8"))
+    assert record["dynamics"]["load"] is not None  # the stance load came from that read

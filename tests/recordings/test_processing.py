@@ -19,7 +19,7 @@ from scipy.signal import butter, filtfilt
 
 from pspb_codegen.recordings import ForcePlate, JointAngles, MarkerSet, Recording, RecordingError
 from pspb_codegen.recordings.filtering import lowpass
-from pspb_codegen.recordings.gait_data import gait_data
+from pspb_codegen.recordings.joint_strides import gait_data
 
 GAIT = SHARED / "gait"
 pytestmark = pytest.mark.skipif(not (GAIT / "bmc_gait.c3d").is_file(),
