@@ -26,7 +26,7 @@ SIMULATE = ["tests/dynamics/test_pinned_dynamics.py", "tests/report/test_pinned_
             "test_winter_dynamics_match_an_independent_integration"]
 BOTH = [*REPORT, "tests/dynamics/test_pinned_dynamics.py"]
 LIMITS = ["tests/design/test_limits.py"]
-FIT = ["tests/design/test_fit.py"]
+FIT = ["tests/design/test_fit.py", "tests/kernels/test_least_squares.py"]
 FIT_LIMITS = ["tests/design/test_fit_limits.py"]
 
 # The end of the loop body of _unchecked_evaluate_batch_chunks (not of the sums' loop).
@@ -181,11 +181,14 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
     "fit-metric-grid": ("pspb_codegen/report/records.py", "grid = plan.reference.grid(samples)",
                         "grid = plan.reference.grid(samples + 1)", FIT,
                         "fit.json metrics on 102 samples"),
-    "fit-ridge": ("generated/pspb_656_1.py", "FIT_RIDGE = 1e-10", "FIT_RIDGE = 1e-2", FIT,
-                  "the inner least squares over-regularised (656-1's kernel)"),
-    "fit-gram-overlap": ("generated/pspb_545_2.py", "b = min(hi[j], hi[k])",
-                         "b = min(hi[j], hi[k]) - 1", FIT,
-                         "the normal equations miss one sample of each overlap (545-2)"),
+    "fit-ridge": ("pspb_codegen/kernels/projection.py", "FIT_RIDGE = 1e-10", "FIT_RIDGE = 1e-2",
+                  FIT, "the inner least squares over-regularised"),
+    "fit-gram-overlap": ("pspb_codegen/kernels/projection.py", "stop = min(hi[j], hi[k])",
+                         "stop = min(hi[j], hi[k]) - 1", FIT,
+                         "the normal equations miss one sample of each overlap"),
+    "fit-derivative": ("pspb_codegen/kernels/projection.py", "falling *= k - m",
+                       "falling *= k - m + 1", FIT,
+                       "the fit samples its derivatives with the wrong factorials"),
     # ---- fit --max-* ----
     "fit-limit-margin": ("pspb_codegen/design/fit_limits.py", "(1.0 - SCREEN_MARGIN)",
                          "(1.0 + SCREEN_MARGIN)", FIT_LIMITS,

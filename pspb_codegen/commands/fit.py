@@ -65,8 +65,9 @@ writes DIR/fit.json (inputs before and after, coefficients, errors, candidates s
 seconds), DIR/fit.png (P, V, A, J: reference, paper knots, fitted) and DIR/fit.md, all
 three or none (built beside DIR, moved in together; other files of DIR are kept). Then
 `simulate --plan DIR/fit.json` and `limits --plan DIR/fit.json` use the fitted plan.
-The first fit of a table compiles its fit kernels (about 5-15 s, said on standard error);
-numba caches them, later fits load them in < 0.1 s.
+The first fit compiles its kernels (about 2-5 s, said on standard error; a later table's
+first fit about 0.3 s: the least squares is shared by every table); numba caches them,
+later fits load them in < 0.1 s.
 
 {STRIDE_HELP}"""
 
@@ -132,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     if plan.table.coupled and settings.free != "knots":
         print(f"note: {plan.name} is continuity-coupled: fitting its knot times only",
               file=sys.stderr)
-    announce_fit_compile(plan.name, plan.kernel, periodic=settings.periodic)
+    announce_fit_compile(plan.name, plan.kernel)
     result = fit_plan(problem, free=settings.free, objective=settings.objective,
                       min_segment=settings.min_segment, seed=settings.seed, limits=limits,
                       periodic=settings.periodic)

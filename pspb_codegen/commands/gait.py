@@ -307,7 +307,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.fit:
         for choice in by_name.values():
-            announce_fit_compile(choice.name, choice.kernel, periodic=True)
+            announce_fit_compile(choice.name, choice.kernel)
     curves = {j: JointCurve(data.mean[j], None if data.sd is None else data.sd[j])
               for j in tables}
     gait = plan_gait(curves, data.cycle_duration_s, data.toe_off_fraction,

@@ -274,20 +274,22 @@ def _stride_file(ref: dict, plan: Path) -> str:
 _ANNOUNCED: set[str] = set()
 
 
-def announce_fit_compile(name: str, kernel, periodic: bool = False) -> None:
-    """Say, before the first call, that a table's fit kernels will compile (about 5–15 s:
-    measured 5.2–6.1 s on an idle 2-core machine, 10–11 s on a loaded one).
+def announce_fit_compile(name: str, kernel) -> None:
+    """Say, before the first call, that a table's fit kernels will compile (about 2–5 s:
+    measured 2.6 s on an idle 2-core machine, of which 1.8 s for the least squares that
+    every table shares and numba then keeps in its cache).
 
     Only when numba has no compiled code for them, on disk (its index file,
     beside the module or under ``NUMBA_CACHE_DIR``, still matching the
     module) or in this process; when that cannot be told, once per table and
     process.
     """
-    functions = ("fit_batch_error", "fit_response") if periodic else ("fit_batch_error",)
-    if all(_numba_cached(getattr(kernel, f, None)) for f in functions) or name in _ANNOUNCED:
+    from ..kernels import fit_dispatchers
+
+    if all(_numba_cached(f) for f in fit_dispatchers(kernel)) or name in _ANNOUNCED:
         return
     _ANNOUNCED.add(name)
-    print(f"compiling the fit kernels of {name} (first use: numba caches them; about 5–15 s)",
+    print(f"compiling the fit kernels of {name} (first use: numba caches them; about 2–5 s)",
           file=sys.stderr)
 
 

@@ -5,10 +5,11 @@ inputs (the closed forms are linear in them), so the free derivative states
 are a linear least-squares problem (variable projection): only the knot
 times are searched.  A :class:`FitProblem` holds everything one candidate
 needs; its :meth:`~FitProblem.score` sends a whole population of knot sets to
-the generated batch kernel ``fit_batch_error`` (``templates/numba_fit.py.j2``),
-which solves the inner least squares of every candidate and returns its
-error.  :func:`search` runs SciPy's ``differential_evolution`` (vectorized,
-seeded) over the knots, then polishes the best with Nelder–Mead.
+:func:`~pspb_codegen.kernels.fit_batch_error` (the table's module gives their
+coefficients, a kernel shared by every table solves the inner least squares of
+every candidate), which returns each one's error.  :func:`search` runs SciPy's
+``differential_evolution`` (vectorized, seeded) over the knots, then polishes
+the best with Nelder–Mead.
 
 Knots are searched in a unit box: the moving knots between two fixed ones
 (cycle start, toe-off, end) are ``start + m·j + slack·u_(j)``, with ``u`` the
@@ -26,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..gait import FourierReference
+from ..kernels import fit_batch_error
 from .planning import Plan
 
 if TYPE_CHECKING:  # limits imports the hip model (numba): only for a fit with limits
@@ -144,9 +146,9 @@ class FitProblem:
         knots_b = np.ascontiguousarray(knots_b, dtype=float)
         states, interior = self.inputs(knots_b, scoring=True)
         solution = np.empty((len(knots_b), self.n_free))
-        error = self.plan.kernel.fit_batch_error(
-            knots_b, states, interior, self.free_states, self.free_interior, self.grid,
-            self.target, self.weights, solution)
+        error = fit_batch_error(
+            self.plan.kernel, knots_b, states, interior, self.free_states, self.free_interior,
+            self.grid, self.target, self.weights, solution)
         return error, solution
 
     def completed_inputs(self, knots_b: np.ndarray,

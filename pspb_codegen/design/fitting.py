@@ -128,18 +128,19 @@ class FitSettings(PlanSettings):
 def resolve_table(name: str, file: Path | None = None,
                   kernels: Path | None = None) -> tuple[ConstraintTable, ModuleType]:
     """The table ``name`` and its kernel module, as every command resolves them
-    (:func:`~.planning.resolve_tables`), checked to carry the fit kernels.
+    (:func:`~.planning.resolve_tables`), checked to carry the batch kernel the fit
+    samples its candidates with.
 
     Raises
     ------
     UserError
         As :func:`~.planning.resolve_tables`; :class:`KernelNotBuiltError` if the
-        kernel module predates the fit kernels.
+        kernel module predates the batch kernels.
     """
     (choice,) = resolve_tables([name], [file] if file is not None else (), kernels)
     table, kernel = choice.table, choice.kernel
-    if not hasattr(kernel, "fit_batch_error"):
-        raise KernelNotBuiltError(f"the kernel module of {name} has no fit kernels: rebuild "
+    if not hasattr(kernel, "evaluate_batch_into"):
+        raise KernelNotBuiltError(f"the kernel module of {name} has no batch kernels: rebuild "
                                   "it with `python -m pspb_codegen build`")
     return table, kernel
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels import fit_response
 from .fit_search import POLISH_FATOL, POLISH_XATOL, FitProblem
 
 #: Candidates the tied polish may score (each one ``fit_response`` call).
@@ -68,8 +69,8 @@ def tied_solution(problem: FitProblem, knots: np.ndarray) -> TiedSolution:
     knots = np.ascontiguousarray(knots, dtype=float)
     states, interior = (a[0] for a in problem.inputs(knots[None, :]))
     kernel = problem.plan.kernel
-    base, response = kernel.fit_response(knots, states, interior, problem.free_states,
-                                         problem.free_interior, problem.grid)
+    base, response = fit_response(kernel, knots, states, interior, problem.free_states,
+                                  problem.free_interior, problem.grid)
     scale = np.sqrt(problem.weights)  # (4,): each order's weight on the squared error
     residual = ((problem.target - base) * scale).ravel()
     variables = tied_variables(problem)

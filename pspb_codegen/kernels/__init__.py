@@ -7,7 +7,9 @@ Role
     :func:`evaluate` samples P, V, A, J of a piecewise polynomial in NumPy, with
     nothing to compile (the analyses use it); :func:`piecewise_peaks` finds the
     exact peaks with the root finding every generated module copies;
-    :func:`to_ppoly` hands a trajectory to SciPy.
+    :func:`to_ppoly` hands a trajectory to SciPy;
+    :func:`fit_batch_error` and :func:`fit_response` are the fit's inner least
+    squares, on a table's batch kernel (a kernel shared by every table).
 In
     A table (or its name) and a folder; ``coeffs``/``knots`` as the kernels
     return them.
@@ -34,6 +36,9 @@ _DEFINED_IN = {
     "module_name_for": "loading",
     "NUMPY_EVALUATOR": "evaluation",
     "evaluate": "evaluation",
+    "fit_batch_error": "least_squares",
+    "fit_dispatchers": "least_squares",
+    "fit_response": "least_squares",
     "piecewise_peaks": "peak_roots",
     "to_ppoly": "ppoly",
 }

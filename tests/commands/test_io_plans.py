@@ -178,7 +178,7 @@ def test_the_first_fit_says_that_it_compiles(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(options, "_ANNOUNCED", set())
     assert cli.main(["fit", "--table", "434-1", "--out", str(tmp_path / "f")]) == 0
     err = capsys.readouterr().err.splitlines()
-    line = "compiling the fit kernels of 434-1 (first use: numba caches them; about 5–15 s)"
+    line = "compiling the fit kernels of 434-1 (first use: numba caches them; about 2–5 s)"
     assert line in err
     assert err.index(line) < next(i for i, e in enumerate(err) if e.endswith(": written"))
     monkeypatch.undo()
@@ -190,13 +190,14 @@ def test_the_first_fit_says_that_it_compiles(tmp_path, capsys, monkeypatch):
 def test_an_empty_numba_cache_is_told_apart_cheaply(tmp_path):
     # A process whose numba cache is an empty folder: nothing compiled, nothing on disk.
     code = ("import pspb_codegen; from pspb_codegen.commands.options import _numba_cached; "
-            "k = pspb_codegen.load('656-1'); print(_numba_cached(k.fit_batch_error))")
+            "from pspb_codegen.kernels import fit_dispatchers; k = pspb_codegen.load('656-1'); "
+            "print([_numba_cached(f) for f in fit_dispatchers(k)])")
     empty = tmp_path / "numba"
     empty.mkdir()
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             env={**os.environ, "NUMBA_CACHE_DIR": str(empty)}, cwd=REPO,
                             timeout=120)
-    assert result.stdout.strip() == "False", result.stderr
+    assert result.stdout.strip() == "[False, False]", result.stderr
 
 
 def test_report_help_gives_the_measured_cost_of_fit():

@@ -331,49 +331,6 @@ def _refused(args, message, tmp_path, capsys, monkeypatch):
     assert not out.exists()
 
 
-# ---- the generated fit kernels -------------------------------------------------------------
-
-def test_fit_kernels_affine_map_parallel_and_checks():
-    """fit_response reproduces the trajectory; the parallel batch equals the serial one."""
-    import pspb_codegen
-
-    kernel = pspb_codegen.load("545-2")
-    model, knots, _, _ = reference("winter")
-    rng = np.random.default_rng(5)
-    states = np.stack([model(knots, r) for r in range(3)], axis=1) * rng.uniform(0.5, 1.5,
-                                                                                  (7, 3))
-    interior = rng.normal(size=2)
-    t = np.linspace(0.0, 1.0, 101)
-    free_states = np.array([[i, r] for i in range(7) for r in (1, 2)], dtype=np.int64)
-    free_interior = np.array([1], dtype=np.int64)
-    base, response = kernel.fit_response(knots, states, interior, free_states,
-                                         free_interior, t)
-    u = np.r_[[states[i, r] for i, r in free_states], interior[1]]
-    expected = solve_inputs("545-2", knots, states, interior).pvaj(t)
-    affine = base + np.einsum("j,jsr->sr", u, response)
-    for r in range(4):
-        np.testing.assert_allclose(affine[:, r], expected[:, r], rtol=1e-9,
-                                   atol=1e-9 * np.abs(expected[:, r]).max(), err_msg=str(r))
-    knots_b = np.repeat(knots[None], 600, axis=0)
-    knots_b[:, [1, 2, 4, 5]] += rng.uniform(-0.03, 0.03, (600, 4))
-    states_b = np.repeat(states[None], 600, axis=0)
-    interior_b = np.repeat(interior[None], 600, axis=0)
-    weights = np.array([1.0, 1e-4, 0.0, 0.0])
-    target = np.stack([model(t, r) for r in range(4)], axis=1)
-    serial, parallel = np.empty((600, 15)), np.empty((600, 15))
-    e1 = kernel.fit_batch_error(knots_b, states_b, interior_b, free_states, free_interior, t,
-                                target, weights, serial)
-    e2 = kernel.fit_batch_error_parallel(knots_b, states_b, interior_b, free_states,
-                                         free_interior, t, target, weights, parallel)
-    np.testing.assert_allclose(e1, e2, rtol=1e-12)
-    np.testing.assert_allclose(serial, parallel, rtol=1e-8, atol=1e-8 * np.abs(serial).max())
-    with pytest.raises(ValueError, match="free_states: entry 0"):
-        kernel.fit_response(knots, states, interior, np.array([[7, 1]], dtype=np.int64),
-                            free_interior, t)
-    with pytest.raises(ValueError, match="t: must be sorted"):
-        kernel.fit_response(knots, states, interior, free_states, free_interior, t[::-1].copy())
-
-
 def test_fit_periodic_closes_the_cycle(tmp_path):
     """``--periodic``: the fitted states at the cycle's end are those at its start, and the
     trajectory solved independently from them has no step in P, V, A, J when walked again."""

@@ -1,0 +1,263 @@
+"""The fit's inner least squares: many candidate knot sets scored, the free inputs solved for each.
+
+For fixed knots a trajectory is linear in its inputs (states and interior
+values), so its samples are ``base + Σ_j u_j response[j]``: ``base`` with
+every free input zero, ``response[j]`` free input ``j`` alone (every other
+input zero).  The fit (:mod:`pspb_codegen.design.fit_search`) searches the
+knots; for each candidate the free inputs ``u`` are those minimising the
+weighted squared error to the target (variable projection).
+
+The work splits in two halves:
+
+- the **table's** half: the coefficients of ``1 + n_free`` trajectories per
+  candidate (the given inputs with the free ones zero, then each free input
+  alone), by the module's ``_unchecked_coefficients_batch``, a loop over its
+  closed forms;
+- the **shared** half: those polynomials sampled (only the segments each
+  input reaches, only the weighted orders), the equilibrated normal
+  equations, their Cholesky solve and the error: the same for every table,
+  compiled here once per machine (numba's cache) instead of once per table
+  module.  The generated modules used to carry a copy of both halves each:
+  5–7 s of compilation per table on first use (docs/performance.md, "Issue 29").
+
+Both entry points check every input before any work and raise the kernel
+module's ``KernelArgumentError`` (a ValueError), one line naming the argument.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .projection import FIT_RIDGE, project_batch, sample_responses
+
+__all__ = ["FIT_RIDGE", "fit_batch_error", "fit_dispatchers", "fit_response"]
+
+
+def fit_response(kernel, knots, states, interior, free_states, free_interior, t):
+    """Samples of one trajectory as an affine map of its free inputs, for fixed knots.
+
+    Parameters
+    ----------
+    kernel : module
+        The table's generated kernel module (:func:`pspb_codegen.load`).
+    knots, states, interior : array_like
+        As the module's ``trajectory`` takes them; the entries that are not
+        free are used as given; the free ones are replaced (but must be finite).
+    free_states : array_like of int, shape (n_s, 2)
+        Rows ``(knot, derivative order)`` of the free states.
+    free_interior : array_like of int, shape (n_i,)
+        Indices of the free interior values.
+    t : array_like, shape (n_t,)
+        Sorted sample times.
+
+    Returns
+    -------
+    base : ndarray, shape (n_t, 4)
+        P, V, A, J with every free input zero.
+    response : ndarray, shape (n_s + n_i, n_t, 4)
+        The samples of each free input alone (states entries first), so that
+        the trajectory is ``base + Σ_j u_j response[j]``.
+    """
+    error_type = kernel.KernelArgumentError
+    knots_b = _real(error_type, "knots", knots, 1)[None]
+    states_b = _real(error_type, "states", states, 2)[None]
+    interior_b = _real(error_type, "interior", interior, 1)[None]
+    inputs = _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t)
+    coeffs = _unit_coefficients(kernel, *inputs)
+    knots_b, t = inputs[0], inputs[-1]
+    n_free, n_t = coeffs.shape[1] - 1, t.shape[0]
+    base = np.empty((4, n_t))
+    rows = np.zeros((n_free, 4, n_t))
+    sample_responses(coeffs[0], knots_b[0], t, 4, np.empty(knots_b.shape[1] - 1, np.int64),
+                      np.empty(knots_b.shape[1] - 1, np.int64), base, rows,
+                      np.empty(n_free, np.int64), np.empty(n_free, np.int64))
+    return base.T.copy(), rows.transpose(0, 2, 1).copy()
+
+
+def fit_batch_error(kernel, knots_b, states_b, interior_b, free_states, free_interior, t,
+                    target, weights, solution_b):
+    """Score many candidate knot sets, the free inputs solved by least squares for each.
+
+    For each trajectory ``b`` the free inputs ``u`` (named as in
+    :func:`fit_response`) minimise ``E = Σ_r weights[r] Σ_s (x[s, r] − target[s, r])²``
+    over the samples ``x`` (n_t, 4) of P, V, A, J at the sorted times ``t``,
+    the other inputs taken from ``states_b[b]`` and ``interior_b[b]``.  The
+    normal equations are equilibrated to a unit diagonal plus
+    :data:`FIT_RIDGE` and solved by Cholesky; ``E`` is evaluated from the
+    samples, not from the normal equations.
+
+    Parameters
+    ----------
+    kernel : module
+        The table's generated kernel module.
+    knots_b, states_b, interior_b : array_like
+        The candidates, as the module's ``evaluate_batch`` takes them.
+    free_states, free_interior, t : array_like
+        As for :func:`fit_response`.
+    target : array_like, shape (n_t, 4)
+        The samples fitted.
+    weights : array_like, shape (4,)
+        Non-negative weight of each order; the orders after the last non-zero
+        one are not evaluated.
+    solution_b : ndarray, shape (n_traj, n_free)
+        Writeable C-contiguous float64: receives each candidate's ``u``.
+
+    Returns
+    -------
+    ndarray, shape (n_traj,)
+        ``E`` of each candidate.
+    """
+    error_type = kernel.KernelArgumentError
+    inputs = _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t)
+    knots_b, _, _, free_states, free_interior, t = inputs
+    n_traj, n_t = knots_b.shape[0], t.shape[0]
+    target = _finite_array(error_type, "target", target, (n_t, 4))
+    weights = _finite_array(error_type, "weights", weights, (4,))
+    if (weights < 0.0).any():
+        raise error_type(f"weights: entry {int(np.argmax(weights < 0.0))} is negative")
+    n_free = np.shape(free_states)[0] + np.shape(free_interior)[0]
+    if not (isinstance(solution_b, np.ndarray) and solution_b.dtype == np.float64
+            and solution_b.flags.c_contiguous and solution_b.flags.writeable
+            and solution_b.shape == (n_traj, n_free)):
+        raise error_type(f"solution_b: expected a writeable C-contiguous float64 array of shape "
+                         f"({n_traj}, {n_free}), got {_described(solution_b)}")
+    coeffs = _unit_coefficients(kernel, *inputs)
+    nonzero = np.flatnonzero(weights)
+    orders = int(nonzero[-1]) + 1 if nonzero.size else 1
+    n_segments = knots_b.shape[1] - 1
+    error = np.empty(n_traj)
+    project_batch(coeffs, knots_b, t, np.ascontiguousarray(target.T), weights, orders,
+                   solution_b, error, np.empty(n_segments, np.int64),
+                   np.empty(n_segments, np.int64), np.empty((4, n_t)),
+                   np.empty((n_free, 4, n_t)), np.empty(n_free, np.int64),
+                   np.empty(n_free, np.int64), np.empty((n_free, n_free)), np.empty(n_free),
+                   np.empty(n_free))
+    return error
+
+
+def fit_dispatchers(kernel) -> tuple:
+    """The numba functions a fit compiles on first use: ``kernel``'s part, then the shared one.
+
+    For telling whether numba's cache holds them (``fit`` says when it
+    compiles); an entry is ``None`` where the module has no such function.
+    """
+    return getattr(kernel, "_unchecked_coefficients_batch", None), project_batch
+
+
+def _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t):
+    """The inputs as arrays (float64, the indices int64), every one checked.
+
+    First the batch, screened in NumPy: one that fails the screen goes to
+    the module's ``evaluate_batch_into``, whose checks name the argument and
+    the trajectory; then the free inputs and the order of the times.
+    """
+    error_type = kernel.KernelArgumentError
+    knots_b = np.ascontiguousarray(_real(error_type, "knots_b", knots_b, 2))
+    states_b = _real(error_type, "states_b", states_b, 3)
+    interior_b = np.ascontiguousarray(_real(error_type, "interior_b", interior_b, 2))
+    t = np.ascontiguousarray(_real(error_type, "t", t, 1))
+    n_traj, n_knots = knots_b.shape
+    columns, n_interior = kernel.STATE_COLUMNS, interior_b.shape[1]
+    if not _batch_passes(kernel, knots_b, states_b, interior_b, t):
+        # Raises, unless a sum of finite values overflowed.
+        kernel.evaluate_batch_into(knots_b, states_b, interior_b, t,
+                                   np.empty((n_traj, t.shape[0], 4)))
+    free_states = _indices(error_type, "free_states", free_states, 2)
+    free_interior = _indices(error_type, "free_interior", free_interior, 1)
+    if free_states.shape[1] != 2:
+        raise error_type("free_states: expected shape (n, 2) of (knot, derivative order)")
+    bad = ((free_states[:, 0] < 0) | (free_states[:, 0] >= n_knots)
+           | (free_states[:, 1] < 0) | (free_states[:, 1] >= columns))
+    if bad.any():
+        raise error_type(f"free_states: entry {int(np.argmax(bad))} is outside the states")
+    bad = (free_interior < 0) | (free_interior >= n_interior)
+    if bad.any():
+        raise error_type(f"free_interior: entry {int(np.argmax(bad))} is outside interior")
+    with np.errstate(invalid="ignore"):
+        unsorted = ~(t[:-1] <= t[1:]) & np.isfinite(t[:-1]) & np.isfinite(t[1:])
+    if unsorted.any():
+        raise error_type(f"t: must be sorted for a fit (entry {int(np.argmax(unsorted)) + 1})")
+    return knots_b, states_b, interior_b, free_states, free_interior, t
+
+
+def _unit_coefficients(kernel, knots_b, states_b, interior_b, free_states, free_interior, t):
+    """The coefficients ``(n_traj, 1 + n_free, n_segments, degree + 1)`` of checked inputs.
+
+    Entry ``[b, 0]`` is candidate ``b`` with its free inputs zero, ``[b, 1 + j]``
+    free input ``j`` alone on the same knots.
+    """
+    n_traj, n_knots = knots_b.shape
+    columns, n_interior = kernel.STATE_COLUMNS, interior_b.shape[1]
+    n_s, n_free = free_states.shape[0], free_states.shape[0] + free_interior.shape[0]
+    # Trajectory (b, 0): candidate b, free inputs zero; (b, 1 + j): input j at 1, the rest 0.
+    states = np.zeros((n_traj, 1 + n_free, n_knots, columns))
+    states[:, 0] = states_b[:, :n_knots, :columns]
+    states[:, 0, free_states[:, 0], free_states[:, 1]] = 0.0
+    states[:, 1 + np.arange(n_s), free_states[:, 0], free_states[:, 1]] = 1.0
+    interior = np.zeros((n_traj, 1 + n_free, n_interior))
+    interior[:, 0] = interior_b
+    interior[:, 0, free_interior] = 0.0
+    interior[:, 1 + np.arange(n_s, n_free), free_interior] = 1.0
+    n_all = n_traj * (1 + n_free)
+    coeffs = np.empty((n_traj, 1 + n_free, n_knots - 1, kernel.MAX_DEGREE + 1))
+    kernel._unchecked_coefficients_batch(
+        np.repeat(knots_b, 1 + n_free, axis=0), states.reshape(n_all, n_knots, columns),
+        interior.reshape(n_all, n_interior), coeffs.reshape(n_all, n_knots - 1, -1))
+    return coeffs
+
+
+def _batch_passes(kernel, knots_b, states_b, interior_b, t) -> bool:
+    """Whether the module's batch checks pass (NumPy; a sum that overflows says no)."""
+    n_traj, n_knots = knots_b.shape
+    columns = kernel.STATE_COLUMNS
+    if not (states_b.shape[0] == n_traj == interior_b.shape[0] and n_knots > kernel.N_SEGMENTS
+            and (n_knots - 1) % kernel.N_SEGMENTS == 0 and states_b.shape[1] >= n_knots
+            and states_b.shape[2] >= columns
+            and interior_b.shape[1] == (n_knots - 1) // kernel.N_SEGMENTS * kernel.N_INTERIOR):
+        return False
+    with np.errstate(invalid="ignore", over="ignore"):  # a sum with an inf or NaN is not finite
+        finite = all(np.isfinite(x.sum()) for x in (knots_b, states_b[:, :n_knots, :columns],
+                                                    interior_b, t))
+        return bool(finite and (knots_b[:, 1:] > knots_b[:, :-1]).all())
+
+
+def _real(error_type, name, value, ndim):
+    """``value`` as a float64 array of real numbers with ``ndim`` dimensions, or refused."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error_type(f"{name}: expected a {ndim}-D array of real numbers, "
+                         f"got {_described(value)}") from None
+    if array.ndim != ndim:
+        raise error_type(f"{name}: expected a {ndim}-D array of real numbers, "
+                         f"got {_described(value)}")
+    return array
+
+
+def _finite_array(error_type, name, value, shape):
+    """``value`` as a C-contiguous float64 array of ``shape``, every entry finite."""
+    array = np.ascontiguousarray(_real(error_type, name, value, len(shape)))
+    if array.shape != shape:
+        expected = "(" + ", ".join(str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
+        raise error_type(f"{name}: expected shape {expected}, got {array.shape}")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        index = ", ".join(str(int(i)) for i in np.argwhere(bad)[0])
+        raise error_type(f"{name}: entry [{index}] is not finite")
+    return array
+
+
+def _indices(error_type, name, value, ndim):
+    """``value`` as a C-contiguous int64 array with ``ndim`` dimensions, or refused."""
+    array = np.asarray(value)
+    if array.size == 0:
+        array = array.astype(np.int64)
+    if array.dtype.kind not in "iu" or array.ndim != ndim:
+        raise error_type(f"{name}: expected a {ndim}-D array of integers, got {_described(value)}")
+    return np.ascontiguousarray(array, dtype=np.int64)
+
+
+def _described(value) -> str:
+    if isinstance(value, np.ndarray):
+        return f"a {value.ndim}-D {value.dtype} array of shape {value.shape}"
+    return f"a {type(value).__name__}"
