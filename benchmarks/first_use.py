@@ -1,8 +1,8 @@
 """First use of a kernel module: a fresh process, an empty numba cache, one first call.
 
 Run: ``python benchmarks/first_use.py [TABLE] [--repeat N] [--kernels DIR]``
-(the entry points of the kernel API, then the fit kernels ``fit_batch_error``
-and ``fit_response``; ``--kernels``: a folder built with ``build --out DIR``).
+(the entry points of the kernel API, then the fit's ``pspb_codegen.kernels.fit_batch_error``
+and ``fit_response`` on the module; ``--kernels``: a folder built with ``build --out DIR``).
 For each entry point, a new process with ``NUMBA_CACHE_DIR`` pointed at an empty folder
 imports pspb_codegen, NumPy and numba (timed: "imports"), loads the table's
 module and makes the first call (timed: "first call", i.e. numba's compile
@@ -39,11 +39,11 @@ calls = {
     "evaluate": lambda: k.evaluate(coeffs, knots, t),
     "peaks": lambda: k.peaks(coeffs, knots),
     "evaluate_batch": lambda: k.evaluate_batch(knots[None], states[None], interior[None], t),
-    "fit_batch_error": lambda: k.fit_batch_error(knots[None], states[None], interior[None],
-                                                 free_states, free_interior, t, target,
-                                                 weights, solution),
-    "fit_response": lambda: k.fit_response(knots, states, interior, free_states,
-                                           free_interior, t),
+    "fit_batch_error": lambda: pspb_codegen.kernels.fit_batch_error(
+        k, knots[None], states[None], interior[None], free_states, free_interior, t, target,
+        weights, solution),
+    "fit_response": lambda: pspb_codegen.kernels.fit_response(
+        k, knots, states, interior, free_states, free_interior, t),
 }
 """
 

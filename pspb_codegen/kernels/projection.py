@@ -27,6 +27,8 @@ FIT_RIDGE = 1e-10
 _KERNEL = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}, "nogil": True,
            "_nrt": False}
 _HELPER = {**_KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+# The normal equations' sums may be reassociated: LLVM then vectorises them.
+_SUMS = {**_HELPER, "fastmath": {"contract", "reassoc"}}
 
 
 @njit(**_KERNEL)
@@ -60,23 +62,7 @@ def project_batch(coeffs, knots_b, t, target, weights, orders, solution, error, 
         for r in range(orders):
             for s in range(t.shape[0]):
                 difference[r, s] = target[r, s] - base[r, s]
-        # Response j is zero outside [lo[j], hi[j]): only the overlaps are summed.
-        for j in range(n_free):
-            acc = 0.0
-            for r in range(orders):
-                w = weights[r]
-                for s in range(lo[j], hi[j]):
-                    acc += w * rows[j, r, s] * difference[r, s]
-            rhs[j] = acc
-            for k in range(j + 1):
-                start = max(lo[j], lo[k])
-                stop = min(hi[j], hi[k])
-                acc = 0.0
-                for r in range(orders):
-                    w = weights[r]
-                    for s in range(start, stop):
-                        acc += w * rows[j, r, s] * rows[k, r, s]
-                gram[j, k] = acc
+        _normal_equations(rows, difference, weights, orders, lo, hi, gram, rhs)
         _cholesky_solve(gram, rhs, scale, solution[b])
         for j in range(n_free):  # difference becomes minus the residual
             u = solution[b, j]
@@ -90,6 +76,29 @@ def project_batch(coeffs, knots_b, t, target, weights, orders, solution, error, 
                 acc += difference[r, s] * difference[r, s]
             total += weights[r] * acc
         error[b] = total
+
+
+@njit(**_SUMS)
+def _normal_equations(rows, difference, weights, orders, lo, hi, gram, rhs):
+    # gram = R^T W R and rhs = R^T W difference over the weighted orders.  Response j is zero
+    # outside [lo[j], hi[j]): only the overlaps are summed.
+    n_free = rhs.shape[0]
+    for j in range(n_free):
+        acc = 0.0
+        for r in range(orders):
+            w = weights[r]
+            for s in range(lo[j], hi[j]):
+                acc += w * rows[j, r, s] * difference[r, s]
+        rhs[j] = acc
+        for k in range(j + 1):
+            start = max(lo[j], lo[k])
+            stop = min(hi[j], hi[k])
+            acc = 0.0
+            for r in range(orders):
+                w = weights[r]
+                for s in range(start, stop):
+                    acc += w * rows[j, r, s] * rows[k, r, s]
+            gram[j, k] = acc
 
 
 @njit(**_HELPER)
@@ -141,20 +150,36 @@ def _sample_ranges(knots, t, first, last):
 @njit(**_HELPER)
 def _evaluate_segments(coeffs, knots, t, first, last, a, b, orders, out):
     # Derivatives 0 .. orders - 1 at the samples of segments a..b into out[r, s]: Horner's
-    # rule on the coefficients of the r-th derivative, c_k * k! / (k - r)!.
+    # rule on the coefficients of the r-th derivative, c_k * k! / (k - r)!, one step over all
+    # of a segment's samples at a time (a loop LLVM vectorises).  Zero coefficients above a
+    # segment's degree are skipped (exactly: 0 * x + c is c).
     degree = coeffs.shape[1] - 1
     for i in range(a, b + 1):
         start = knots[i]
-        for s in range(first[i], last[i]):
-            x = t[s] - start
-            for r in range(orders):
-                acc = 0.0
-                for k in range(degree, r - 1, -1):
-                    falling = 1.0
-                    for m in range(r):
-                        falling *= k - m
-                    acc = acc * x + coeffs[i, k] * falling
-                out[r, s] = acc
+        top = degree
+        while top > 0 and coeffs[i, top] == 0.0:
+            top -= 1
+        for r in range(orders):
+            if top < r:
+                for s in range(first[i], last[i]):
+                    out[r, s] = 0.0
+                continue
+            lead = coeffs[i, top] * _falling(top, r)
+            for s in range(first[i], last[i]):
+                out[r, s] = lead
+            for k in range(top - 1, r - 1, -1):
+                c = coeffs[i, k] * _falling(k, r)
+                for s in range(first[i], last[i]):
+                    out[r, s] = out[r, s] * (t[s] - start) + c
+
+
+@njit(**_HELPER, inline="always")
+def _falling(k, r):
+    # k! / (k - r)!: the factor of c_k in the r-th derivative.
+    f = 1.0
+    for m in range(r):
+        f *= k - m
+    return f
 
 
 @njit(**_HELPER)
