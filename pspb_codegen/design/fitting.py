@@ -128,8 +128,7 @@ class FitSettings(PlanSettings):
 def resolve_table(name: str, file: Path | None = None,
                   kernels: Path | None = None) -> tuple[ConstraintTable, ModuleType]:
     """The table ``name`` and its kernel module, as every command resolves them
-    (:func:`~.planning.resolve_tables`), checked to carry the batch kernel the fit
-    samples its candidates with.
+    (:func:`~.planning.resolve_tables`), checked to carry the batch kernels the fit uses.
 
     Raises
     ------

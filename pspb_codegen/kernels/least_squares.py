@@ -18,7 +18,7 @@ The work splits in two halves:
   equations, their Cholesky solve and the error: the same for every table,
   compiled here once per machine (numba's cache) instead of once per table
   module.  The generated modules used to carry a copy of both halves each:
-  5–7 s of compilation per table on first use (docs/performance.md, "Issue 29").
+  5–7 s of compilation per table on first use (docs/performance.md, "Issues 27 and 29").
 
 Both entry points check every input before any work and raise the kernel
 module's ``KernelArgumentError`` (a ValueError), one line naming the argument.
