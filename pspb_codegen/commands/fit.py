@@ -136,7 +136,8 @@ def run(args: argparse.Namespace) -> int:
     announce_fit_compile(plan.name, plan.kernel)
     result = fit_plan(problem, free=settings.free, objective=settings.objective,
                       min_segment=settings.min_segment, seed=settings.seed, limits=limits,
-                      periodic=settings.periodic)
+                      periodic=settings.periodic,
+                      progress=lambda message: print(f"{plan.name}: {message}", file=sys.stderr))
     for path in write_fit(result, args.out):
         print(f"{path}: written", file=sys.stderr)
     before = plan_errors(result.initial)["position"]["rmse"]

@@ -21,6 +21,7 @@ valid knot set, in order and with every segment at least ``m`` long.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -170,6 +171,20 @@ class FitProblem:
         return self.plan.with_inputs(knots=knots_b[0], states=states[0], interior=interior[0])
 
 
+def _every_generations(say, message: Callable[[], str], stop=None):
+    """A ``differential_evolution`` callback: ``say(message())`` every
+    :data:`PROGRESS_GENERATIONS` generations (if ``say``), then ``stop(result)``."""
+    generations = [0]
+
+    def callback(intermediate_result) -> bool:
+        generations[0] += 1
+        if say and generations[0] % PROGRESS_GENERATIONS == 0:
+            say(message())
+        return bool(stop(intermediate_result)) if stop is not None else False
+
+    return callback
+
+
 def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.ndarray:
     """``(*t.shape, len(orders))``: derivatives of the reference model at ``t``.
 
@@ -272,7 +287,12 @@ class Scores:
         return float(error[0]) if (violation <= 0).all() else np.inf
 
 
-def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
+#: A search with limits says how far it is every this many generations (``progress``).
+PROGRESS_GENERATIONS = 100
+
+
+def search(problem: FitProblem, seed: int, screen=None,
+           progress: Callable[[str], None] | None = None) -> SearchResult:
     """Minimise the objective over the moving knots; the free inputs solved inside.
 
     Differential evolution over the unit box (``vectorized=True``: each call
@@ -287,6 +307,10 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     the best point the screen's exact check accepts, tried in order of
     objective: the polished point, then the final population.  If the screen
     accepts no candidate, the result is the closest one, ``feasible=False``.
+    ``progress(message)``, if given, hears how a search with limits goes (one
+    line per stage and every :data:`PROGRESS_GENERATIONS` generations: such a
+    search can take seconds); a search without limits takes a fraction of a
+    second and says nothing.
     """
     from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
@@ -309,21 +333,30 @@ def search(problem: FitProblem, seed: int, screen=None) -> SearchResult:
     options = {"rng": seed, "strategy": STRATEGY, "popsize": POPSIZE, "polish": False,
                "maxiter": MAX_GENERATIONS, "vectorized": True, "updating": "deferred"}
     init, constraints = "latinhypercube", ()
+    say = progress if progress is not None and screen is not None else None
     if screen is not None:
+        if say:
+            say("looking for knots within the limits")
         # First find the limits' feasible region (SciPy's rule alone, which ranks infeasible
         # points by their violation only among themselves, stalled there on 656-1 with two
         # limits), then start the constrained search from that population.
         found = differential_evolution(
             lambda x: np.clip(scores(np.atleast_2d(x.T))[1], 0.0, None).sum(axis=0), bounds,
-            tol=0.0, callback=lambda intermediate_result: intermediate_result.fun <= 0,
+            tol=0.0, callback=_every_generations(
+                say, lambda: f"{scores.evaluations} candidates scored, none within the "
+                             "limits yet", lambda result: result.fun <= 0),
             **options)
         if found.fun > 0:  # the limits rejected every candidate: return the closest
             return answer(found.x, False)
+        if say:
+            say(f"found knots within the limits after {scores.evaluations} candidates; "
+                "fitting among such knots")
         init = found.population
         constraints = NonlinearConstraint(lambda x: scores(np.atleast_2d(x.T))[1], -np.inf, 0.0)
-    result = differential_evolution(lambda x: scores(np.atleast_2d(x.T))[0], bounds,
-                                    tol=TOLERANCE, init=init, constraints=constraints,
-                                    **options)
+    result = differential_evolution(
+        lambda x: scores(np.atleast_2d(x.T))[0], bounds, tol=TOLERANCE, init=init,
+        constraints=constraints, callback=_every_generations(
+            say, lambda: f"{scores.evaluations} candidates scored"), **options)
     error, violation = scores(result.population)
     accepted = np.flatnonzero((violation <= 0).all(axis=0))
     if not accepted.size:  # cannot happen (a feasible member is never replaced): be safe

@@ -13,8 +13,7 @@ and read every derivative off the reference.  ``fit`` instead chooses them:
   reads and every interior constraint of order ≥ 1 is free, solved by linear
   least squares for each candidate knot set (the trajectory is linear in
   them); ``"knots"`` reads them off the reference at the moved knots;
-* continuity-coupled tables fit their knot times only (their inner
-  derivatives are solved by continuity, not given);
+* continuity-coupled tables fit their knot times only (continuity solves the rest);
 * ``limits`` (:class:`~.limits.Limits`, ``fit --max-velocity …``): the best
   fit whose trajectory respects them on the stride's own cycle
   (:mod:`pspb_codegen.design.fit_limits`), or a :class:`~.errors.SettingError` if no
@@ -28,7 +27,6 @@ and read every derivative off the reference.  ``fit`` instead chooses them:
 :func:`fit_result` also returns the starting plan, the candidates scored and
 the time.  The search itself is :mod:`pspb_codegen.design.fit_search`; the files
 ``fit.json``, ``fit.png`` and ``fit.md`` come from :mod:`pspb_codegen.report.fit_output`.
-
 Importing this module imports neither SciPy nor numba (the search does).
 """
 
@@ -36,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from itertools import pairwise
 from numbers import Integral
@@ -283,7 +282,8 @@ class FitResult:
 def fit_plan(plan: Plan | FitProblem, *, free: str = "both", objective: str = "position",
              min_segment: float = DEFAULT_MIN_SEGMENT, seed: int = 0,
              limits: Limits | None = None, model: HipModel | None = None,
-             periodic: bool = False) -> FitResult:
+             periodic: bool = False,
+             progress: Callable[[str], None] | None = None) -> FitResult:
     """Fit ``plan``'s table on its reference, starting from ``plan`` (see :func:`fit_problem`).
 
     ``plan`` may be :func:`prepare`'s problem (used as made and checked, for the same
@@ -291,7 +291,7 @@ def fit_plan(plan: Plan | FitProblem, *, free: str = "both", objective: str = "p
     (``model``: the hip model of torque, torque rate and power; default
     :class:`~.dynamics.HipModel`).  ``periodic``: the free states at the cycle's end are
     those at its start (:func:`~.periodic.periodic_fit`); the plan's reference must be
-    periodic (``PlanSettings(periodic=True)``).
+    periodic (``PlanSettings(periodic=True)``); ``progress``: as :func:`~.fit_search.search`'s.
 
     Raises
     ------
@@ -311,7 +311,7 @@ def fit_plan(plan: Plan | FitProblem, *, free: str = "both", objective: str = "p
                            "(PlanSettings(periodic=True)): this one drifts by "
                            f"{plan.reference.model.drift:.3g}° over the cycle")
     screen = None if limits is None else LimitScreen(problem, limits, model)
-    found = search(problem, seed, screen)
+    found = search(problem, seed, screen, progress)
     fitted = problem.plan_at(found.knots)
     if not found.feasible:
         raise SettingError(unmet_message(fitted, limits, model, found.evaluations, found.check))

@@ -145,10 +145,18 @@ def test_limits_no_candidate_meets_exit_2_naming_the_closest_peak(tmp_path):
     out = tmp_path / "out"
     status, stdout, stderr = fit_cli("--table", TABLE, "--max-velocity", "150", "--out",
                                      str(out))
-    assert status == 2 and stdout == "" and len(stderr.splitlines()) == 1, stderr
-    assert stderr.startswith("error: no fit of table 656-1 respects the limits on its 1 s cycle")
-    assert "(--max-velocity 150)" in stderr and "`python -m pspb_codegen limits`" in stderr
+    *said, error = stderr.splitlines()
+    assert status == 2 and stdout == "", stderr
+    assert error.startswith("error: no fit of table 656-1 respects the limits on its 1 s cycle")
+    assert "(--max-velocity 150)" in error and "`python -m pspb_codegen limits`" in error
     assert not out.exists()
+    # The search said how it went: its stage, then the candidates scored every 100
+    # generations of 40, after the first population's 40.
+    assert said[0] == "656-1: looking for knots within the limits", said
+    counted = [int(line.split()[1]) for line in said[1:]]
+    assert said[1:] == [f"656-1: {n} candidates scored, none within the limits yet"
+                        for n in counted]
+    assert counted and all(n == 40 + 4000 * (k + 1) for k, n in enumerate(counted)), counted
 
 
 @pytest.mark.parametrize("value", ["0", "-5", "nan", "inf"])
