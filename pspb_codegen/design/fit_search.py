@@ -174,11 +174,9 @@ class FitProblem:
 def _every_generations(say, message: Callable[[], str], stop=None):
     """A ``differential_evolution`` callback: ``say(message())`` every
     :data:`PROGRESS_GENERATIONS` generations (if ``say``), then ``stop(result)``."""
-    generations = [0]
 
     def callback(intermediate_result) -> bool:
-        generations[0] += 1
-        if say and generations[0] % PROGRESS_GENERATIONS == 0:
+        if say and intermediate_result.nit % PROGRESS_GENERATIONS == 0:
             say(message())
         return bool(stop(intermediate_result)) if stop is not None else False
 

@@ -115,7 +115,7 @@ def fit_batch_error(kernel, knots_b, states_b, interior_b, free_states, free_int
     weights = _finite_array(error_type, "weights", weights, (4,))
     if (weights < 0.0).any():
         raise error_type(f"weights: entry {int(np.argmax(weights < 0.0))} is negative")
-    n_free = np.shape(free_states)[0] + np.shape(free_interior)[0]
+    n_free = free_states.shape[0] + free_interior.shape[0]
     if not (isinstance(solution_b, np.ndarray) and solution_b.dtype == np.float64
             and solution_b.flags.c_contiguous and solution_b.flags.writeable
             and solution_b.shape == (n_traj, n_free)):
@@ -207,17 +207,16 @@ def _unit_coefficients(kernel, knots_b, states_b, interior_b, free_states, free_
 
 
 def _batch_passes(kernel, knots_b, states_b, interior_b, t) -> bool:
-    """Whether the module's batch checks pass (NumPy; a sum that overflows says no)."""
-    n_traj, n_knots = knots_b.shape
-    columns = kernel.STATE_COLUMNS
-    if not (states_b.shape[0] == n_traj == interior_b.shape[0] and n_knots > kernel.N_SEGMENTS
-            and (n_knots - 1) % kernel.N_SEGMENTS == 0 and states_b.shape[1] >= n_knots
-            and states_b.shape[2] >= columns
-            and interior_b.shape[1] == (n_knots - 1) // kernel.N_SEGMENTS * kernel.N_INTERIOR):
+    """Whether the module's batch checks pass (NumPy; a sum that overflows says no).
+
+    The shapes and the times as the module's own Python entries screen them
+    (``_batch_shapes_pass``), then the values those leave to the loops.
+    """
+    if not kernel._batch_shapes_pass(knots_b, states_b, interior_b, t):
         return False
+    read = states_b[:, :knots_b.shape[1], :kernel.STATE_COLUMNS]
     with np.errstate(invalid="ignore", over="ignore"):  # a sum with an inf or NaN is not finite
-        finite = all(np.isfinite(x.sum()) for x in (knots_b, states_b[:, :n_knots, :columns],
-                                                    interior_b, t))
+        finite = all(np.isfinite(x.sum()) for x in (knots_b, read, interior_b))
         return bool(finite and (knots_b[:, 1:] > knots_b[:, :-1]).all())
 
 

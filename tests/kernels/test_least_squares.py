@@ -39,7 +39,7 @@ def independent_samples(name, knots, states, interior):
 
 def independent_least_squares(name, knots, states, interior, free_states, free_interior,
                               target, weights):
-    """(error, u) by lstsq on the samples of each free input alone (independent solver)."""
+    """The minimum by lstsq on the samples of each free input alone (independent solver)."""
     n_s = len(free_states)
     zero_s, zero_i = states.copy(), interior.copy()
     zero_s[free_states[:, 0], free_states[:, 1]] = 0.0
@@ -57,7 +57,7 @@ def independent_least_squares(name, knots, states, interior, free_states, free_i
     design = np.stack(columns, axis=1)
     residual = ((target - base) * np.sqrt(weights)).ravel()
     u, *_ = np.linalg.lstsq(design, residual, rcond=None)
-    return float(np.sum((design @ u - residual) ** 2)), u
+    return float(np.sum((design @ u - residual) ** 2))
 
 
 @pytest.mark.parametrize("name", ["545-2", "656-1", "434-1"])
@@ -93,7 +93,7 @@ def test_fit_batch_error_equals_an_independent_least_squares(seed, name, weights
     error = fit_batch_error(kernel, knots_b, states_b, interior_b, free_states, free_interior,
                             T, target, weights, solution)
     for b in range(4):
-        expected, u = independent_least_squares(name, knots_b[b], states_b[b], interior_b[b],
+        expected = independent_least_squares(name, knots_b[b], states_b[b], interior_b[b],
                                                 free_states, free_interior, target, weights)
         # The ridge (1e-10 on the equilibrated normal equations) may only raise the minimum,
         # and by far less than the minimum itself.
@@ -105,8 +105,9 @@ def test_fit_batch_error_equals_an_independent_least_squares(seed, name, weights
         completed_i[free_interior] = solution[b, n_s:]
         samples = independent_samples(name, knots_b[b], completed_s, completed_i)
         recomputed = float(np.sum(weights * (samples - target) ** 2))
+        # The solution itself is not compared: it may differ where the samples barely see an
+        # input; what it gives is.
         np.testing.assert_allclose(recomputed, error[b], rtol=1e-8, atol=1e-12)
-        del u  # the solution may differ where the samples barely see an input
 
 
 def test_batch_of_one_equals_each_candidate_alone():
