@@ -23,12 +23,13 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..gait import FourierReference
-from ..kernels import fit_batch_error
+from ..kernels import FitScorer
 from .planning import Plan
 
 if TYPE_CHECKING:  # limits imports the hip model (numba): only for a fit with limits
@@ -146,11 +147,14 @@ class FitProblem:
         """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
         knots_b = np.ascontiguousarray(knots_b, dtype=float)
         states, interior = self.inputs(knots_b, scoring=True)
-        solution = np.empty((len(knots_b), self.n_free))
-        error = fit_batch_error(
-            self.plan.kernel, knots_b, states, interior, self.free_states, self.free_interior,
-            self.grid, self.target, self.weights, solution)
-        return error, solution
+        return self.scorer(knots_b, states, interior)
+
+    @cached_property
+    def scorer(self) -> FitScorer:
+        """The inner least squares of its candidates (checked once, made on first use)."""
+        return FitScorer.checked(self.plan.kernel, len(self.plan.knots),
+                                 len(self.plan.interior), self.free_states, self.free_interior,
+                                 self.grid, self.target, self.weights)
 
     def completed_inputs(self, knots_b: np.ndarray,
                          solution: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

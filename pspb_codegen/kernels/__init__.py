@@ -9,7 +9,8 @@ Role
     exact peaks with the root finding every generated module copies;
     :func:`to_ppoly` hands a trajectory to SciPy;
     :func:`fit_batch_error` and :func:`fit_response` are the fit's inner least
-    squares, on a table's batch kernel (a kernel shared by every table).
+    squares, on a table's batch kernel (a kernel shared by every table);
+    :class:`FitScorer` the same for the many batches of one fit.
 In
     A table (or its name) and a folder; ``coeffs``/``knots`` as the kernels
     return them.
@@ -34,6 +35,7 @@ _DEFINED_IN = {
     "load_leg": "loading",
     "load_table": "loading",
     "module_name_for": "loading",
+    "FitScorer": "least_squares",
     "NUMPY_EVALUATOR": "evaluation",
     "evaluate": "evaluation",
     "fit_batch_error": "least_squares",

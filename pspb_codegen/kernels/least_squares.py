@@ -26,11 +26,14 @@ module's ``KernelArgumentError`` (a ValueError), one line naming the argument.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from types import ModuleType
+
 import numpy as np
 
 from .projection import FIT_RIDGE, project_batch, sample_responses
 
-__all__ = ["FIT_RIDGE", "fit_batch_error", "fit_dispatchers", "fit_response"]
+__all__ = ["FIT_RIDGE", "FitScorer", "fit_batch_error", "fit_dispatchers", "fit_response"]
 
 
 def fit_response(kernel, knots, states, interior, free_states, free_interior, t):
@@ -63,8 +66,10 @@ def fit_response(kernel, knots, states, interior, free_states, free_interior, t)
     states_b = _real(error_type, "states", states, 2)[None]
     interior_b = _real(error_type, "interior", interior, 1)[None]
     inputs = _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t)
-    coeffs = _unit_coefficients(kernel, *inputs)
-    knots_b, t = inputs[0], inputs[-1]
+    knots_b, _, interior_b, free_states, free_interior, t = inputs
+    units = _unit_inputs(kernel.STATE_COLUMNS, knots_b.shape[1], interior_b.shape[1],
+                         free_states, free_interior)
+    coeffs = _unit_coefficients(kernel, *inputs[:5], *units)
     n_free, n_t = coeffs.shape[1] - 1, t.shape[0]
     base = np.empty((4, n_t))
     rows = np.zeros((n_free, 4, n_t))
@@ -107,32 +112,130 @@ def fit_batch_error(kernel, knots_b, states_b, interior_b, free_states, free_int
     ndarray, shape (n_traj,)
         ``E`` of each candidate.
     """
-    error_type = kernel.KernelArgumentError
     inputs = _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t)
-    knots_b, _, _, free_states, free_interior, t = inputs
-    n_traj, n_t = knots_b.shape[0], t.shape[0]
-    target = _finite_array(error_type, "target", target, (n_t, 4))
-    weights = _finite_array(error_type, "weights", weights, (4,))
-    if (weights < 0.0).any():
-        raise error_type(f"weights: entry {int(np.argmax(weights < 0.0))} is negative")
-    n_free = free_states.shape[0] + free_interior.shape[0]
+    knots_b, states_b, interior_b, free_states, free_interior, t = inputs
+    scorer = FitScorer.checked(kernel, knots_b.shape[1], interior_b.shape[1], free_states,
+                               free_interior, t, target, weights)
+    n_traj = knots_b.shape[0]
     if not (isinstance(solution_b, np.ndarray) and solution_b.dtype == np.float64
             and solution_b.flags.c_contiguous and solution_b.flags.writeable
-            and solution_b.shape == (n_traj, n_free)):
-        raise error_type(f"solution_b: expected a writeable C-contiguous float64 array of shape "
-                         f"({n_traj}, {n_free}), got {_described(solution_b)}")
-    coeffs = _unit_coefficients(kernel, *inputs)
-    nonzero = np.flatnonzero(weights)
-    orders = int(nonzero[-1]) + 1 if nonzero.size else 1
-    n_segments = knots_b.shape[1] - 1
-    error = np.empty(n_traj)
-    project_batch(coeffs, knots_b, t, np.ascontiguousarray(target.T), weights, orders,
-                   solution_b, error, np.empty(n_segments, np.int64),
-                   np.empty(n_segments, np.int64), np.empty((4, n_t)),
-                   np.empty((n_free, 4, n_t)), np.empty(n_free, np.int64),
-                   np.empty(n_free, np.int64), np.empty((n_free, n_free)), np.empty(n_free),
-                   np.empty(n_free))
-    return error
+            and solution_b.shape == (n_traj, scorer.n_free)):
+        raise kernel.KernelArgumentError(
+            f"solution_b: expected a writeable C-contiguous float64 array of shape "
+            f"({n_traj}, {scorer.n_free}), got {_described(solution_b)}")
+    return scorer.project(knots_b, states_b, interior_b, solution_b)
+
+
+@dataclass(frozen=True, eq=False)
+class FitScorer:
+    """:func:`fit_batch_error` for the many batches of one fit: what they share checked once.
+
+    A fit scores thousands of candidate batches with the same free inputs,
+    times, target and weights; checking those and building the unit inputs
+    (each free input alone) again for every batch cost more than the
+    least squares of a single candidate.  Make one with :meth:`checked`;
+    calling it checks only the batch.
+
+    Attributes
+    ----------
+    kernel : module
+        The table's generated kernel module.
+    n_knots, n_interior : int
+        The knots and interior values of every candidate.
+    free_states, free_interior, t : ndarray
+        As :func:`fit_response` takes them, checked.
+    target : ndarray
+        ``(4, n_t)``: the target's P, V, A, J, each order's samples contiguous.
+    weights : ndarray
+        ``(4,)``, non-negative.
+    orders : int
+        1 + the last weighted order (the orders after it are not evaluated).
+    unit_states, unit_interior : ndarray
+        ``(n_free, n_knots, columns)`` and ``(n_free, n_interior)``: free input
+        ``j`` alone (the unit-input trajectories of :func:`fit_batch_error`).
+    """
+
+    kernel: ModuleType
+    n_knots: int
+    n_interior: int
+    free_states: np.ndarray
+    free_interior: np.ndarray
+    t: np.ndarray
+    target: np.ndarray
+    weights: np.ndarray
+    orders: int
+    unit_states: np.ndarray
+    unit_interior: np.ndarray
+
+    @classmethod
+    def checked(cls, kernel, n_knots: int, n_interior: int, free_states, free_interior, t,
+                target, weights) -> FitScorer:
+        """The scorer of candidates with ``n_knots`` knots and ``n_interior`` interior values.
+
+        Raises
+        ------
+        KernelArgumentError
+            The kernel module's (a ValueError): one line naming the argument.
+        """
+        error_type = kernel.KernelArgumentError
+        free_states, free_interior, t = _fixed_inputs(kernel, n_knots, n_interior, free_states,
+                                                      free_interior, t)
+        target = _finite_array(error_type, "target", target, (t.shape[0], 4))
+        weights = _finite_array(error_type, "weights", weights, (4,))
+        if (weights < 0.0).any():
+            raise error_type(f"weights: entry {int(np.argmax(weights < 0.0))} is negative")
+        nonzero = np.flatnonzero(weights)
+        units = _unit_inputs(kernel.STATE_COLUMNS, n_knots, n_interior, free_states,
+                             free_interior)
+        return cls(kernel, n_knots, n_interior, free_states, free_interior, t,
+                   np.ascontiguousarray(target.T), weights,
+                   int(nonzero[-1]) + 1 if nonzero.size else 1, *units)
+
+    @property
+    def n_free(self) -> int:
+        """The free inputs solved for each candidate."""
+        return self.unit_states.shape[0]
+
+    def __call__(self, knots_b, states_b, interior_b) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, solution)`` of each candidate, as :func:`fit_batch_error` gives them.
+
+        Raises
+        ------
+        KernelArgumentError
+            As :func:`fit_batch_error`, for a batch it would refuse.
+        """
+        error_type = self.kernel.KernelArgumentError
+        knots_b = np.ascontiguousarray(_real(error_type, "knots_b", knots_b, 2))
+        states_b = _real(error_type, "states_b", states_b, 3)
+        interior_b = np.ascontiguousarray(_real(error_type, "interior_b", interior_b, 2))
+        for name, given, expected in (("knots_b", knots_b.shape[1], self.n_knots),
+                                      ("interior_b", interior_b.shape[1], self.n_interior)):
+            if given != expected:
+                raise error_type(f"{name}: this scorer's candidates have {expected} columns, "
+                                 f"got {given}")
+        if not _batch_passes(self.kernel, knots_b, states_b, interior_b, self.t):
+            # Refused there, naming the argument and the trajectory (unless a sum overflowed).
+            _checked(self.kernel, knots_b, states_b, interior_b, self.free_states,
+                     self.free_interior, self.t)
+        solution = np.empty((knots_b.shape[0], self.n_free))
+        return self.project(knots_b, states_b, interior_b, solution), solution
+
+    def project(self, knots_b, states_b, interior_b, solution_b) -> np.ndarray:
+        """The least squares of a checked batch: each candidate's error; ``u`` into
+        ``solution_b``."""
+        coeffs = _unit_coefficients(self.kernel, knots_b, states_b, interior_b,
+                                    self.free_states, self.free_interior,
+                                    self.unit_states, self.unit_interior)
+        n_traj, n_t, n_free = knots_b.shape[0], self.t.shape[0], self.n_free
+        n_segments = self.n_knots - 1
+        error = np.empty(n_traj)
+        project_batch(coeffs, knots_b, self.t, self.target, self.weights, self.orders,
+                      solution_b, error, np.empty(n_segments, np.int64),
+                      np.empty(n_segments, np.int64), np.empty((4, n_t)),
+                      np.empty((n_free, 4, n_t)), np.empty(n_free, np.int64),
+                      np.empty(n_free, np.int64), np.empty((n_free, n_free)),
+                      np.empty(n_free), np.empty(n_free))
+        return error
 
 
 def fit_dispatchers(kernel) -> tuple:
@@ -157,17 +260,26 @@ def _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, 
     interior_b = np.ascontiguousarray(_real(error_type, "interior_b", interior_b, 2))
     t = np.ascontiguousarray(_real(error_type, "t", t, 1))
     n_traj, n_knots = knots_b.shape
-    columns, n_interior = kernel.STATE_COLUMNS, interior_b.shape[1]
     if not _batch_passes(kernel, knots_b, states_b, interior_b, t):
         # Raises, unless a sum of finite values overflowed.
         kernel.evaluate_batch_into(knots_b, states_b, interior_b, t,
                                    np.empty((n_traj, t.shape[0], 4)))
+    free_states, free_interior, t = _fixed_inputs(kernel, n_knots, interior_b.shape[1],
+                                                  free_states, free_interior, t)
+    return knots_b, states_b, interior_b, free_states, free_interior, t
+
+
+def _fixed_inputs(kernel, n_knots, n_interior, free_states, free_interior, t):
+    """The free inputs (int64) and the sorted times, checked against ``n_knots`` knots and
+    ``n_interior`` interior values (the times' shape and finiteness: by the batch's checks)."""
+    error_type = kernel.KernelArgumentError
+    t = np.ascontiguousarray(_real(error_type, "t", t, 1))
     free_states = _indices(error_type, "free_states", free_states, 2)
     free_interior = _indices(error_type, "free_interior", free_interior, 1)
     if free_states.shape[1] != 2:
         raise error_type("free_states: expected shape (n, 2) of (knot, derivative order)")
     bad = ((free_states[:, 0] < 0) | (free_states[:, 0] >= n_knots)
-           | (free_states[:, 1] < 0) | (free_states[:, 1] >= columns))
+           | (free_states[:, 1] < 0) | (free_states[:, 1] >= kernel.STATE_COLUMNS))
     if bad.any():
         raise error_type(f"free_states: entry {int(np.argmax(bad))} is outside the states")
     bad = (free_interior < 0) | (free_interior >= n_interior)
@@ -177,31 +289,42 @@ def _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, 
         unsorted = ~(t[:-1] <= t[1:]) & np.isfinite(t[:-1]) & np.isfinite(t[1:])
     if unsorted.any():
         raise error_type(f"t: must be sorted for a fit (entry {int(np.argmax(unsorted)) + 1})")
-    return knots_b, states_b, interior_b, free_states, free_interior, t
+    return free_states, free_interior, t
 
 
-def _unit_coefficients(kernel, knots_b, states_b, interior_b, free_states, free_interior, t):
+def _unit_inputs(columns: int, n_knots: int, n_interior: int, free_states: np.ndarray,
+                 free_interior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(n_free, n_knots, columns)`` states and ``(n_free, n_interior)`` interior values:
+    row ``j`` is free input ``j`` at 1, every other input 0 (states entries first)."""
+    n_s, n_free = free_states.shape[0], free_states.shape[0] + free_interior.shape[0]
+    states = np.zeros((n_free, n_knots, columns))
+    states[np.arange(n_s), free_states[:, 0], free_states[:, 1]] = 1.0
+    interior = np.zeros((n_free, n_interior))
+    interior[np.arange(n_s, n_free), free_interior] = 1.0
+    return states, interior
+
+
+def _unit_coefficients(kernel, knots_b, states_b, interior_b, free_states, free_interior,
+                       unit_states, unit_interior):
     """The coefficients ``(n_traj, 1 + n_free, n_segments, degree + 1)`` of checked inputs.
 
     Entry ``[b, 0]`` is candidate ``b`` with its free inputs zero, ``[b, 1 + j]``
-    free input ``j`` alone on the same knots.
+    free input ``j`` alone on the same knots (``unit_*``: :func:`_unit_inputs`).
     """
-    n_traj, n_knots = knots_b.shape
-    columns, n_interior = kernel.STATE_COLUMNS, interior_b.shape[1]
-    n_s, n_free = free_states.shape[0], free_states.shape[0] + free_interior.shape[0]
-    # Trajectory (b, 0): candidate b, free inputs zero; (b, 1 + j): input j at 1, the rest 0.
-    states = np.zeros((n_traj, 1 + n_free, n_knots, columns))
+    (n_traj, n_knots), n_interior = knots_b.shape, interior_b.shape[1]
+    n_rows, columns = 1 + unit_states.shape[0], kernel.STATE_COLUMNS
+    states = np.empty((n_traj, n_rows, n_knots, columns))
+    states[:, 1:] = unit_states
     states[:, 0] = states_b[:, :n_knots, :columns]
     states[:, 0, free_states[:, 0], free_states[:, 1]] = 0.0
-    states[:, 1 + np.arange(n_s), free_states[:, 0], free_states[:, 1]] = 1.0
-    interior = np.zeros((n_traj, 1 + n_free, n_interior))
+    interior = np.empty((n_traj, n_rows, n_interior))
+    interior[:, 1:] = unit_interior
     interior[:, 0] = interior_b
     interior[:, 0, free_interior] = 0.0
-    interior[:, 1 + np.arange(n_s, n_free), free_interior] = 1.0
-    n_all = n_traj * (1 + n_free)
-    coeffs = np.empty((n_traj, 1 + n_free, n_knots - 1, kernel.MAX_DEGREE + 1))
+    n_all = n_traj * n_rows
+    coeffs = np.empty((n_traj, n_rows, n_knots - 1, kernel.MAX_DEGREE + 1))
     kernel._unchecked_coefficients_batch(
-        np.repeat(knots_b, 1 + n_free, axis=0), states.reshape(n_all, n_knots, columns),
+        np.repeat(knots_b, n_rows, axis=0), states.reshape(n_all, n_knots, columns),
         interior.reshape(n_all, n_interior), coeffs.reshape(n_all, n_knots - 1, -1))
     return coeffs
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from independent_fit import reference, solve_inputs
 
 import pspb_codegen
-from pspb_codegen.kernels import fit_batch_error, fit_response
+from pspb_codegen.kernels import FitScorer, fit_batch_error, fit_response
 
 T = np.linspace(0.0, 1.0, 101)
 
@@ -186,3 +186,59 @@ def test_bad_input_is_refused_naming_the_argument(case):
     assert message in text and "\n" not in text, text
     if solution.shape == before.shape:
         assert np.array_equal(solution, before, equal_nan=True)  # nothing written
+
+
+# FitScorer: the same least squares for the many batches of one fit, its fixed arguments
+# checked once.  Pinned against fit_batch_error (itself pinned above against lstsq and the
+# independent solver): the scorer must give exactly its numbers, and refuse what it refuses.
+
+def _scorer_of(kernel, arguments):
+    return FitScorer.checked(kernel, arguments["knots_b"].shape[1],
+                             arguments["interior_b"].shape[1], arguments["free_states"],
+                             arguments["free_interior"], arguments["t"], arguments["target"],
+                             arguments["weights"])
+
+
+@pytest.mark.parametrize("name", ["545-2", "656-1", "434-2"])
+def test_the_scorer_gives_fit_batch_errors_numbers_bit_for_bit(name):
+    kernel, arguments = _arguments(name)
+    rng = np.random.default_rng(5)
+    knots = arguments["knots_b"][0]
+    knots_b = np.repeat(knots[None], 9, axis=0)
+    knots_b[:, 1:-1] += rng.uniform(-0.02, 0.02, (9, len(knots) - 2))
+    states_b = np.repeat(arguments["states_b"], 9, axis=0) * rng.uniform(0.5, 1.5, (9, 1, 1))
+    interior_b = np.repeat(arguments["interior_b"], 9, axis=0)
+    scorer = _scorer_of(kernel, arguments)
+    for weights in ([1.0, 0.0, 0.0, 0.0], [1.0, 1e-3, 1e-6, 0.0]):
+        scorer = _scorer_of(kernel, {**arguments, "weights": np.array(weights)})
+        error, solution = scorer(knots_b, states_b, interior_b)
+        expected = np.empty_like(solution)
+        assert np.array_equal(error, fit_batch_error(
+            kernel, knots_b, states_b, interior_b, arguments["free_states"],
+            arguments["free_interior"], arguments["t"], arguments["target"],
+            np.array(weights), expected))
+        assert np.array_equal(solution, expected)
+
+
+@pytest.mark.parametrize("case", ["free state past the knots", "unsorted times",
+                                  "target not finite", "negative weight"])
+def test_the_scorer_refuses_bad_fixed_arguments_when_made(case):
+    change, message = BAD[case]
+    kernel, arguments = _arguments()
+    change(arguments)
+    with pytest.raises(kernel.KernelArgumentError, match=message.replace("[", r"\[")):
+        _scorer_of(kernel, arguments)
+
+
+@pytest.mark.parametrize("case", ["knots not increasing", "a state not finite", "too few knots",
+                                  "batch sizes differ"])
+def test_the_scorer_refuses_a_bad_batch_naming_the_argument(case):
+    change, message = BAD[case]
+    kernel, arguments = _arguments()
+    scorer = _scorer_of(kernel, arguments)
+    change(arguments)
+    with pytest.raises(kernel.KernelArgumentError) as raised:
+        scorer(arguments["knots_b"], arguments["states_b"], arguments["interior_b"])
+    text = str(raised.value)
+    assert ("columns, got 5" if case == "too few knots" else message) in text, text
+    assert "\n" not in text
