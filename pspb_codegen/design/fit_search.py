@@ -7,9 +7,9 @@ times are searched.  A :class:`FitProblem` holds everything one candidate
 needs; its :meth:`~FitProblem.score` sends a whole population of knot sets to
 :func:`~pspb_codegen.kernels.fit_batch_error` (the table's module gives their
 coefficients, a kernel shared by every table solves the inner least squares of
-every candidate), which returns each one's error.  :func:`search` runs SciPy's
-``differential_evolution`` (vectorized, seeded) over the knots, then polishes
-the best with Nelder–Mead.
+every candidate), which returns each one's error.  :func:`search` runs a
+differential evolution (:func:`~.evolution.evolve`: seeded, a whole population
+per kernel call) over the knots, then polishes the best with SciPy's Nelder–Mead.
 
 Knots are searched in a unit box: the moving knots between two fixed ones
 (cycle start, toe-off, end) are ``start + m·j + slack·u_(j)``, with ``u`` the
@@ -30,19 +30,20 @@ import numpy as np
 
 from ..gait import FourierReference
 from ..kernels import FitScorer
+from .evolution import Generation, evolve
 from .planning import Plan
+from .simplex import nelder_mead
 
 if TYPE_CHECKING:  # limits imports the hip model (numba): only for a fit with limits
     from ..dynamics import HipModel
     from .limits import LimitCheck, Limits
 
-#: Differential evolution: strategy, population per dimension, generations, relative
-#: tolerance.  ``rand1bin`` explores more than SciPy's default ``best1bin``, which on these
-#: objectives (flat valleys with a kink wherever a knot crosses a sample) converged into the
-#: wrong one of two nearly equal minima in 5 of 36 fits (six tables × two strides × three
-#: seeds), once 3 % above the best; ``rand1bin`` found the best in all 36 (to 2e-12) for about
-#: 2.3 times the candidates.
-STRATEGY = "rand1bin"
+#: Differential evolution (:func:`~.evolution.evolve`, rand/1 with binomial crossover):
+#: population per dimension, generations, relative tolerance.  ``rand/1`` explores more than
+#: SciPy's default ``best1bin``, which on these objectives (flat valleys with a kink wherever a
+#: knot crosses a sample) converged into the wrong one of two nearly equal minima in 5 of 36
+#: fits (six tables × two strides × three seeds), once 3 % above the best; ``rand1bin`` found
+#: the best in all 36 (to 2e-12) for about 2.3 times the candidates.
 POPSIZE = 10
 MAX_GENERATIONS = 300
 TOLERANCE = 1e-6
@@ -109,18 +110,27 @@ class FitProblem:
     def knots(self, box: np.ndarray) -> np.ndarray:
         """``(S, n_knots)`` knot sets of ``(S, len(moving))`` box coordinates."""
         box = np.atleast_2d(box)
-        out = np.repeat(self.plan.knots[None, :], len(box), axis=0)
-        column = 0
+        out = np.empty((len(box), len(self.plan.knots)))
+        out[:] = self.plan.knots
+        for columns, inner, offsets, slack in self._stretch_maps:
+            out[:, inner] = offsets + slack * np.sort(np.clip(box[:, columns], 0.0, 1.0), axis=1)
+        return out
+
+    @cached_property
+    def _stretch_maps(self) -> tuple[tuple[slice, np.ndarray, np.ndarray, float], ...]:
+        """Per stretch with moving knots: its box columns, its knots, their lowest times
+        (``start + m·j``) and its slack (:meth:`knots`)."""
+        maps, column = [], 0
         for a, b, inner in self.stretches:
             q = len(inner)
             if not q:
                 continue
             start, stop = self.plan.knots[a], self.plan.knots[b]
             slack = (stop - start) - (q + 1) * self.min_segment
-            u = np.sort(np.clip(box[:, column:column + q], 0.0, 1.0), axis=1)
-            out[:, list(inner)] = start + self.min_segment * np.arange(1, q + 1) + slack * u
+            maps.append((slice(column, column + q), np.array(inner),
+                         start + self.min_segment * np.arange(1, q + 1), slack))
             column += q
-        return out
+        return tuple(maps)
 
     def inputs(self, knots_b: np.ndarray,
                scoring: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -129,19 +139,36 @@ class FitProblem:
         Derivative ``r`` at every knot, and every interior constraint at its
         (moved) time, as :func:`~pspb_codegen.gait.strides.plan_inputs` reads them;
         the kernel replaces the free entries by their least-squares solution.
-        ``scoring``: when the derivatives are free, only P is read (the
-        kernel reads no other column), the rest left zero.
+        ``scoring``: only what the kernel reads is read, the rest left zero:
+        when the derivatives are free, P alone (at the fixed knots, it is read
+        once), and no free interior value.
         """
+        model = self.plan.reference.model
         columns = self.plan.states.shape[1]
-        read = 1 if scoring and len(self.free_states) else columns
         states = np.zeros((*knots_b.shape, columns))
-        states[..., :read] = reference_derivatives(self.plan.reference.model, knots_b,
-                                                   range(read))
-        interior = np.empty((len(knots_b), len(self.interior_spec)))
-        for e, (i, at, order) in enumerate(self.interior_spec):
-            t = knots_b[:, i] + at * (knots_b[:, i + 1] - knots_b[:, i])
-            interior[:, e] = reference_derivatives(self.plan.reference.model, t, (order,))[..., 0]
+        if scoring and len(self.free_states):
+            states[:, :, 0] = self._knot_positions
+            moving = list(self.moving)
+            states[:, moving, 0] = reference_derivatives(model, knots_b[:, moving], (0,))[..., 0]
+        else:
+            states[:] = reference_derivatives(model, knots_b, range(columns))
+        interior = np.zeros((len(knots_b), len(self.interior_spec)))
+        skipped = set(self.free_interior.tolist()) if scoring else set()
+        for order in sorted({order for _, _, order in self.interior_spec}):
+            entries = [e for e, (_, _, o) in enumerate(self.interior_spec)
+                       if o == order and e not in skipped]
+            if not entries:
+                continue
+            segment = np.array([self.interior_spec[e][0] for e in entries])
+            at = np.array([self.interior_spec[e][1] for e in entries])
+            t = knots_b[:, segment] + at * (knots_b[:, segment + 1] - knots_b[:, segment])
+            interior[:, entries] = reference_derivatives(model, t, (order,))[..., 0]
         return states, interior
+
+    @cached_property
+    def _knot_positions(self) -> np.ndarray:
+        """P of the reference at the plan's knots (where the fixed ones stay)."""
+        return reference_derivatives(self.plan.reference.model, self.plan.knots, (0,))[:, 0]
 
     def score(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
@@ -176,13 +203,13 @@ class FitProblem:
 
 
 def _every_generations(say, message: Callable[[], str], stop=None):
-    """A ``differential_evolution`` callback: ``say(message())`` every
-    :data:`PROGRESS_GENERATIONS` generations (if ``say``), then ``stop(result)``."""
+    """An :func:`~.evolution.evolve` callback: ``say(message())`` every
+    :data:`PROGRESS_GENERATIONS` generations (if ``say``), then ``stop(generation)``."""
 
-    def callback(intermediate_result) -> bool:
-        if say and intermediate_result.nit % PROGRESS_GENERATIONS == 0:
+    def callback(generation: Generation) -> bool:
+        if say and generation.number % PROGRESS_GENERATIONS == 0:
             say(message())
-        return bool(stop(intermediate_result)) if stop is not None else False
+        return bool(stop(generation)) if stop is not None else False
 
     return callback
 
@@ -273,10 +300,12 @@ class Scores:
             violation = (self.screen.violations(knots_b, solution) if self.screen is not None
                          else np.zeros((0, len(new))))
             self.evaluations += len(new)
-            for j, i in enumerate(new):
-                self._seen[keys[i]] = (float(error[j]), violation[:, j])
+            self._seen.update(zip([keys[i] for i in new],
+                                  zip(error.tolist(), violation.T, strict=True), strict=True))
+            if len(new) == len(keys):  # a new population (the evolution's trials): as scored
+                return error, violation
         found = [self._seen[key] for key in keys]
-        # Shaped from the limits, not stacked: SciPy may ask for an empty population.
+        # Shaped from the limits, not stacked: the batch may be empty.
         n_limits = 0 if self.screen is None else len(self.screen.limits.given())
         violation = np.empty((n_limits, len(found)))
         for j, (_, column) in enumerate(found):
@@ -314,8 +343,6 @@ def search(problem: FitProblem, seed: int, screen=None,
     search can take seconds); a search without limits takes a fraction of a
     second and says nothing.
     """
-    from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
-
     problem.score(problem.plan.knots[None, :])  # load the compiled kernel before the clock
     scores = Scores(problem, screen)
     start = time.perf_counter()
@@ -331,42 +358,37 @@ def search(problem: FitProblem, seed: int, screen=None,
                             time.perf_counter() - start, feasible, check)
 
     dimension = len(problem.moving)
-    bounds = [(0.0, 1.0)] * dimension
-    options = {"rng": seed, "strategy": STRATEGY, "popsize": POPSIZE, "polish": False,
-               "maxiter": MAX_GENERATIONS, "vectorized": True, "updating": "deferred"}
-    init, constraints = "latinhypercube", ()
+    options = {"popsize": POPSIZE, "max_generations": MAX_GENERATIONS}
+    init = None
     say = progress if progress is not None and screen is not None else None
     if screen is not None:
         if say:
             say("looking for knots within the limits")
-        # First find the limits' feasible region (SciPy's rule alone, which ranks infeasible
-        # points by their violation only among themselves, stalled there on 656-1 with two
-        # limits), then start the constrained search from that population.
-        found = differential_evolution(
-            lambda x: np.clip(scores(np.atleast_2d(x.T))[1], 0.0, None).sum(axis=0), bounds,
-            tol=0.0, callback=_every_generations(
+        # First find the limits' feasible region (the selection rule alone, which ranks
+        # infeasible points by their violations only among themselves, stalled there on 656-1
+        # with two limits), then start the constrained search from that population.
+        found = evolve(
+            lambda x: (np.clip(scores(x)[1], 0.0, None).sum(axis=0), np.zeros((0, len(x)))),
+            dimension, seed, tol=0.0, callback=_every_generations(
                 say, lambda: f"{scores.evaluations} candidates scored, none within the "
-                             "limits yet", lambda result: result.fun <= 0),
+                             "limits yet", lambda generation: generation.best_energy <= 0),
             **options)
-        if found.fun > 0:  # the limits rejected every candidate: return the closest
-            return answer(found.x, False)
+        if found.best_energy > 0:  # the limits rejected every candidate: return the closest
+            return answer(found.best, False)
         if say:
             say(f"found knots within the limits after {scores.evaluations} candidates; "
                 "fitting among such knots")
         init = found.population
-        constraints = NonlinearConstraint(lambda x: scores(np.atleast_2d(x.T))[1], -np.inf, 0.0)
-    result = differential_evolution(
-        lambda x: scores(np.atleast_2d(x.T))[0], bounds, tol=TOLERANCE, init=init,
-        constraints=constraints, callback=_every_generations(
-            say, lambda: f"{scores.evaluations} candidates scored"), **options)
+    result = evolve(scores, dimension, seed, tol=TOLERANCE, init=init,
+                    callback=_every_generations(
+                        say, lambda: f"{scores.evaluations} candidates scored"), **options)
     error, violation = scores(result.population)
     accepted = np.flatnonzero((violation <= 0).all(axis=0))
     if not accepted.size:  # cannot happen (a feasible member is never replaced): be safe
         return answer(result.population[int(np.argmin(violation.max(axis=0)))], False)
     ranked = list(result.population[accepted[np.argsort(error[accepted], kind="stable")]])
-    polished = minimize(scores.penalised, ranked[0], method="Nelder-Mead", bounds=bounds,
-                        options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
-                                 "maxfev": POLISH_MAXFEV})
+    polished = nelder_mead(scores.penalised, ranked[0], np.zeros(dimension), np.ones(dimension),
+                           xatol=POLISH_XATOL, fatol=POLISH_FATOL, maxfev=POLISH_MAXFEV)
     if polished.fun <= scores(ranked[0][None, :])[0][0]:
         ranked.insert(0, polished.x)
     if screen is None:

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..kernels import fit_response
 from .fit_search import POLISH_FATOL, POLISH_XATOL, FitProblem
+from .simplex import nelder_mead
 
 #: Candidates the tied polish may score (each one ``fit_response`` call).
 PERIODIC_POLISH_MAXFEV = 600
@@ -114,15 +115,13 @@ def periodic_fit(problem: FitProblem, knots: np.ndarray, *, polish: bool = True)
     start = tied_solution(problem, knots)
     if not (polish and problem.moving):
         return start
-    from scipy.optimize import minimize
 
     def objective(point: np.ndarray) -> float:
         return tied_solution(problem, problem.knots(point[None, :])[0]).objective
 
-    found = minimize(objective, box_point(problem, knots), method="Nelder-Mead",
-                     bounds=[(0.0, 1.0)] * len(problem.moving),
-                     options={"xatol": POLISH_XATOL, "fatol": POLISH_FATOL,
-                              "maxfev": PERIODIC_POLISH_MAXFEV})
+    box = np.zeros(len(problem.moving)), np.ones(len(problem.moving))
+    found = nelder_mead(objective, box_point(problem, knots), *box, xatol=POLISH_XATOL,
+                        fatol=POLISH_FATOL, maxfev=PERIODIC_POLISH_MAXFEV)
     polished = tied_solution(problem, problem.knots(found.x[None, :])[0])
     return polished if polished.objective < start.objective else start
 
