@@ -1,6 +1,7 @@
 """Issue 29's fit rows: the first use of ``fit`` and of ``report --fit`` against their peers.
 
-Run: ``python benchmarks/fit_timing.py [--table NAME] [--repeat N] [--skip-report]``.
+Run: ``python benchmarks/fit_timing.py [--table NAME] [--repeat N] [--skip-report]
+[--warm-pairs N]``.
 Each repeat runs, each in a fresh process, with ``NUMBA_CACHE_DIR`` pointed at
 a new empty folder per pair (wall seconds of the whole process, interpreter
 start included):
@@ -15,6 +16,11 @@ repeats, ``report --fit`` first in even ones), so that a slow or fast phase of
 a shared machine falls on both.  Each ratio is taken within one repeat, then
 the median over the repeats is printed beside issue 29's goal.  A script, not
 a pytest benchmark: every row needs its own processes.
+
+``--warm-pairs N`` adds N more pairs of the warm row on one filled cache,
+``report`` and ``report --fit`` alternating which goes first: the warm
+processes take 3–6 s each and this machine's phases move them by half of that,
+so the warm ratio needs more pairs than the first-use ones.
 """
 
 from __future__ import annotations
@@ -68,12 +74,31 @@ def one_repeat(k: int, table: str, report: bool, folder: Path) -> dict[str, floa
     return runs
 
 
+def warm_pairs(pairs: int, folder: Path) -> list[float]:
+    """``report --fit`` ÷ ``report`` of ``pairs`` warm pairs on one cache (filled first)."""
+    cache = folder / "numba"
+    seconds_of(["report", "--fit", "--out", str(folder / "fill")], cache)
+    found = []
+    for k in range(pairs):
+        order = [("report", []), ("report --fit", ["--fit"])]
+        if k % 2:
+            order.reverse()
+        runs = {name: seconds_of(["report", *extra, "--out", str(folder / "r")], cache)
+                for name, extra in order}
+        found.append(runs["report --fit"] / runs["report"])
+        print(f"warm pair {k + 1}: report {runs['report']:.2f} s, report --fit "
+              f"{runs['report --fit']:.2f} s: {found[-1]:.3f}", flush=True)
+    return found
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--table", default="656-1", help="the table fitted (default 656-1)")
     parser.add_argument("--repeat", type=int, default=3, help="repeats (default 3)")
     parser.add_argument("--skip-report", action="store_true",
                         help="only the fit row (a repeat then takes seconds, not minutes)")
+    parser.add_argument("--warm-pairs", type=int, default=0, metavar="N",
+                        help="N more warm report / report --fit pairs on one cache (default 0)")
     args = parser.parse_args()
     ratios: dict[tuple[str, str], list[float]] = {pair: [] for pair in GOALS}
     for k in range(args.repeat):
@@ -84,6 +109,10 @@ def main() -> int:
         for top, bottom in ratios:
             if top in runs:
                 ratios[top, bottom].append(runs[top] / runs[bottom])
+    warm = ratios["report --fit warm", "report warm"]
+    if args.warm_pairs:
+        with tempfile.TemporaryDirectory() as folder:
+            warm += warm_pairs(args.warm_pairs, Path(folder))
     print(f"\n{'ratio':42s} {'median':>7s} {'range':>13s} {'goal':>6s}")
     for (top, bottom), values in ratios.items():
         if not values:

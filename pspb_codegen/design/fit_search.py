@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..gait import FourierReference
 from ..kernels import FitScorer
 from .evolution import Generation, evolve
 from .planning import Plan
@@ -149,9 +148,9 @@ class FitProblem:
         if scoring and len(self.free_states):
             states[:, :, 0] = self._knot_positions
             moving = list(self.moving)
-            states[:, moving, 0] = reference_derivatives(model, knots_b[:, moving], (0,))[..., 0]
+            states[:, moving, 0] = model.fast_derivatives(knots_b[:, moving], (0,))[..., 0]
         else:
-            states[:] = reference_derivatives(model, knots_b, range(columns))
+            states[:] = model.fast_derivatives(knots_b, range(columns))
         interior = np.zeros((len(knots_b), len(self.interior_spec)))
         skipped = set(self.free_interior.tolist()) if scoring else set()
         for order in sorted({order for _, _, order in self.interior_spec}):
@@ -162,13 +161,13 @@ class FitProblem:
             segment = np.array([self.interior_spec[e][0] for e in entries])
             at = np.array([self.interior_spec[e][1] for e in entries])
             t = knots_b[:, segment] + at * (knots_b[:, segment + 1] - knots_b[:, segment])
-            interior[:, entries] = reference_derivatives(model, t, (order,))[..., 0]
+            interior[:, entries] = model.fast_derivatives(t, (order,))[..., 0]
         return states, interior
 
     @cached_property
     def _knot_positions(self) -> np.ndarray:
         """P of the reference at the plan's knots (where the fixed ones stay)."""
-        return reference_derivatives(self.plan.reference.model, self.plan.knots, (0,))[:, 0]
+        return self.plan.reference.model.fast_derivatives(self.plan.knots, (0,))[:, 0]
 
     def score(self, knots_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Objective ``(S,)`` of each knot set and its least-squares free inputs ``(S, n_free)``."""
@@ -212,32 +211,6 @@ def _every_generations(say, message: Callable[[], str], stop=None):
         return bool(stop(generation)) if stop is not None else False
 
     return callback
-
-
-def reference_derivatives(model: FourierReference, t: np.ndarray, orders) -> np.ndarray:
-    """``(*t.shape, len(orders))``: derivatives of the reference model at ``t``.
-
-    :meth:`~pspb_codegen.gait.strides.FourierReference.derivative` for several orders
-    at once, the cosines and sines computed once: the derivative of order
-    ``r`` turns each harmonic by ``r·π/2``.
-    """
-    t = np.asarray(t, dtype=float)
-    h = np.arange(1, model.harmonics + 1)
-    w = 2 * np.pi * h / model.duration
-    phase = np.multiply.outer(t, w)
-    cos, sin = np.cos(phase), np.sin(phase)
-    out = np.empty((*t.shape, len(orders)))
-    for k, r in enumerate(orders):
-        scale = w**r
-        c, s = model.cosines * scale, model.sines * scale
-        # cos(θ + rπ/2), sin(θ + rπ/2) for r mod 4 = 0, 1, 2, 3
-        turned = ((cos, sin), (-sin, cos), (-cos, -sin), (sin, -cos))[r % 4]
-        out[..., k] = turned[0] @ c + turned[1] @ s
-        if r == 0:
-            out[..., k] += model.mean + model.drift * (t / model.duration - 0.5)
-        elif r == 1:
-            out[..., k] += model.drift / model.duration
-    return out
 
 
 @dataclass(frozen=True)

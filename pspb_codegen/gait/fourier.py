@@ -166,6 +166,29 @@ class FourierReference:
         return [self._with_trend(x, order, wave)
                 for order, wave in zip(orders, periodic, strict=True)]
 
+    def fast_derivatives(self, t, orders) -> np.ndarray:
+        """``(*t.shape, len(orders))``: :meth:`derivatives` to 1e-15 of the amplitudes, cheaply.
+
+        For a caller that reads the model at thousands of times (the fit's search
+        reads it at every candidate's knots): ``e^{ihθ}`` for every harmonic ``h``
+        is the running product of ``e^{iθ}``, one complex exponential per time
+        instead of a cosine and a sine per harmonic and order (its rounding grows
+        like ``h`` ulps), and derivative ``r`` of ``a cos φ + b sin φ`` is
+        ``Re((hω)^r i^r (a − ib) e^{iφ})``.  Not bit for bit :meth:`derivatives`
+        (tests/design/test_fit_inputs.py bounds the difference).
+        """
+        t = np.asarray(t, dtype=float)
+        flat = t.ravel()
+        w = 2 * np.pi * np.arange(1, self.harmonics + 1) / self.duration
+        turns = np.empty((flat.size, self.harmonics), dtype=complex)
+        turns[:] = np.exp((2j * np.pi / self.duration) * flat)[:, None]
+        turns = np.cumprod(turns, axis=1)
+        out = np.empty((flat.size, len(orders)))
+        for k, r in enumerate(orders):
+            periodic = (turns @ ((self.cosines - 1j * self.sines) * w**r * 1j**r)).real
+            out[:, k] = self._with_trend(flat / self.duration, r, periodic)
+        return out.reshape(*t.shape, len(orders))
+
     def _with_trend(self, x: np.ndarray, order: int, periodic: np.ndarray) -> np.ndarray:
         """Derivative ``order`` at ``x = t / T`` from its periodic part: the mean and the
         drift added where they do not vanish."""
