@@ -33,6 +33,11 @@ SYMBOLS = {"position": "P", "velocity": "V", "acceleration": "A", "jerk": "J"}
 PLOT_SAMPLES = 60
 #: The x axes a figure can have, and their labels.
 TIME_AXES = {"seconds": "time in the gait cycle (s)", "percent": "gait cycle (%)"}
+#: A panel title's height, given: no panel here has labels above it, so matplotlib's search
+#: for a height clear of them (every tick label's extent, every panel, every draw) finds 1.0
+#: anyway.  Given, it is not searched: a third of ``fit_position.png``'s drawing time, a
+#: fifth to a third of the other figures', the PNGs byte for byte the same.
+TITLE_Y = 1.0
 #: Legend of a trajectory drawn segment by segment, in words a reader knows.
 TRAJECTORY_LABEL = "PSPB trajectory (a gap at a knot: it jumps there)"
 
@@ -162,7 +167,8 @@ def _profile_figure(plt, analysis: Analysis, r: int, time_axis: str) -> tuple[st
             ax.axvline(x(k), color="tab:blue", lw=0.8, ls=":", alpha=0.8)
         ax.plot(x(knots[1:-1]), np.interp(knots[1:-1], reference_t, reference[:, r]),
                 "o", color="tab:blue", ms=3.5, label="reference at the via points and toe-off")
-        ax.set_title(f"{name}: RMSE {fmt(result.errors[quantity]['rmse'])} {UNITS[quantity]}")
+        ax.set_title(f"{name}: RMSE {fmt(result.errors[quantity]['rmse'])} {UNITS[quantity]}",
+                     y=TITLE_Y)
         ax.set_ylabel(f"{SYMBOLS[quantity]} ({UNITS[quantity]})")
     png = _finish_panels(
         fig, axes, len(tables), rows, columns, TIME_AXES[time_axis],
@@ -197,7 +203,7 @@ def _fit_figure(plt, analysis: Analysis, time_axis: str) -> tuple[str, bytes]:
         before, after = (plan_errors(p)["position"]["rmse"] for p in (result.initial,
                                                                        result.fitted))
         ax.set_title(f"{name}: position RMSE {fmt(before)} deg at the {start}, "
-                     f"{fmt(after)} fitted")
+                     f"{fmt(after)} fitted", y=TITLE_Y)
         ax.set_ylabel("P (deg)")
     png = _finish_panels(
         fig, axes, len(fits), rows, columns, TIME_AXES[time_axis],
@@ -252,7 +258,7 @@ def _via_point_figure(plt, analysis: Analysis, time_axis: str) -> tuple[str, byt
             ax.bar(x[where] + (n - (len(names) - 1) / 2) * width, values, width, label=name)
         ax.set_yscale("log")
         ax.set_ylabel(f"RMSE of {SYMBOLS[quantity]}\n({UNITS[quantity]})")
-        ax.set_title(f"{quantity}: RMSE within ±{WINDOW:g} s of each via point")
+        ax.set_title(f"{quantity}: RMSE within ±{WINDOW:g} s of each via point", y=TITLE_Y)
     axes[0].legend(ncol=len(names), loc="lower center", bbox_to_anchor=(0.5, 1.12),
                    frameon=False)
     axes[-1].set_xticks(x, labels)
