@@ -247,9 +247,9 @@ class SearchResult:
 class Scores:
     """Objective and limit violations of box points, each point scored once.
 
-    Differential evolution asks for a population's constraint violations,
-    then for the objective of its feasible members: both come from one call
-    of the batch kernel per new point (kept for the last :data:`MEMORY` points).
+    Both come from one call of the batch kernel per new point, kept for the
+    last :data:`MEMORY` points: the search asks again for points it has scored
+    (the final population ranked, the polish revisiting a vertex, the answer).
     """
 
     MEMORY = 4096
@@ -263,10 +263,13 @@ class Scores:
         """``(S,)`` objective and ``(n_limits, S)`` violations (≤ 0: accepted) of ``(S, N)``."""
         box = np.ascontiguousarray(np.atleast_2d(box), dtype=float)
         keys = [row.tobytes() for row in box]
+        if len(self._seen) > self.MEMORY:
+            # Forgotten before asking what is new: a batch of seen and new points, cleared in
+            # between, looked up its seen ones after they were gone (KeyError, found on
+            # 656-1 --max-velocity 195 --max-jerk 1.2e5 --seed 2).
+            self._seen.clear()
         new = [i for i, key in enumerate(keys) if key not in self._seen]
         if new:
-            if len(self._seen) > self.MEMORY:
-                self._seen.clear()
             knots_b = self.problem.knots(box[new]) if box.shape[1] else np.repeat(
                 self.problem.plan.knots[None, :], len(new), axis=0)
             error, solution = self.problem.score(knots_b)
