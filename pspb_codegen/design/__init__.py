@@ -4,8 +4,9 @@ Role
     :func:`make_plan` puts a table on a stride's reference
     (:class:`PlanSettings` -> :class:`Reference` -> :class:`Plan`: knots,
     states, interior values, coefficients); :func:`fit` chooses the via-point
-    times and free derivatives that follow the stride best (a global search
-    through the generated batch fit kernels), optionally within
+    times and free derivatives that follow the stride best (a global search of
+    the knots, the free derivatives solved by least squares for each candidate
+    knot set on the batch kernels), optionally within
     :class:`Limits`; :func:`shortest_cycle` finds the fastest uniformly
     time-scaled cycle that respects them, from the exact peaks (velocity,
     acceleration, jerk) or the hip model's inverse dynamics (torque, torque

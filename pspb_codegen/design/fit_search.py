@@ -5,11 +5,12 @@ inputs (the closed forms are linear in them), so the free derivative states
 are a linear least-squares problem (variable projection): only the knot
 times are searched.  A :class:`FitProblem` holds everything one candidate
 needs; its :meth:`~FitProblem.score` sends a whole population of knot sets to
-:func:`~pspb_codegen.kernels.fit_batch_error` (the table's module gives their
+its :class:`~pspb_codegen.kernels.FitScorer` (the table's module gives their
 coefficients, a kernel shared by every table solves the inner least squares of
 every candidate), which returns each one's error.  :func:`search` runs a
 differential evolution (:func:`~.evolution.evolve`: seeded, a whole population
-per kernel call) over the knots, then polishes the best with SciPy's Nelder–Mead.
+per kernel call) over the knots, then polishes the best with Nelder–Mead
+(:func:`~.simplex.nelder_mead`, SciPy's algorithm step for step).
 
 Knots are searched in a unit box: the moving knots between two fixed ones
 (cycle start, toe-off, end) are ``start + m·j + slack·u_(j)``, with ``u`` the
