@@ -137,7 +137,8 @@ class FitProblem:
         """States ``(S, n_knots, columns)`` and interior values ``(S, n)`` off the reference.
 
         Derivative ``r`` at every knot, and every interior constraint at its
-        (moved) time, as :func:`~pspb_codegen.gait.strides.plan_inputs` reads them;
+        (moved) time, the values :func:`~pspb_codegen.gait.strides.plan_inputs` reads
+        (to 1e-13: :meth:`~pspb_codegen.gait.FourierReference.fast_derivatives`);
         the kernel replaces the free entries by their least-squares solution.
         ``scoring``: only what the kernel reads is read, the rest left zero:
         when the derivatives are free, P alone (at the fixed knots, it is read
@@ -153,17 +154,27 @@ class FitProblem:
         else:
             states[:] = model.fast_derivatives(knots_b, range(columns))
         interior = np.zeros((len(knots_b), len(self.interior_spec)))
-        skipped = set(self.free_interior.tolist()) if scoring else set()
-        for order in sorted({order for _, _, order in self.interior_spec}):
-            entries = [e for e, (_, _, o) in enumerate(self.interior_spec)
-                       if o == order and e not in skipped]
-            if not entries:
-                continue
-            segment = np.array([self.interior_spec[e][0] for e in entries])
-            at = np.array([self.interior_spec[e][1] for e in entries])
+        for order, entries, segment, at in self._interior_reads[scoring]:
             t = knots_b[:, segment] + at * (knots_b[:, segment + 1] - knots_b[:, segment])
             interior[:, entries] = model.fast_derivatives(t, (order,))[..., 0]
         return states, interior
+
+    @cached_property
+    def _interior_reads(self) -> dict[bool, list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]]:
+        """Per derivative order, the interior values :meth:`inputs` reads (entries, their
+        segments, their places in them); ``[True]`` without the free ones (scoring)."""
+        reads = {}
+        for scoring in (False, True):
+            skipped = set(self.free_interior.tolist()) if scoring else set()
+            reads[scoring] = []
+            for order in sorted({order for _, _, order in self.interior_spec}):
+                entries = [e for e, (_, _, o) in enumerate(self.interior_spec)
+                           if o == order and e not in skipped]
+                if entries:
+                    reads[scoring].append((order, np.array(entries),
+                                           np.array([self.interior_spec[e][0] for e in entries]),
+                                           np.array([self.interior_spec[e][1] for e in entries])))
+        return reads
 
     @cached_property
     def _knot_positions(self) -> np.ndarray:
@@ -303,9 +314,9 @@ def search(problem: FitProblem, seed: int, screen=None,
            progress: Callable[[str], None] | None = None) -> SearchResult:
     """Minimise the objective over the moving knots; the free inputs solved inside.
 
-    Differential evolution over the unit box (``vectorized=True``: each call
-    scores a whole population in one kernel call), seeded, then a
-    Nelder–Mead polish of its best point.  Without moving knots, one
+    Differential evolution over the unit box (:func:`~.evolution.evolve`: each
+    generation scored in one kernel call), seeded, then a Nelder–Mead polish
+    of its best point (:func:`~.simplex.nelder_mead`).  Without moving knots, one
     evaluation at the plan's knots.
 
     ``screen`` (a :class:`~.fit_limits.LimitScreen`, optional) constrains the

@@ -112,8 +112,8 @@ def fit_batch_error(kernel, knots_b, states_b, interior_b, free_states, free_int
     ndarray, shape (n_traj,)
         ``E`` of each candidate.
     """
-    inputs = _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t)
-    knots_b, states_b, interior_b, free_states, free_interior, t = inputs
+    t = np.ascontiguousarray(_real(kernel.KernelArgumentError, "t", t, 1))
+    knots_b, states_b, interior_b = _screened_batch(kernel, knots_b, states_b, interior_b, t)
     scorer = FitScorer.checked(kernel, knots_b.shape[1], interior_b.shape[1], free_states,
                                free_interior, t, target, weights)
     n_traj = knots_b.shape[0]
@@ -204,19 +204,13 @@ class FitScorer:
         KernelArgumentError
             As :func:`fit_batch_error`, for a batch it would refuse.
         """
-        error_type = self.kernel.KernelArgumentError
-        knots_b = np.ascontiguousarray(_real(error_type, "knots_b", knots_b, 2))
-        states_b = _real(error_type, "states_b", states_b, 3)
-        interior_b = np.ascontiguousarray(_real(error_type, "interior_b", interior_b, 2))
+        knots_b, states_b, interior_b = _screened_batch(self.kernel, knots_b, states_b,
+                                                        interior_b, self.t)
         for name, given, expected in (("knots_b", knots_b.shape[1], self.n_knots),
                                       ("interior_b", interior_b.shape[1], self.n_interior)):
-            if given != expected:
-                raise error_type(f"{name}: this scorer's candidates have {expected} columns, "
-                                 f"got {given}")
-        if not _batch_passes(self.kernel, knots_b, states_b, interior_b, self.t):
-            # Refused there, naming the argument and the trajectory (unless a sum overflowed).
-            _checked(self.kernel, knots_b, states_b, interior_b, self.free_states,
-                     self.free_interior, self.t)
+            if given != expected:  # a batch the module takes, but not this scorer's
+                raise self.kernel.KernelArgumentError(
+                    f"{name}: this scorer's candidates have {expected} columns, got {given}")
         solution = np.empty((knots_b.shape[0], self.n_free))
         return self.project(knots_b, states_b, interior_b, solution), solution
 
@@ -248,25 +242,30 @@ def fit_dispatchers(kernel) -> tuple:
 
 
 def _checked(kernel, knots_b, states_b, interior_b, free_states, free_interior, t):
-    """The inputs as arrays (float64, the indices int64), every one checked.
+    """The inputs as arrays (float64, the indices int64), every one checked: the batch
+    (:func:`_screened_batch`), then the free inputs and the order of the times."""
+    t = np.ascontiguousarray(_real(kernel.KernelArgumentError, "t", t, 1))
+    knots_b, states_b, interior_b = _screened_batch(kernel, knots_b, states_b, interior_b, t)
+    free_states, free_interior, t = _fixed_inputs(kernel, knots_b.shape[1], interior_b.shape[1],
+                                                  free_states, free_interior, t)
+    return knots_b, states_b, interior_b, free_states, free_interior, t
 
-    First the batch, screened in NumPy: one that fails the screen goes to
-    the module's ``evaluate_batch_into``, whose checks name the argument and
-    the trajectory; then the free inputs and the order of the times.
+
+def _screened_batch(kernel, knots_b, states_b, interior_b, t):
+    """The batch as float64 arrays (knots and interior C-contiguous), checked.
+
+    Screened in NumPy first; a batch that fails the screen goes to the
+    module's ``evaluate_batch_into``, whose checks name the argument and the
+    trajectory (and raise, unless a sum of finite values overflowed).
     """
     error_type = kernel.KernelArgumentError
     knots_b = np.ascontiguousarray(_real(error_type, "knots_b", knots_b, 2))
     states_b = _real(error_type, "states_b", states_b, 3)
     interior_b = np.ascontiguousarray(_real(error_type, "interior_b", interior_b, 2))
-    t = np.ascontiguousarray(_real(error_type, "t", t, 1))
-    n_traj, n_knots = knots_b.shape
     if not _batch_passes(kernel, knots_b, states_b, interior_b, t):
-        # Raises, unless a sum of finite values overflowed.
         kernel.evaluate_batch_into(knots_b, states_b, interior_b, t,
-                                   np.empty((n_traj, t.shape[0], 4)))
-    free_states, free_interior, t = _fixed_inputs(kernel, n_knots, interior_b.shape[1],
-                                                  free_states, free_interior, t)
-    return knots_b, states_b, interior_b, free_states, free_interior, t
+                                   np.empty((knots_b.shape[0], t.shape[0], 4)))
+    return knots_b, states_b, interior_b
 
 
 def _fixed_inputs(kernel, n_knots, n_interior, free_states, free_interior, t):

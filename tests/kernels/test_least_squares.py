@@ -208,7 +208,6 @@ def test_the_scorer_gives_fit_batch_errors_numbers_bit_for_bit(name):
     knots_b[:, 1:-1] += rng.uniform(-0.02, 0.02, (9, len(knots) - 2))
     states_b = np.repeat(arguments["states_b"], 9, axis=0) * rng.uniform(0.5, 1.5, (9, 1, 1))
     interior_b = np.repeat(arguments["interior_b"], 9, axis=0)
-    scorer = _scorer_of(kernel, arguments)
     for weights in ([1.0, 0.0, 0.0, 0.0], [1.0, 1e-3, 1e-6, 0.0]):
         scorer = _scorer_of(kernel, {**arguments, "weights": np.array(weights)})
         error, solution = scorer(knots_b, states_b, interior_b)
@@ -240,5 +239,16 @@ def test_the_scorer_refuses_a_bad_batch_naming_the_argument(case):
     with pytest.raises(kernel.KernelArgumentError) as raised:
         scorer(arguments["knots_b"], arguments["states_b"], arguments["interior_b"])
     text = str(raised.value)
-    assert ("columns, got 5" if case == "too few knots" else message) in text, text
+    assert message in text, text
     assert "\n" not in text
+
+
+def test_the_scorer_refuses_a_batch_of_other_candidates_naming_the_argument():
+    # 10 knots: a batch the 545-2 module takes (three phases), not this 7-knot scorer's.
+    kernel, arguments = _arguments()
+    scorer = _scorer_of(kernel, arguments)
+    knots = np.linspace(0.0, 1.5, 10)[None]
+    states = np.zeros((1, 10, kernel.STATE_COLUMNS))
+    with pytest.raises(kernel.KernelArgumentError) as raised:
+        scorer(knots, states, np.zeros((1, 3 * kernel.N_INTERIOR)))
+    assert str(raised.value) == "knots_b: this scorer's candidates have 7 columns, got 10"
