@@ -89,8 +89,11 @@ def nelder_mead(objective: Callable[[np.ndarray], float], x0: np.ndarray, lower:
     # SciPy's own loop bound: maxiter defaults to infinity once maxfev is given.
     while count[0] < maxfev:
         try:
-            if (np.max(np.abs(simplex[1:] - simplex[0])) <= xatol
-                    and np.max(np.abs(values[0] - values[1:])) <= fatol):
+            # inf − inf (vertices the penalised polish walls off) is NaN: not converged, as in
+            # SciPy, which warns about it; said nothing here.
+            with np.errstate(invalid="ignore"):
+                spread = np.max(np.abs(values[0] - values[1:]))
+            if np.max(np.abs(simplex[1:] - simplex[0])) <= xatol and spread <= fatol:
                 break
             _step(f, simplex, values, lower, upper)
             iterations += 1

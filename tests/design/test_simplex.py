@@ -8,6 +8,8 @@ fit's penalised polish), non-smooth ones that shrink the simplex, and a budget t
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -31,9 +33,13 @@ def objectives(kind: str, centre: np.ndarray, scales: np.ndarray):
 
 def both(f, x0, xatol, fatol, maxfev):
     n = len(x0)
-    ours = nelder_mead(f, x0, np.zeros(n), np.ones(n), xatol=xatol, fatol=fatol, maxfev=maxfev)
-    theirs = minimize(f, x0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * n,
-                      options={"xatol": xatol, "fatol": fatol, "maxfev": maxfev})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # ours says nothing where SciPy warns (inf − inf)
+        ours = nelder_mead(f, x0, np.zeros(n), np.ones(n), xatol=xatol, fatol=fatol,
+                           maxfev=maxfev)
+    with np.errstate(invalid="ignore"):
+        theirs = minimize(f, x0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * n,
+                          options={"xatol": xatol, "fatol": fatol, "maxfev": maxfev})
     return ours, theirs
 
 
@@ -74,3 +80,13 @@ def test_the_budget_is_never_exceeded(maxfev):
     result = nelder_mead(lambda x: calls.append(1) or float(x @ x), np.array([0.5, 0.5, 0.5]),
                          np.zeros(3), np.ones(3), xatol=1e-12, fatol=1e-16, maxfev=maxfev)
     assert len(calls) == result.evaluations == maxfev
+
+
+def test_a_start_walled_off_everywhere_is_scipys_and_says_nothing():
+    # Every vertex infinite (the penalised polish started where a limit rejects it): the stop
+    # test meets inf − inf, which SciPy warns about; the result must still be SciPy's.
+    def walled(x):
+        return float(x @ x) if (x < 0.1).all() else np.inf
+
+    ours, theirs = both(walled, np.array([0.5, 0.5]), 1e-9, 1e-16, 300)
+    assert np.array_equal(ours.x, theirs.x) and ours.evaluations == theirs.nfev
