@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: e478649dde7e48db1ec767459ba77d5dd681deaac59755192013d899fa3d6adf
+# content-sha256: dcc04623d8ea37642f7829b749c5c7746dac37fdc56ace45d0c02e7deb9103ef
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -50,6 +50,7 @@ import ast
 import inspect
 import math
 import operator
+import os
 import sys
 import textwrap
 import threading
@@ -89,6 +90,10 @@ BATCH_CHUNKS = 256
 # (docs/performance.md, "The batch's threads").
 BATCH_TRAJECTORY_SAMPLES = 32
 BATCH_THREAD_WORK = 1 << 18
+# From this much work a batch runs on numba's thread pool, warm between calls,
+# once its pooled loop is compiled (_BatchPool; docs/performance.md, "The
+# batch's pool"): below it the calling thread alone is as fast.
+BATCH_POOL_WORK = 1 << 12
 # numba options.  Each sets error_model, fastmath and _nrt itself: numba
 # compiles (and caches, keyed by the signature alone) a function that leaves
 # one unset with the setting of whichever caller compiles it first, so a
@@ -115,6 +120,9 @@ _SCREEN = {**_UNCHECKED, "fastmath": {"reassoc"}}
 # large batch 10-20 % (docs/performance.md, "The batch's threads").  Their
 # callees fill arrays and return nothing, so no reference changes hands.
 _CHUNKS = {**_UNCHECKED, "nogil": True, "_nrt": False}
+# The pooled loops run those loops on numba's thread pool, by address: they
+# allocate nothing either.
+_POOLED = {**_CHUNKS, "parallel": True}
 
 
 class KernelArgumentError(ValueError):
@@ -925,6 +933,21 @@ def _unchecked_evaluate_batch_chunks(knots_b, states_b, interior_b, t, out, dirt
         dirt[chunk] = total + (0.0 if result == 0.0 else 0.5)
 
 
+@njit(**_POOLED)
+def _pooled_evaluate_batch_chunks(address, n_threads, knots_b, states_b, interior_b, t, out,
+                                  dirt, coeffs):
+    # The Python entries' way onto numba's thread pool: n_threads contiguous ranges of
+    # chunks, each run by the loop over chunks at address (this module's
+    # _unchecked_evaluate_batch_chunks, compiled for the Python entries; _BatchPool) with
+    # its own scratch coeffs[thread], whose last rows are padding between threads.
+    n_chunks = dirt.shape[0]
+    for thread in prange(n_threads):
+        _call_compiled(address, (knots_b, states_b, interior_b, t, out, dirt,
+                                 coeffs[thread, :knots_b.shape[1] - 1],
+                                 thread * n_chunks // n_threads,
+                                 (thread + 1) * n_chunks // n_threads))
+
+
 @njit(**_HELPER, parallel=True)
 def _unchecked_evaluate_batch_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
     # The njit kernels' parallel loop, one chunk at a time; scratch holds each
@@ -1003,6 +1026,18 @@ def _unchecked_evaluate_batch_sum_chunks(knots_b, states_b, interior_b, t, out, 
         dirt[chunk] = total + (0.0 if result == 0.0 else 0.5)
 
 
+@njit(**_POOLED)
+def _pooled_evaluate_batch_sum_chunks(address, n_threads, knots_b, states_b, interior_b, t, out,
+                                      dirt, coeffs, samples):
+    # The sums' way onto numba's thread pool (see _pooled_evaluate_batch_chunks).
+    n_chunks = dirt.shape[0]
+    for thread in prange(n_threads):
+        _call_compiled(address, (knots_b, states_b, interior_b, t, out, dirt,
+                                 coeffs[thread, :knots_b.shape[1] - 1], samples[thread, :4],
+                                 thread * n_chunks // n_threads,
+                                 (thread + 1) * n_chunks // n_threads))
+
+
 @njit(**_HELPER, parallel=True)
 def _unchecked_evaluate_batch_sum_into(knots_b, states_b, interior_b, t, out, dirt, scratch):
     # The njit kernels' parallel loop (see _unchecked_evaluate_batch_into).
@@ -1046,8 +1081,7 @@ def _batch_shapes_pass(knots_b, states_b, interior_b, t):
     no verdict: it sends the batch to the checked njit kernel.
     """
     n_traj, n_knots = knots_b.shape
-    with np.errstate(invalid="ignore", over="ignore"):
-        times_finite = np.isfinite(t.sum())  # a sum with an inf or NaN in it is not finite
+    times_finite = np.isfinite(t).all()  # no warnings to silence: a sum could overflow
     return bool(
         states_b.shape[0] == n_traj and interior_b.shape[0] == n_traj
         and n_knots >= N_SEGMENTS + 1 and (n_knots - 1) % N_SEGMENTS == 0
@@ -1067,12 +1101,20 @@ def _batch_threads(n_traj, n_t):
     """
     if n_traj * (n_t + BATCH_TRAJECTORY_SAMPLES) < BATCH_THREAD_WORK:
         return 1
+    return max(1, min(_numba_threads(), n_traj, BATCH_CHUNKS))
+
+
+def _numba_threads():
+    """numba's thread count, read without starting its thread pool."""
+    if _numba_pool_started():
+        return numba.get_num_threads()  # the pool runs: its thread-local setting
+    return numba.config.NUMBA_NUM_THREADS
+
+
+def _numba_pool_started():
+    """Whether numba's thread pool runs in this process."""
     pool = sys.modules.get("numba.np.ufunc.parallel")
-    if pool is not None and getattr(pool, "_is_initialized", True):
-        threads = numba.get_num_threads()  # the pool runs: its thread-local setting
-    else:
-        threads = numba.config.NUMBA_NUM_THREADS
-    return max(1, min(threads, n_traj, BATCH_CHUNKS))
+    return pool is not None and getattr(pool, "_is_initialized", True)
 
 
 def _thread_scratch(n_threads, shape):
@@ -1113,15 +1155,12 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     A batch whose shapes pass goes straight to ``chunks``, the unchecked
     loop over chunks, which checks the values as it reads them: the first
     call compiles no checks, and nothing reads the batch twice.  It runs on
-    ``_batch_threads`` threads, each on a contiguous range of chunks with its
-    own scratch arrays (``scratch_shapes``), the calling thread one of them:
-    Python threads rather than numba's parallel loop, whose compilation
-    takes seconds (docs/performance.md, "The batch's threads"), and none
-    left running afterwards.  A batch that does not pass goes to the
-    checked njit kernel, which names the culprit; so does each trajectory of
-    the first chunk with a value that is not clean, one at a time, and its
-    message then names the trajectory too.  ``out`` may have been written
-    already.
+    numba's thread pool where ``_BATCH_POOL`` takes it, else on
+    ``_batch_threads`` threads of its own (``_run_on_threads``).  A batch
+    that does not pass goes to the checked njit kernel, which names the
+    culprit; so does each trajectory of the first chunk with a value that is
+    not clean, one at a time, and its message then names the trajectory too.
+    ``out`` may have been written already.
     """
     if not (out.shape == out_shape and _batch_shapes_pass(*inputs)):
         checked.run(*inputs, out)
@@ -1130,7 +1169,33 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     n_traj = knots_b.shape[0]
     n_chunks = min(n_traj, BATCH_CHUNKS)  # as in _batch_buffers
     dirt = np.full(n_chunks, np.nan)  # a chunk that no thread ran is not clean
-    n_threads = _batch_threads(n_traj, t.shape[0])
+    if not _BATCH_POOL.ran(chunks, inputs, out, dirt, scratch_shapes):
+        _run_on_threads(chunks, inputs, out, dirt, scratch_shapes)
+    if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
+        return
+    chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
+    if dirt[chunk] == 0.5:  # clean inputs, a result that is not finite
+        _refuse_result(checked.kernel.py_func.__name__[5:-5], out)  # _jit_NAME_into
+    for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
+        one = slice(b, b + 1)
+        try:
+            checked.run(knots_b[one], states_b[one], interior_b[one], t, out[one])
+        except KernelArgumentError as error:
+            raise KernelArgumentError("trajectory ", b, ": ", *error.args) from None
+    raise AssertionError("the batch's loop found a value the checks pass")  # not reached
+
+
+def _run_on_threads(chunks, inputs, out, dirt, scratch_shapes):
+    """Run the loop over chunks on ``_batch_threads`` threads, each on a
+    contiguous range of chunks with its own scratch arrays (``scratch_shapes``),
+    the calling thread one of them, and none left running afterwards:
+    Python threads started for the call, where numba's pool is not ready or
+    not to be used (``_BatchPool``).  Each thread's range writes its entries
+    of ``dirt``.
+    """
+    knots_b, _, _, t = inputs
+    n_chunks = dirt.shape[0]
+    n_threads = _batch_threads(knots_b.shape[0], t.shape[0])
     scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
     loop = chunks.compiled()
 
@@ -1154,18 +1219,131 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
         _wait_for_all([finished for _, finished in workers])  # none writes into out after
     for worker, _ in workers:
         worker.join()  # done with out already: only lets the thread end
-    if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
-        return
-    chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
-    if dirt[chunk] == 0.5:  # clean inputs, a result that is not finite
-        _refuse_result(checked.kernel.py_func.__name__[5:-5], out)  # _jit_NAME_into
-    for b in range(chunk * n_traj // n_chunks, (chunk + 1) * n_traj // n_chunks):
-        one = slice(b, b + 1)
+
+
+@intrinsic
+def _call_compiled(typingctx, address, arguments):
+    # Call the compiled function at address (numba's calling convention; it returns
+    # nothing) with the tuple arguments.  A call by name would link the callee, the whole
+    # closed form, into the caller, and LLVM would compile it a second time (0.3-0.45 s).
+    def codegen(context, builder, signature, args):
+        argument_types = signature.args[1].types
+        function_type = context.call_conv.get_function_type(types.none, argument_types)
+        callee = builder.inttoptr(args[0], function_type.as_pointer())
+        values = [builder.extract_value(args[1], i) for i in range(len(argument_types))]
+        context.call_conv.call_function(builder, callee, types.none, argument_types, values)
+        return context.get_dummy_value()
+
+    return types.none(address, arguments), codegen
+
+
+def _pool_scratch(n_threads, shape):
+    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
+    threads: ``[thread, :rows]``, padded by a cache line (8 floats) or more of
+    whole rows so that no two threads write the same line (false sharing)."""
+    rows, columns = shape
+    return np.empty((n_threads, rows + -(-8 // columns), columns))
+
+
+class _BatchPool:
+    """The batches of the Python entries on numba's thread pool, warm between calls.
+
+    Each loop over chunks (``_unchecked_NAME_chunks``, compiled for the
+    Python entries) has a pooled loop (``_pooled_NAME_chunks``): a numba
+    ``prange`` over threads that calls it by address, so the pooled loop
+    compiles in about 0.4 s whatever the table and never links the closed
+    form (docs/performance.md, "The batch's pool").  ``ran`` takes a batch
+    of at least ``BATCH_POOL_WORK`` when numba has more than one thread:
+
+    - the first such batch of a loop starts compiling (or loading from
+      numba's cache) its pooled loop in a thread of its own and runs on the
+      caller's threads, as does every batch until it is ready, so no call
+      waits for it; a fork waits for it, so no child inherits numba's
+      compiler lock held;
+    - one batch at a time: a batch that comes while another runs on the
+      pool runs on threads of its own (numba's ``workqueue`` layer cannot
+      take two at once);
+    - not in a child forked after numba's pool started (GNU OpenMP's
+      threads do not survive a fork, and numba stops such a child):
+      ``enabled`` is then False (tests set it so to reach the threads).
+
+    Once a pooled loop is compiled, numba's pool runs in this process, and
+    ``pspb_codegen.common.forking`` no longer forks it.
+    """
+
+    def __init__(self, pooled):
+        self.pooled = pooled  # the loop over chunks (its dispatcher) -> its pooled loop
+        self.ready = {}  # the loop over chunks (its entry) -> (pooled loop, address, loop)
+        self.compiling = {}  # the loop over chunks (its entry) -> the thread compiling
+        self.enabled = True
+        self._setup = threading.Lock()
+        self._busy = threading.Lock()
+        os.register_at_fork(before=self.finish_compiling, after_in_child=self._forked)
+
+    def ran(self, chunks, inputs, out, dirt, scratch_shapes):
+        """Run the batch on numba's pool and return True, or return False."""
+        knots_b, _, _, t = inputs
+        n_traj = knots_b.shape[0]
+        if n_traj * (t.shape[0] + BATCH_TRAJECTORY_SAMPLES) < BATCH_POOL_WORK or not self.enabled:
+            return False
+        pooled = self.ready.get(chunks)
+        if pooled is None:
+            if _numba_threads() > 1:
+                self._start_compiling(chunks, chunks.compiled(), len(scratch_shapes))
+            return False
+        n_threads = self.threads(n_traj)
+        if n_threads < 2 or not self._busy.acquire(blocking=False):
+            return False
         try:
-            checked.run(knots_b[one], states_b[one], interior_b[one], t, out[one])
-        except KernelArgumentError as error:
-            raise KernelArgumentError("trajectory ", b, ": ", *error.args) from None
-    raise AssertionError("the batch's loop found a value the checks pass")  # not reached
+            loop, address, _ = pooled
+            loop(address, n_threads, *inputs, out, dirt,
+                 *(_pool_scratch(n_threads, shape) for shape in scratch_shapes))
+        finally:
+            self._busy.release()
+        return True
+
+    def threads(self, n_traj):
+        """The ranges of chunks a pooled batch of ``n_traj`` trajectories is cut
+        into, one per thread of numba's pool (its thread-local setting)."""
+        return min(numba.get_num_threads(), n_traj, BATCH_CHUNKS)
+
+    def finish_compiling(self):
+        """Wait for the pooled loops being compiled (before a fork, and for tests)."""
+        for thread in list(self.compiling.values()):
+            if thread is not threading.current_thread():
+                thread.join()
+
+    def _start_compiling(self, chunks, loop, n_scratch):
+        with self._setup:
+            if chunks in self.compiling:
+                return
+            thread = threading.Thread(target=self._compile, args=(chunks, loop, n_scratch),
+                                      name="pspb_codegen batch pool compiler")
+            self.compiling[chunks] = thread
+        thread.start()
+
+    def _compile(self, chunks, loop, n_scratch):
+        # The pooled loop takes the address and the thread count, then the loop's
+        # arguments up to its n_scratch scratch arrays, which it takes as one
+        # (n_threads, rows, columns) array each, not its range of chunks.  ready
+        # holds the loop too: its code lives as long as its dispatcher.
+        (overload,) = loop.overloads.values()
+        address = overload.library.get_pointer_to_function(overload.fndesc.llvm_func_name)
+        arrays = chunks.signature[:-2 - n_scratch]
+        pooled = self.pooled[chunks.kernel]
+        pooled.compile((types.intp, types.intp, *arrays, *(float64[:, :, ::1],) * n_scratch))
+        self.ready[chunks] = (pooled, address, loop)
+
+    def _forked(self):
+        self.enabled = self.enabled and not _numba_pool_started()
+        self._setup = threading.Lock()
+        self._busy = threading.Lock()
+
+
+_BATCH_POOL = _BatchPool({
+    _unchecked_evaluate_batch_chunks: _pooled_evaluate_batch_chunks,
+    _unchecked_evaluate_batch_sum_chunks: _pooled_evaluate_batch_sum_chunks,
+})
 
 
 @njit(**_CHUNKS)

@@ -7,6 +7,8 @@ threads: checked here against the njit kernels (numba's parallel loop, a
 route that shares no thread code with the entries), bit for bit, for thread
 counts forced above the machine's.  A process that ran a threaded batch keeps
 no thread and has not started numba's thread pool, so it may still fork.
+These are the batches that numba's pool does not take (``_BatchPool``:
+tests/kernels/test_batch_pool.py): here it is switched off for every table.
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ from hypothesis import strategies as st
 
 PROPERTY = settings(max_examples=10, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.fixture(autouse=True)
+def no_pool(kernels, monkeypatch):
+    """Every batch on the entries' own threads, as where numba's pool is not ready."""
+    for kernel in kernels.values():
+        monkeypatch.setattr(kernel._BATCH_POOL, "enabled", False)
 
 
 def random_batch(kernel, n_traj, n_t, seed):
@@ -118,6 +127,7 @@ PROBE = """
 import threading, numpy as np, pspb_codegen
 from pspb_codegen.common.forking import fork_is_safe
 k = pspb_codegen.load("656-1")
+k._BATCH_POOL.enabled = False  # the threads' route, as before the pool is ready
 n = 4000
 knots_b = np.cumsum(np.full((n, 7), 0.2), axis=1)
 states_b = np.random.default_rng(1).normal(size=(n, 7, 4))
