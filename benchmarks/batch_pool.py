@@ -116,8 +116,8 @@ def timed_rounds(kernel, n: int, rounds: int, calls: int) -> dict:
 def first_calls(code_dirs: list[str], repeat: int) -> dict:
     """Per code folder, ``repeat`` fresh processes on an empty numba cache, alternating."""
     results = {folder: [] for folder in code_dirs}
-    for _ in range(repeat):
-        for folder in code_dirs:
+    for index in range(repeat):
+        for folder in code_dirs[::-1] if index % 2 else code_dirs:  # ABBA: no side always first
             with tempfile.TemporaryDirectory() as cache:
                 env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": folder}
                 started = time.perf_counter()

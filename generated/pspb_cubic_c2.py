@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 88000bd9420aca7d54409dbb86853d783f2044c83bd4404d527a53fafaef75f9
+# content-sha256: 629143e1659b4d5100343d7ae2600f50a5621f61daac2d250d889211c045cdbb
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -1162,6 +1162,7 @@ def _run_batch(chunks, checked, inputs, out, out_shape, scratch_shapes):
     dirt = np.full(n_chunks, np.nan)  # a chunk that no thread ran is not clean
     if not _BATCH_POOL.ran(chunks, inputs, out, dirt, scratch_shapes):
         _run_on_threads(chunks, inputs, out, dirt, scratch_shapes)
+        _BATCH_POOL.prepare(chunks, inputs, scratch_shapes)  # after the batch: it waits for none
     if dirt.sum() == 0.0:  # not for NaN: a non-finite value was read
         return
     chunk = int(np.flatnonzero(dirt != 0.0)[0])  # NaN != 0.0 too
@@ -1246,11 +1247,11 @@ class _BatchPool:
     form (docs/performance.md, "The batch's pool").  ``ran`` takes a batch
     of at least ``BATCH_POOL_WORK`` when numba has more than one thread:
 
-    - the first such batch of a loop starts compiling (or loading from
-      numba's cache) its pooled loop in a thread of its own and runs on the
-      caller's threads, as does every batch until it is ready, so no call
-      waits for it; a fork waits for it, so no child inherits numba's
-      compiler lock held;
+    - the first such batch of a loop runs on the caller's threads, then
+      (``prepare``) starts compiling (or loading from numba's cache) its
+      pooled loop in a thread of its own; every batch until it is ready runs
+      on the caller's threads, so no call waits for it; a fork waits for it,
+      so no child inherits numba's compiler lock held;
     - one batch at a time: a batch that comes while another runs on the
       pool runs on threads of its own (numba's ``workqueue`` layer cannot
       take two at once);
@@ -1273,16 +1274,10 @@ class _BatchPool:
 
     def ran(self, chunks, inputs, out, dirt, scratch_shapes):
         """Run the batch on numba's pool and return True, or return False."""
-        knots_b, _, _, t = inputs
-        n_traj = knots_b.shape[0]
-        if n_traj * (t.shape[0] + BATCH_TRAJECTORY_SAMPLES) < BATCH_POOL_WORK or not self.enabled:
-            return False
         pooled = self.ready.get(chunks)
-        if pooled is None:
-            if _numba_threads() > 1:
-                self._start_compiling(chunks, chunks.compiled(), len(scratch_shapes))
+        if pooled is None or not self._takes(inputs):
             return False
-        n_threads = self.threads(n_traj)
+        n_threads = self.threads(inputs[0].shape[0])
         if n_threads < 2 or not self._busy.acquire(blocking=False):
             return False
         try:
@@ -1292,6 +1287,12 @@ class _BatchPool:
         finally:
             self._busy.release()
         return True
+
+    def prepare(self, chunks, inputs, scratch_shapes):
+        """After a batch that did not run on the pool: if the pool would take it,
+        start compiling its pooled loop (once)."""
+        if chunks not in self.compiling and self._takes(inputs) and _numba_threads() > 1:
+            self._start_compiling(chunks, chunks.compiled(), len(scratch_shapes))
 
     def threads(self, n_traj):
         """The ranges of chunks a pooled batch of ``n_traj`` trajectories is cut
@@ -1303,6 +1304,12 @@ class _BatchPool:
         for thread in list(self.compiling.values()):
             if thread is not threading.current_thread():
                 thread.join()
+
+    def _takes(self, inputs):
+        # Enough work (counted like BATCH_THREAD_WORK) and the pool not switched off.
+        knots_b, _, _, t = inputs
+        work = knots_b.shape[0] * (t.shape[0] + BATCH_TRAJECTORY_SAMPLES)
+        return self.enabled and work >= BATCH_POOL_WORK
 
     def _start_compiling(self, chunks, loop, n_scratch):
         with self._setup:
