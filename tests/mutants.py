@@ -236,6 +236,38 @@ PLANTS: dict[str, tuple[str, str, str, list[str], str]] = {
                                 "np.empty((n_threads, size + 8))", "np.empty((n_threads, size))",
                                 ["tests/kernels/test_batch_threads.py"],
                                 "the threads' scratch rows share a cache line at their ends"),
+    "pool-ranges": ("generated/pspb_545_2.py",
+                    "samples[thread, :4],\n"
+                    "                                 thread * n_chunks // n_threads,",
+                    "samples[thread, :4],\n                                 "
+                    "thread * n_chunks // n_threads + (thread > 0),",
+                    ["tests/kernels/test_batch_pool.py"],
+                    "the pooled sums skip the first chunk of every range but the first"),
+    "pool-shared-scratch": ("generated/pspb_545_2.py",
+                            "coeffs[thread, :knots_b.shape[1] - 1],\n"
+                            "                                 thread * n_chunks",
+                            "coeffs[0, :knots_b.shape[1] - 1],\n"
+                            "                                 thread * n_chunks",
+                            ["tests/kernels/test_batch_pool.py"],
+                            "the pooled batch's ranges share one scratch array"),
+    "pool-scratch-unpadded": ("generated/pspb_545_2.py",
+                              "np.empty((n_threads, rows + -(-8 // columns), columns))",
+                              "np.empty((n_threads, rows, columns))",
+                              ["tests/kernels/test_batch_pool.py"],
+                              "the pooled ranges' scratch rows share a cache line at their ends"),
+    "pool-kept-in-forked-child": ("generated/pspb_656_1.py",
+                                  "os.register_at_fork(before=self.finish_compiling, "
+                                  "after_in_child=self._forked)",
+                                  "os.register_at_fork(before=self.finish_compiling)",
+                                  ["tests/kernels/test_batch_pool.py"],
+                                  "a forked child enters the numba pool it did not inherit"),
+    "pool-fork-while-compiling": ("generated/pspb_656_1.py",
+                                  "os.register_at_fork(before=self.finish_compiling, "
+                                  "after_in_child=self._forked)",
+                                  "os.register_at_fork(after_in_child=self._forked)",
+                                  ["tests/kernels/test_batch_pool.py"],
+                                  "a fork does not wait for the pooled loop's compile (the "
+                                  "child hangs: the test's 120 s timeout)"),
     "helpers-inherit-nrt": ("generated/pspb_656_1.py",
                             '_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": False,'
                             ' "_nrt": True}',
