@@ -141,6 +141,10 @@ def main() -> int:
     args = parser.parse_args()
     if min(args.rounds, args.calls, *args.sizes) < 1 or args.first_calls < 0:
         parser.error("--rounds, --calls and --sizes must be positive, --first-calls >= 0")
+    if args.before and not os.path.isdir(os.path.join(args.before, "pspb_codegen")):
+        parser.error(f"--before {args.before}: not a checkout of pspb_codegen")
+    if args.before and not args.first_calls:
+        parser.error("--before compares first calls: give --first-calls N too")
     kernel = pspb_codegen.load("656-1")
     print(f"numba threads {numba.config.NUMBA_NUM_THREADS}, load {os.getloadavg()[0]:.2f}")
     for n in args.sizes:

@@ -100,6 +100,9 @@ def main() -> int:
     parser.add_argument("--warm-pairs", type=int, default=0, metavar="N",
                         help="N more warm report / report --fit pairs on one cache (default 0)")
     args = parser.parse_args()
+    if args.repeat < 1 or args.warm_pairs < 0:  # refused before any process runs
+        parser.error(f"--repeat must be at least 1 and --warm-pairs at least 0, got "
+                     f"{args.repeat} and {args.warm_pairs}")
     ratios: dict[tuple[str, str], list[float]] = {pair: [] for pair in GOALS}
     for k in range(args.repeat):
         with tempfile.TemporaryDirectory() as folder:
