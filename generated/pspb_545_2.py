@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 7725095bd9af09b168d92720ce5867eb58f3047e64cb26e349409ad7dd6f1b16
+# content-sha256: 6cf8e76ca94686846e0623b1e9c29cfc7e359d97c4dacd39b79c8fce5bf3ce44
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -54,6 +54,7 @@ import os
 import sys
 import textwrap
 import threading
+import warnings
 from types import ModuleType
 
 import numba
@@ -61,6 +62,7 @@ import numpy as np
 from llvmlite import ir
 from numba import float64, jit, njit, prange, types
 from numba.core import cgutils
+from numba.core.compiler_lock import global_compiler_lock
 from numba.extending import intrinsic
 
 TABLE_NAME = '545-2'
@@ -1211,6 +1213,8 @@ def _call_compiled(typingctx, address, arguments):
     # Call the compiled function at address (numba's calling convention; it returns
     # nothing) with the tuple arguments.  A call by name would link the callee, the whole
     # closed form, into the caller, and LLVM would compile it a second time (0.3-0.45 s).
+    # Its status is not read: on the checked shapes it is given the loop raises nothing,
+    # and a chunk it left undone keeps its dirt NaN, which sends the batch to the checks.
     def codegen(context, builder, signature, args):
         argument_types = signature.args[1].types
         function_type = context.call_conv.get_function_type(types.none, argument_types)
@@ -1227,7 +1231,8 @@ def _pool_scratch(n_threads, shape):
     threads: ``[thread, :rows]``, padded by a cache line (8 floats) or more of
     whole rows so that no two threads write the same line (false sharing)."""
     rows, columns = shape
-    return np.empty((n_threads, rows + -(-8 // columns), columns))
+    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
+    return np.empty((n_threads, rows + padding, columns))
 
 
 class _BatchPool:
@@ -1245,15 +1250,20 @@ class _BatchPool:
       pooled loop in a thread of its own; every batch until it is ready runs
       on the caller's threads, so no call waits for it; a fork waits for it,
       so no child inherits numba's compiler lock held;
-    - one batch at a time: a batch that comes while another runs on the
-      pool runs on threads of its own (numba's ``workqueue`` layer cannot
-      take two at once);
+    - one batch at a time, and never on numba's ``workqueue`` layer (it
+      stops the process when two batches, or a batch and a user's own
+      ``prange``, run at once): a batch that comes while another runs on the
+      pool, or on that layer, runs on threads of its own;
     - not in a child forked after numba's pool started (GNU OpenMP's
       threads do not survive a fork, and numba stops such a child):
       ``enabled`` is then False (tests set it so to reach the threads).
 
     Once a pooled loop is compiled, numba's pool runs in this process, and
-    ``pspb_codegen.common.forking`` no longer forks it.
+    ``pspb_codegen.common.forking`` no longer forks it.  On an empty numba
+    cache the compile (about 0.5 s) holds numba's compiler lock and shares
+    the GIL: a first use of another kernel meanwhile waits for it, and
+    Python code runs slower until it is done.  If it fails, a warning says
+    so and the batches stay on the caller's threads.
     """
 
     def __init__(self, pooled):
@@ -1293,8 +1303,16 @@ class _BatchPool:
         return min(numba.get_num_threads(), n_traj, BATCH_CHUNKS)
 
     def finish_compiling(self):
-        """Wait for the pooled loops being compiled (before a fork, and for tests)."""
-        for thread in list(self.compiling.values()):
+        """Wait for the pooled loops being compiled (before a fork, and for tests).
+
+        Not by a thread that holds numba's compiler lock: the compiles wait
+        for it, so none is under way.
+        """
+        if global_compiler_lock.is_locked():
+            return
+        with self._setup:  # every thread in compiling has been started
+            threads = list(self.compiling.values())
+        for thread in threads:
             if thread is not threading.current_thread():
                 thread.join()
 
@@ -1311,18 +1329,31 @@ class _BatchPool:
             thread = threading.Thread(target=self._compile, args=(chunks, loop, n_scratch),
                                       name="pspb_codegen batch pool compiler")
             self.compiling[chunks] = thread
-        thread.start()
+            thread.start()
 
     def _compile(self, chunks, loop, n_scratch):
         # The pooled loop takes the address and the thread count, then the loop's
         # arguments up to its n_scratch scratch arrays, which it takes as one
-        # (n_threads, rows, columns) array each, not its range of chunks.  ready
-        # holds the loop too: its code lives as long as its dispatcher.
-        (overload,) = loop.overloads.values()
-        address = overload.library.get_pointer_to_function(overload.fndesc.llvm_func_name)
-        arrays = chunks.signature[:-2 - n_scratch]
-        pooled = self.pooled[chunks.kernel]
-        pooled.compile((types.intp, types.intp, *arrays, *(float64[:, :, ::1],) * n_scratch))
+        # (n_threads, rows, columns) array each, not its range of chunks; it passes
+        # the loop each one's [thread, :rows] (2-D, C-contiguous) and two intp.
+        # ready holds the loop too: its code lives as long as its dispatcher.
+        try:
+            (overload,) = loop.overloads.values()
+            arrays = chunks.signature[:-2 - n_scratch]
+            passed = (*arrays, *(float64[:, ::1],) * n_scratch, types.intp, types.intp)
+            if tuple(overload.signature.args) != passed:
+                raise TypeError(f"the loop over chunks takes {overload.signature.args}, "
+                                f"the pooled loop would pass {passed}")
+            address = overload.library.get_pointer_to_function(overload.fndesc.llvm_func_name)
+            pooled = self.pooled[chunks.kernel]
+            pooled.compile((types.intp, types.intp, *arrays, *(float64[:, :, ::1],) * n_scratch))
+            if numba.threading_layer() == "workqueue":
+                return  # not thread-safe: the caller's threads it is
+        except Exception as error:  # e.g. no threading layer could be loaded
+            first_line = (str(error).splitlines() or [""])[0]
+            warnings.warn(f"pspb_codegen: batches run on their own threads, not numba's pool "
+                          f"({type(error).__name__}: {first_line})", RuntimeWarning, stacklevel=1)
+            return
         self.ready[chunks] = (pooled, address, loop)
 
     def _forked(self):

@@ -42,6 +42,11 @@ def pooled(kernels, monkeypatch):
     """A function of a table: its kernel, numba's pool ready for both batch entries, and
     the list of what ``_BatchPool.ran`` answered since (True: the pool took the batch)."""
 
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread: the pool takes no batch")
+
     def ready(table):
         kernel = kernels[table]
         pool = kernel._BATCH_POOL
@@ -65,7 +70,7 @@ def pooled(kernels, monkeypatch):
 
 @pytest.mark.parametrize("table", ["545-2", "656-c"])
 @PROPERTY
-@given(n_traj=st.integers(140, 400), n_t=st.integers(1, 9), threads=st.integers(2, 7),
+@given(n_traj=st.integers(140, 400), n_t=st.integers(0, 9), threads=st.integers(2, 7),
        culprit=st.one_of(st.none(), st.floats(0, 0.999)))
 def test_the_pool_gives_the_njit_kernels_results(pooled, monkeypatch, table, n_traj, n_t,
                                                  threads, culprit):
@@ -92,7 +97,7 @@ def test_the_pool_gives_the_njit_kernels_results(pooled, monkeypatch, table, n_t
     assert answers and all(answers), answers  # every batch went through the pool
 
 
-@pytest.mark.parametrize("shape", [(6, 7), (18, 7), (4, 1), (4, 101), (3, 9)])
+@pytest.mark.parametrize("shape", [(6, 7), (18, 7), (4, 1), (4, 101), (3, 9), (4, 0)])
 def test_each_range_has_scratch_a_cache_line_from_the_next(kernels, shape):
     kernel = kernels["545-2"]
     scratch = kernel._pool_scratch(5, shape)
@@ -100,7 +105,7 @@ def test_each_range_has_scratch_a_cache_line_from_the_next(kernels, shape):
     assert all(row.shape == shape and row.flags.c_contiguous for row in rows)
     spans = [(row.ctypes.data, row.nbytes) for row in rows]
     for (start, size), (next_start, _) in itertools.pairwise(spans):
-        assert next_start - (start + size) >= 64, spans
+        assert size == 0 or next_start - (start + size) >= 64, spans
 
 
 def test_the_batches_the_pool_does_not_take(pooled, monkeypatch):
@@ -126,11 +131,8 @@ def test_the_batches_the_pool_does_not_take(pooled, monkeypatch):
         np.testing.assert_array_equal(kernel.evaluate_batch(*big), expected)
     finally:
         pool._busy.release()
-    expected_answers = [False, False, False]
-    if numba.config.NUMBA_NUM_THREADS > 1:  # and after all that, the pool again
-        np.testing.assert_array_equal(kernel.evaluate_batch(*big), expected)
-        expected_answers.append(True)
-    assert answers == expected_answers
+    np.testing.assert_array_equal(kernel.evaluate_batch(*big), expected)  # the pool again
+    assert answers == [False, False, False, True]
 
 
 FORKED = """
@@ -209,3 +211,70 @@ def test_a_fork_waits_for_the_pooled_loop_being_compiled(tmp_path):
                                 "NUMBA_NUM_THREADS": "2"})
     assert probe.returncode == 0, probe.stderr
     assert probe.stdout.split() == ["True", "0"]
+
+
+WORKQUEUE = """
+import sys, threading, numpy as np, pspb_codegen
+tables = [pspb_codegen.load(name) for name in ("656-1", "545-2")]
+def batch(k, n):
+    rng = np.random.default_rng(n)
+    knots_b = np.cumsum(rng.uniform(0.1, 0.3, (n, 2 * k.N_SEGMENTS + 1)), axis=1)
+    return (knots_b, rng.normal(size=(n, knots_b.shape[1], k.STATE_COLUMNS)),
+            rng.normal(size=(n, 2 * k.N_INTERIOR)), np.linspace(0.2, 1.4, 101))
+batches = [batch(k, 300) for k in tables]
+expected = []
+for k, b in zip(tables, batches):  # not the njit kernels: numba's prange has no layer (tbb)
+    expected.append(k.evaluate_batch(*b))  # its own threads; then it compiles its pooled loop
+    k._BATCH_POOL.finish_compiling()
+wrong = []
+def caller(k, b, e):
+    for _ in range(200):  # two batches at once, over and over
+        if not np.array_equal(k.evaluate_batch(*b), e):
+            wrong.append(k.TABLE_NAME)
+threads = [threading.Thread(target=caller, args=a) for a in zip(tables, batches, expected)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+print(sum(len(k._BATCH_POOL.ready) for k in tables), len(wrong))
+"""
+
+
+@pytest.mark.parametrize("layer, ready", [("workqueue", 0), ("tbb", 0)])
+def test_no_pool_on_a_layer_that_cannot_take_it(layer, ready):
+    # workqueue stops the process when two parallel calls overlap; tbb is not installed
+    # here (if it were, it could take them: skipped), so its compile fails and says so once.
+    import importlib.util
+
+    if layer == "tbb" and importlib.util.find_spec("tbb") is not None:
+        pytest.skip("TBB is installed: the pool runs on it")
+    probe = subprocess.run([sys.executable, "-c", textwrap.dedent(WORKQUEUE)],
+                           capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "NUMBA_THREADING_LAYER": layer,
+                                "NUMBA_NUM_THREADS": "2"})
+    assert probe.returncode == 0, probe.stderr[-2000:]
+    assert probe.stdout.split() == [str(ready), "0"]
+    assert "Traceback" not in probe.stderr
+    warned = probe.stderr.count("RuntimeWarning: pspb_codegen: batches run on their own threads")
+    assert warned == (2 if layer == "tbb" else 0), probe.stderr  # one per table: its module
+
+
+def test_a_fork_by_a_thread_holding_numbas_compiler_lock_does_not_wait():
+    # The compile the hook would wait for waits for that lock: none is under way.
+    probe = subprocess.run([sys.executable, "-c", textwrap.dedent("""
+        import os, numpy as np, pspb_codegen
+        from numba.core.compiler_lock import global_compiler_lock
+        k = pspb_codegen.load("656-1")
+        n = 400
+        with global_compiler_lock:
+            k.evaluate_batch(np.cumsum(np.full((n, 7), 0.2), axis=1), np.ones((n, 7, 4)),
+                             np.zeros((n, 0)), np.linspace(0.2, 1.4, 101))
+            pid = os.fork()
+            if pid == 0:
+                os._exit(0)
+        _, status = os.waitpid(pid, 0)
+        print(os.waitstatus_to_exitcode(status))
+    """)], capture_output=True, text=True, timeout=120,
+        env={**os.environ, "NUMBA_NUM_THREADS": "2"})
+    assert probe.returncode == 0, probe.stderr
+    assert probe.stdout.split() == ["0"]
