@@ -2,7 +2,7 @@
 # table: '545-2'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 6cf8e76ca94686846e0623b1e9c29cfc7e359d97c4dacd39b79c8fce5bf3ce44
+# content-sha256: f2802eef66ce66829dedeecc34a3c520f251d2f5a38c46372450d65d3fdae5f7
 """numba kernels of the PSPB constraint table 545-2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,7 +48,6 @@ argument.
 
 import ast
 import inspect
-import math
 import operator
 import os
 import sys
@@ -1104,15 +1103,17 @@ def _numba_pool_started():
 
 
 def _thread_scratch(n_threads, shape):
-    """A scratch array of ``shape`` for each of ``n_threads`` threads.
+    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
+    threads: thread ``k``'s is ``[k, :rows]``.
 
-    Rows of one allocation, each a cache line (8 floats) longer than the
-    array: two threads writing next to each other would share a line and
-    stall each other (false sharing; measured: the compute-bound batch
-    15-20 % slower on two threads).
+    Padded by a cache line (8 floats) or more of whole rows: two threads
+    writing next to each other would share a line and stall each other
+    (false sharing; measured: the compute-bound batch 15-20 % slower on two
+    threads).  Both routes use it: the threads here, the pooled loops.
     """
-    size = math.prod(shape)
-    return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
+    rows, columns = shape
+    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
+    return np.empty((n_threads, rows + padding, columns))
 
 
 def _wait_for_all(finished):
@@ -1183,12 +1184,12 @@ def _run_on_threads(chunks, inputs, out, dirt, scratch_shapes):
     knots_b, _, _, t = inputs
     n_chunks = dirt.shape[0]
     n_threads = _batch_threads(knots_b.shape[0], t.shape[0])
-    scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
+    scratch = [(_thread_scratch(n_threads, shape), shape) for shape in scratch_shapes]
     loop = chunks.compiled()
 
     def run(thread, finished=None):
         try:
-            loop(*inputs, out, dirt, *(s[thread] for s in scratch),
+            loop(*inputs, out, dirt, *(s[thread, :shape[0]] for s, shape in scratch),
                  thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
         finally:
             if finished is not None:
@@ -1224,15 +1225,6 @@ def _call_compiled(typingctx, address, arguments):
         return context.get_dummy_value()
 
     return types.none(address, arguments), codegen
-
-
-def _pool_scratch(n_threads, shape):
-    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
-    threads: ``[thread, :rows]``, padded by a cache line (8 floats) or more of
-    whole rows so that no two threads write the same line (false sharing)."""
-    rows, columns = shape
-    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
-    return np.empty((n_threads, rows + padding, columns))
 
 
 class _BatchPool:
@@ -1286,7 +1278,7 @@ class _BatchPool:
         try:
             loop, address, _ = pooled
             loop(address, n_threads, *inputs, out, dirt,
-                 *(_pool_scratch(n_threads, shape) for shape in scratch_shapes))
+                 *(_thread_scratch(n_threads, shape) for shape in scratch_shapes))
         finally:
             self._busy.release()
         return True

@@ -2,7 +2,7 @@
 # table: '656-1'
 # source: 'pspb_codegen/spec/preset_tables/paper.toml'
 # sympy: 1.14.0
-# content-sha256: 548b02eec58db9ac62648513637913c3b77e2d4547d30e7c3f14f91ca63c1627
+# content-sha256: dd10187180c8e1b424f332638df96308781fed34f9661c6f3fd97b61a8ee12cc
 """numba kernels of the PSPB constraint table 656-1.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -48,7 +48,6 @@ argument.
 
 import ast
 import inspect
-import math
 import operator
 import os
 import sys
@@ -1120,15 +1119,17 @@ def _numba_pool_started():
 
 
 def _thread_scratch(n_threads, shape):
-    """A scratch array of ``shape`` for each of ``n_threads`` threads.
+    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
+    threads: thread ``k``'s is ``[k, :rows]``.
 
-    Rows of one allocation, each a cache line (8 floats) longer than the
-    array: two threads writing next to each other would share a line and
-    stall each other (false sharing; measured: the compute-bound batch
-    15-20 % slower on two threads).
+    Padded by a cache line (8 floats) or more of whole rows: two threads
+    writing next to each other would share a line and stall each other
+    (false sharing; measured: the compute-bound batch 15-20 % slower on two
+    threads).  Both routes use it: the threads here, the pooled loops.
     """
-    size = math.prod(shape)
-    return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
+    rows, columns = shape
+    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
+    return np.empty((n_threads, rows + padding, columns))
 
 
 def _wait_for_all(finished):
@@ -1199,12 +1200,12 @@ def _run_on_threads(chunks, inputs, out, dirt, scratch_shapes):
     knots_b, _, _, t = inputs
     n_chunks = dirt.shape[0]
     n_threads = _batch_threads(knots_b.shape[0], t.shape[0])
-    scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
+    scratch = [(_thread_scratch(n_threads, shape), shape) for shape in scratch_shapes]
     loop = chunks.compiled()
 
     def run(thread, finished=None):
         try:
-            loop(*inputs, out, dirt, *(s[thread] for s in scratch),
+            loop(*inputs, out, dirt, *(s[thread, :shape[0]] for s, shape in scratch),
                  thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
         finally:
             if finished is not None:
@@ -1240,15 +1241,6 @@ def _call_compiled(typingctx, address, arguments):
         return context.get_dummy_value()
 
     return types.none(address, arguments), codegen
-
-
-def _pool_scratch(n_threads, shape):
-    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
-    threads: ``[thread, :rows]``, padded by a cache line (8 floats) or more of
-    whole rows so that no two threads write the same line (false sharing)."""
-    rows, columns = shape
-    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
-    return np.empty((n_threads, rows + padding, columns))
 
 
 class _BatchPool:
@@ -1302,7 +1294,7 @@ class _BatchPool:
         try:
             loop, address, _ = pooled
             loop(address, n_threads, *inputs, out, dirt,
-                 *(_pool_scratch(n_threads, shape) for shape in scratch_shapes))
+                 *(_thread_scratch(n_threads, shape) for shape in scratch_shapes))
         finally:
             self._busy.release()
         return True

@@ -2,7 +2,7 @@
 # table: 'cubic-c2'
 # source: 'pspb_codegen/spec/preset_tables/coupled.toml'
 # sympy: 1.14.0
-# content-sha256: 3f0531fc520b816b4013406f5971a78eca193ce2c9fb52315cb156d83687ab51
+# content-sha256: 13ea70ddd7b7591f119c3ac5142ececead8a356bc24254d8ca9e57a0700c881e
 """numba kernels of the PSPB constraint table cubic-c2.
 
 Layout of one phase (a trajectory tiles it over k phases):
@@ -50,7 +50,6 @@ argument.
 
 import ast
 import inspect
-import math
 import operator
 import os
 import sys
@@ -1111,15 +1110,17 @@ def _numba_pool_started():
 
 
 def _thread_scratch(n_threads, shape):
-    """A scratch array of ``shape`` for each of ``n_threads`` threads.
+    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
+    threads: thread ``k``'s is ``[k, :rows]``.
 
-    Rows of one allocation, each a cache line (8 floats) longer than the
-    array: two threads writing next to each other would share a line and
-    stall each other (false sharing; measured: the compute-bound batch
-    15-20 % slower on two threads).
+    Padded by a cache line (8 floats) or more of whole rows: two threads
+    writing next to each other would share a line and stall each other
+    (false sharing; measured: the compute-bound batch 15-20 % slower on two
+    threads).  Both routes use it: the threads here, the pooled loops.
     """
-    size = math.prod(shape)
-    return [row[:size].reshape(shape) for row in np.empty((n_threads, size + 8))]
+    rows, columns = shape
+    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
+    return np.empty((n_threads, rows + padding, columns))
 
 
 def _wait_for_all(finished):
@@ -1190,12 +1191,12 @@ def _run_on_threads(chunks, inputs, out, dirt, scratch_shapes):
     knots_b, _, _, t = inputs
     n_chunks = dirt.shape[0]
     n_threads = _batch_threads(knots_b.shape[0], t.shape[0])
-    scratch = [_thread_scratch(n_threads, shape) for shape in scratch_shapes]
+    scratch = [(_thread_scratch(n_threads, shape), shape) for shape in scratch_shapes]
     loop = chunks.compiled()
 
     def run(thread, finished=None):
         try:
-            loop(*inputs, out, dirt, *(s[thread] for s in scratch),
+            loop(*inputs, out, dirt, *(s[thread, :shape[0]] for s, shape in scratch),
                  thread * n_chunks // n_threads, (thread + 1) * n_chunks // n_threads)
         finally:
             if finished is not None:
@@ -1231,15 +1232,6 @@ def _call_compiled(typingctx, address, arguments):
         return context.get_dummy_value()
 
     return types.none(address, arguments), codegen
-
-
-def _pool_scratch(n_threads, shape):
-    """A scratch array of ``shape`` (rows, columns) for each of ``n_threads``
-    threads: ``[thread, :rows]``, padded by a cache line (8 floats) or more of
-    whole rows so that no two threads write the same line (false sharing)."""
-    rows, columns = shape
-    padding = -(-8 // columns) if columns else 0  # no columns (no times): nothing to share
-    return np.empty((n_threads, rows + padding, columns))
 
 
 class _BatchPool:
@@ -1293,7 +1285,7 @@ class _BatchPool:
         try:
             loop, address, _ = pooled
             loop(address, n_threads, *inputs, out, dirt,
-                 *(_pool_scratch(n_threads, shape) for shape in scratch_shapes))
+                 *(_thread_scratch(n_threads, shape) for shape in scratch_shapes))
         finally:
             self._busy.release()
         return True

@@ -20,21 +20,11 @@ import textwrap
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+from test_batch_threads import PROPERTY, random_batch
 
-PROPERTY = settings(max_examples=10, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
 ENTRIES = ("evaluate_batch", "evaluate_batch_sum")
-
-
-def random_batch(kernel, n_traj, n_t, seed):
-    rng = np.random.default_rng(seed)
-    knots_b = np.cumsum(rng.uniform(0.1, 0.3, (n_traj, 2 * kernel.N_SEGMENTS + 1)), axis=1)
-    states_b = rng.normal(size=(n_traj, knots_b.shape[1], kernel.STATE_COLUMNS))
-    interior_b = rng.normal(size=(n_traj, 2 * kernel.N_INTERIOR))
-    t = np.linspace(knots_b.min(), knots_b.max(), n_t)
-    return knots_b, states_b, interior_b, t
 
 
 @pytest.fixture
@@ -100,7 +90,7 @@ def test_the_pool_gives_the_njit_kernels_results(pooled, monkeypatch, table, n_t
 @pytest.mark.parametrize("shape", [(6, 7), (18, 7), (4, 1), (4, 101), (3, 9), (4, 0)])
 def test_each_range_has_scratch_a_cache_line_from_the_next(kernels, shape):
     kernel = kernels["545-2"]
-    scratch = kernel._pool_scratch(5, shape)
+    scratch = kernel._thread_scratch(5, shape)
     rows = [scratch[thread, :shape[0]] for thread in range(5)]
     assert all(row.shape == shape and row.flags.c_contiguous for row in rows)
     spans = [(row.ctypes.data, row.nbytes) for row in rows]
